@@ -1,0 +1,352 @@
+"""The one place that talks to Zenoh: opening sessions, typed publishers and
+subscribers, queryables, liveliness, health counters and clean shutdown.
+
+A node's handlers never run on Zenoh's threads. Zenoh callbacks only copy the
+payload into a bounded per-subscription inbox (newest kept, oldest dropped and
+counted); the node's own thread drains the inbox in `spin()`/`spin_once()`,
+decodes, and calls the handler. So a node's logic is single-threaded, a slow
+handler cannot stall Zenoh, and a burst of input cannot grow memory.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import signal
+import threading
+import time
+from collections import Counter, deque
+from dataclasses import dataclass
+from typing import Callable, Generic, TypeVar
+
+import zenoh
+from pydantic import BaseModel
+
+from racecar import keys
+from racecar.params import ParamError
+from schemas import NodeHealth, WireError, decode, encode
+
+M = TypeVar("M", bound=BaseModel)
+C = TypeVar("C")
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+HEALTH_PERIOD_S = 1.0  # wall seconds between NodeHealth messages
+WARN_EVERY_S = 5.0  # repeated warnings of one kind are folded into one line this often
+OPEN_RETRY_S = 0.2  # wait between attempts to reach the router
+
+log = logging.getLogger("racecar.bus")
+
+
+# ----------------------------------------------------------------- config
+@dataclass(frozen=True)
+class BusConfig:
+    connect: tuple[str, ...] = (DEFAULT_ENDPOINT,)
+    namespace: str = ""
+    mode: str = "client"
+    zenoh_config: str | None = None  # a JSON5 zenoh config file (auth, TLS...); flags override it
+    open_timeout_s: float = 30.0
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> "BusConfig":
+        return cls(
+            connect=tuple(e for e in args.connect.split(",") if e),
+            namespace=args.namespace.strip("/"),
+            mode=args.mode,
+            zenoh_config=args.zenoh_config,
+            open_timeout_s=args.open_timeout,
+        )
+
+
+def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("bus")
+    group.add_argument("--connect", default=os.environ.get("RACECAR_CONNECT", DEFAULT_ENDPOINT),
+                       help="Zenoh endpoint(s) to connect to, comma-separated "
+                            "(env RACECAR_CONNECT, default %(default)s)")
+    group.add_argument("--namespace", default=os.environ.get("RACECAR_NAMESPACE", ""),
+                       help="prefix of every key, e.g. car1 (env RACECAR_NAMESPACE)")
+    group.add_argument("--mode", choices=("client", "peer"), default=os.environ.get("RACECAR_MODE", "client"),
+                       help="Zenoh session mode (env RACECAR_MODE, default %(default)s)")
+    group.add_argument("--zenoh-config", default=os.environ.get("RACECAR_ZENOH_CONFIG"),
+                       help="JSON5 Zenoh config file, e.g. for router credentials (env RACECAR_ZENOH_CONFIG)")
+    group.add_argument("--open-timeout", type=float, default=30.0,
+                       help="seconds to keep trying to reach the router at start (default %(default)s)")
+
+
+def zenoh_config(mode: str, connect: tuple[str, ...] = (), listen: tuple[str, ...] = (),
+                 base_file: str | None = None) -> zenoh.Config:
+    config = zenoh.Config.from_file(base_file) if base_file else zenoh.Config()
+    config.insert_json5("mode", f'"{mode}"')
+    if connect:
+        config.insert_json5("connect/endpoints", _json_list(connect))
+    if listen:
+        config.insert_json5("listen/endpoints", _json_list(listen))
+    # Explicit endpoints only: no multicast chatter on the LAN, and tests on
+    # loopback cannot find each other's routers by accident.
+    config.insert_json5("scouting/multicast/enabled", "false")
+    return config
+
+
+def _json_list(items: tuple[str, ...]) -> str:
+    return "[" + ",".join(f'"{item}"' for item in items) + "]"
+
+
+def setup_logging() -> None:
+    logging.basicConfig(
+        level=os.environ.get("RACECAR_LOG_LEVEL", "INFO").upper(),
+        format="%(asctime)s %(name)s %(levelname)s %(message)s",
+    )
+
+
+# --------------------------------------------------------------- shutdown
+class Shutdown:
+    """SIGINT/SIGTERM set a flag that every loop polls; nothing else happens in
+    the signal handler, so it cannot deadlock against a lock the main thread holds."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self.signal_name: str | None = None
+
+    def install(self) -> "Shutdown":
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum: int, _frame: object) -> None:
+        self.requested = True
+        self.signal_name = signal.Signals(signum).name
+
+    def request(self) -> None:
+        self.requested = True
+
+
+def open_session(config: zenoh.Config, timeout_s: float, shutdown: Shutdown | None = None) -> zenoh.Session:
+    """Open a session, retrying until the router answers: services may start
+    before the router (docker compose starts them in any order)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            return zenoh.open(config)
+        except zenoh.ZError as exc:
+            if time.monotonic() >= deadline or (shutdown is not None and shutdown.requested):
+                raise ConnectionError(f"cannot reach a Zenoh router: {exc}") from None
+            time.sleep(OPEN_RETRY_S)
+
+
+# ------------------------------------------------------------------ inbox
+class _Source:
+    """One subscription's or queryable's bounded queue of pending items."""
+
+    def __init__(self, label: str, depth: int, dispatch: Callable[[object], None]) -> None:
+        self.label = label
+        self.pending: deque = deque(maxlen=depth)
+        self.dispatch = dispatch
+        self.scheduled = False
+
+
+class _Inbox:
+    def __init__(self, counters: Counter) -> None:
+        self._cond = threading.Condition()
+        self._ready: deque[_Source] = deque()
+        self._counters = counters
+
+    def push(self, source: _Source, item: object) -> None:
+        # Runs on a Zenoh thread: constant time, never blocks for long.
+        with self._cond:
+            if len(source.pending) == source.pending.maxlen:
+                self._counters[f"{source.label}.dropped"] += 1
+            source.pending.append(item)
+            if not source.scheduled:
+                source.scheduled = True
+                self._ready.append(source)
+            self._cond.notify()
+
+    def pop(self, timeout: float) -> tuple[_Source, object] | None:
+        with self._cond:
+            if not self._ready:
+                self._cond.wait(timeout)
+                if not self._ready:
+                    return None
+            source = self._ready.popleft()
+            item = source.pending.popleft()
+            if source.pending:
+                self._ready.append(source)  # round robin between sources
+            else:
+                source.scheduled = False
+            return source, item
+
+
+# -------------------------------------------------------------------- node
+class TypedPublisher(Generic[M]):
+    def __init__(self, node: "Node", key: str, model: type[M], publisher: zenoh.Publisher) -> None:
+        self.key = key
+        self.model = model
+        self._node = node
+        self._publisher = publisher
+
+    def put(self, message: M) -> None:
+        if not isinstance(message, self.model):
+            raise TypeError(f"{self.key} carries {self.model.__name__}, not {type(message).__name__}")
+        self._publisher.put(encode(message))
+        self._node.counters[f"{self.key}.sent"] += 1
+
+
+class Node:
+    """A service's connection to the bus. Build it, declare what it uses, then
+    `spin()` until SIGINT/SIGTERM; `close()` (or the context manager) releases
+    everything and closes the session, which a process must do to exit."""
+
+    def __init__(self, name: str, bus: BusConfig, shutdown: Shutdown | None = None) -> None:
+        self.name = name
+        self.bus = bus
+        self.log = logging.getLogger(name)
+        self.shutdown = shutdown or Shutdown()
+        self.counters: Counter = Counter()
+        self._inbox = _Inbox(self.counters)
+        self._warned: dict[str, float] = {}
+        self._declared: list = []
+        config = zenoh_config(bus.mode, connect=bus.connect, base_file=bus.zenoh_config)
+        self.session = open_session(config, bus.open_timeout_s, self.shutdown)
+        self._health = self.publisher(keys.HEALTH.format(service=name), NodeHealth)
+        self._next_health = 0.0
+        self._token: zenoh.LivelinessToken | None = None
+        self._closed = False
+
+    def __enter__(self) -> "Node":
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+    # keys
+    def key(self, relative: str) -> str:
+        return f"{self.bus.namespace}/{relative}" if self.bus.namespace else relative
+
+    # declarations
+    def publisher(self, key: str, model: type[M], *, priority: zenoh.Priority = zenoh.Priority.DATA) -> TypedPublisher[M]:
+        full = self.key(key)
+        zpub = self.session.declare_publisher(
+            full, encoding=zenoh.Encoding(f"application/json;{model.__name__}"), priority=priority, express=True)
+        self._declared.append(zpub)
+        return TypedPublisher(self, key, model, zpub)
+
+    def subscribe(self, key: str, model: type[M], handler: Callable[[M], None], depth: int = 1) -> None:
+        """Call `handler(message)` on the node thread for each valid message.
+        `depth` is how many unprocessed messages are kept (1: only the newest,
+        right for sensor data). Invalid payloads are logged and counted."""
+
+        def dispatch(payload: object) -> None:
+            try:
+                message = decode(model, payload)  # type: ignore[arg-type]
+            except WireError as exc:
+                self.counters[f"{key}.invalid"] += 1
+                self.warn(f"{key}.invalid", f"dropped payload on {self.key(key)}: {exc}")
+                return
+            self.counters[f"{key}.received"] += 1
+            handler(message)
+
+        source = _Source(key, depth, dispatch)
+        sub = self.session.declare_subscriber(
+            self.key(key), lambda sample: self._inbox.push(source, sample.payload.to_bytes()))
+        self._declared.append(sub)
+
+    def queryable(self, key: str, handler: Callable[[bytes], BaseModel]) -> None:
+        """Answer queries on `key` with the message `handler(payload)` returns."""
+
+        def dispatch(query: object) -> None:
+            payload = query.payload.to_bytes() if query.payload is not None else b""  # type: ignore[attr-defined]
+            reply = handler(payload)
+            query.reply(query.key_expr, encode(reply))  # type: ignore[attr-defined]
+            self.counters[f"{key}.queries"] += 1
+
+        source = _Source(key, 16, dispatch)
+        queryable = self.session.declare_queryable(self.key(key), lambda query: self._inbox.push(source, query))
+        self._declared.append(queryable)
+
+    def announce(self) -> None:
+        """Declare this node's liveliness token: call once its subscriptions
+        exist, so whoever waits on `alive/<name>` knows the node is listening."""
+        self._token = self.session.liveliness().declare_token(self.key(keys.ALIVE.format(service=self.name)))
+
+    # running
+    @property
+    def running(self) -> bool:
+        return not self.shutdown.requested
+
+    def spin_once(self, timeout: float) -> bool:
+        """Handle at most one pending item, waiting up to `timeout` s for one."""
+        self._publish_health()
+        popped = self._inbox.pop(timeout)
+        if popped is None:
+            return False
+        source, item = popped
+        try:
+            source.dispatch(item)
+        except Exception:  # a bug in a handler must not take the car's node down
+            self.counters[f"{source.label}.handler_errors"] += 1
+            self.log.exception("handler for %s failed", self.key(source.label))
+        return True
+
+    def spin_until(self, deadline_monotonic: float) -> None:
+        """Handle items until the monotonic deadline (or shutdown)."""
+        while self.running:
+            remaining = deadline_monotonic - time.monotonic()
+            if remaining <= 0:
+                return
+            self.spin_once(min(remaining, 0.05))
+
+    def spin(self) -> None:
+        self.log.info("running")
+        while self.running:
+            self.spin_once(0.05)
+
+    def warn(self, kind: str, text: str) -> None:
+        """Log a warning, at most once per WARN_EVERY_S per kind, with a count."""
+        now = time.monotonic()
+        if now - self._warned.get(kind, -WARN_EVERY_S) >= WARN_EVERY_S:
+            self._warned[kind] = now
+            self.log.warning("%s (seen %d times)", text, self.counters[kind] or 1)
+
+    def _publish_health(self) -> None:
+        now = time.monotonic()
+        if now >= self._next_health:
+            self._next_health = now + HEALTH_PERIOD_S
+            self._health.put(NodeHealth(service=self.name, wall_time=time.time(), counters=dict(self.counters)))
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        if self._token is not None:
+            self._token.undeclare()
+        for entity in reversed(self._declared):
+            entity.undeclare()
+        self.session.close()
+        self.log.info("closed (%s)", self.shutdown.signal_name or "done")
+
+
+# ------------------------------------------------------------ entry point
+def service_main(name: str, description: str, add_arguments: Callable[[argparse.ArgumentParser], None],
+                 configure: Callable[[argparse.Namespace], C], run: Callable[[Node, C], None],
+                 argv: list[str] | None = None) -> int:
+    """The `python -m services.<name>` entry point every service shares: parse
+    flags, `configure` (load and validate parameters, before touching the bus),
+    open the node, let `run` declare and spin, and always close the session."""
+    parser = argparse.ArgumentParser(prog=f"python -m services.{name}", description=description)
+    add_arguments(parser)
+    add_bus_arguments(parser)
+    args = parser.parse_args(argv)
+    setup_logging()
+    logger = logging.getLogger(name)
+    try:
+        config = configure(args)
+    except (ParamError, ValueError) as exc:
+        logger.error("bad configuration: %s", exc)
+        return 2
+    shutdown = Shutdown().install()
+    try:
+        node = Node(name, BusConfig.from_args(args), shutdown)
+    except ConnectionError as exc:
+        logger.error("%s", exc)
+        return 1
+    with node:
+        run(node, config)
+    return 0

@@ -1,0 +1,62 @@
+"""Every key expression of the stack, its message type and its publisher.
+Keys are relative; `Node.key()` puts the optional namespace in front, so two
+cars can share one router (`car1/scan`, `car2/scan`). The README's key table
+is checked against this list by a test."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from schemas import (
+    Clock,
+    DriveCommand,
+    LaserScan,
+    MuxStatus,
+    NodeHealth,
+    SafetyStatus,
+    SimControlReply,
+    VehicleState,
+    WallEstimate,
+)
+
+SCAN = "scan"
+CLOCK = "clock"
+SIM_STATE = "sim/state"
+SIM_PAUSE = "sim/pause"
+SIM_RESUME = "sim/resume"
+WALL = "perception/wall"
+DRIVE_NAV = "drive/nav_0"
+DRIVE_SAFETY = "drive/safety"
+DRIVE_TELEOP = "drive/teleop"
+DRIVE_OUT = "drive/out"
+SAFETY_STATUS = "safety/status"
+MUX_STATUS = "mux/status"
+HEALTH = "health/{service}"
+ALIVE = "alive/{service}"
+
+MUX_INPUTS = {"nav_0": DRIVE_NAV, "safety": DRIVE_SAFETY, "teleop": DRIVE_TELEOP}
+
+
+@dataclass(frozen=True)
+class KeyInfo:
+    key: str
+    message: type | None
+    publisher: str
+    meaning: str
+
+
+KEYS: tuple[KeyInfo, ...] = (
+    KeyInfo(SCAN, LaserScan, "sim", "LiDAR scan, 40 Hz"),
+    KeyInfo(CLOCK, Clock, "sim", "simulated time, every physics step (100 Hz)"),
+    KeyInfo(SIM_STATE, VehicleState, "sim", "ground truth: pose, speed, collision, true wall distances; with every scan"),
+    KeyInfo(SIM_PAUSE, SimControlReply, "sim (queryable)", "pause the simulation"),
+    KeyInfo(SIM_RESUME, SimControlReply, "sim (queryable)", "resume the simulation"),
+    KeyInfo(WALL, WallEstimate, "perception", "fitted left and right walls and the front-cone minimum range, per scan"),
+    KeyInfo(DRIVE_NAV, DriveCommand, "wall_follower", "navigation command, lowest priority mux input"),
+    KeyInfo(DRIVE_SAFETY, DriveCommand, "safety", "stop command while an obstacle is too close"),
+    KeyInfo(DRIVE_TELEOP, DriveCommand, "teleop (any operator tool)", "manual command, highest priority mux input"),
+    KeyInfo(DRIVE_OUT, DriveCommand, "mux", "the command the car executes"),
+    KeyInfo(SAFETY_STATUS, SafetyStatus, "safety", "engaged or not, why, per scan"),
+    KeyInfo(MUX_STATUS, MuxStatus, "mux", "active input and input ages, with every output"),
+    KeyInfo(HEALTH, NodeHealth, "every node", "message, error and drop counters, 1 Hz"),
+    KeyInfo(ALIVE, None, "every node", "liveliness token, present while the node runs"),
+)

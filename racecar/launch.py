@@ -1,0 +1,161 @@
+"""Start the router and the services as separate OS processes, watch them,
+and stop them cleanly. Used by `racecar up` and by the integration tests.
+
+Each process runs in its own session (process group) so a Ctrl-C in the
+terminal reaches only the launcher, which then stops the services first and
+the router last, each with SIGTERM (SIGKILL only if one hangs).
+"""
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+SERVICES = ("sim", "perception", "wall_follower", "safety", "mux")
+STOP_TIMEOUT_S = 10.0  # SIGTERM grace before SIGKILL
+ROUTER_START_TIMEOUT_S = 15.0
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for_port(port: int, timeout_s: float, process: subprocess.Popen | None = None) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if process is not None and process.poll() is not None:
+            raise RuntimeError(f"router exited with code {process.returncode} before listening")
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            s.settimeout(0.2)
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)  # poll interval while the router binds its port
+    raise TimeoutError(f"nothing listening on 127.0.0.1:{port} after {timeout_s} s")
+
+
+@dataclass
+class StackSpec:
+    """What to run: extra flags per service, on a router at `port`."""
+
+    port: int = field(default_factory=free_port)
+    namespace: str = ""
+    args: dict[str, list[str]] = field(default_factory=dict)  # service -> extra flags
+    services: tuple[str, ...] = SERVICES
+    log_dir: Path | None = None
+    start_router: bool = True
+
+    @property
+    def endpoint(self) -> str:
+        return f"tcp/127.0.0.1:{self.port}"
+
+
+class Stack:
+    def __init__(self, spec: StackSpec) -> None:
+        self.spec = spec
+        self.processes: dict[str, subprocess.Popen] = {}
+        self._logs: dict[str, IO[bytes]] = {}
+        self.exit_codes: dict[str, int | None] = {}
+
+    # -------------------------------------------------------------- start
+    def start(self) -> "Stack":
+        if self.spec.start_router:
+            self.start_router()
+        for name in self.spec.services:
+            self.start_service(name)
+        return self
+
+    def start_router(self) -> None:
+        router = self._spawn("router", [sys.executable, "-m", "racecar.router", "--listen", self.spec.endpoint])
+        wait_for_port(self.spec.port, ROUTER_START_TIMEOUT_S, router)
+
+    def start_service(self, name: str) -> subprocess.Popen:
+        command = [sys.executable, "-m", f"services.{name}", "--connect", self.spec.endpoint,
+                   "--namespace", self.spec.namespace, *self.spec.args.get(name, [])]
+        return self._spawn(name, command)
+
+    def _spawn(self, name: str, command: list[str]) -> subprocess.Popen:
+        if name in self.processes and self.processes[name].poll() is None:
+            raise RuntimeError(f"{name} is already running")
+        if self.spec.log_dir is not None:
+            self.spec.log_dir.mkdir(parents=True, exist_ok=True)
+            log = open(self.spec.log_dir / f"{name}.log", "ab")
+            self._logs[name] = log
+            out: int | IO[bytes] = log
+        else:
+            out = subprocess.DEVNULL
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        process = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                   env=env, start_new_session=True)
+        self.processes[name] = process
+        return process
+
+    # ------------------------------------------------------------ control
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
+        """Stop one process abruptly (fault injection) and reap it."""
+        process = self.processes[name]
+        process.send_signal(sig)
+        self.exit_codes[name] = process.wait(STOP_TIMEOUT_S)
+
+    def restart(self, name: str) -> None:
+        self.exit_codes.pop(name, None)
+        if name == "router":
+            self.start_router()
+        else:
+            self.start_service(name)
+
+    def dead(self) -> dict[str, int]:
+        """Processes that exited on their own (not stopped by us)."""
+        return {n: p.returncode for n, p in self.processes.items() if p.poll() is not None and n not in self.exit_codes}
+
+    def log_text(self, name: str) -> str:
+        if self.spec.log_dir is None:
+            return ""
+        path = self.spec.log_dir / f"{name}.log"
+        return path.read_text(errors="replace") if path.exists() else ""
+
+    # --------------------------------------------------------------- stop
+    def stop(self) -> dict[str, int | None]:
+        """SIGTERM every service, then the router; returns each exit code
+        (None: it ignored SIGTERM and had to be killed)."""
+        services = [name for name in self.processes if name != "router"]
+        for name in services:
+            self._terminate(name)
+        for name in services:
+            self._reap(name)
+        if "router" in self.processes:
+            self._terminate("router")
+            self._reap("router")
+        for log in self._logs.values():
+            log.close()
+        self._logs.clear()
+        return dict(self.exit_codes)
+
+    def _terminate(self, name: str) -> None:
+        process = self.processes[name]
+        if process.poll() is None:
+            process.send_signal(signal.SIGTERM)
+
+    def _reap(self, name: str) -> None:
+        process = self.processes[name]
+        try:
+            code = process.wait(STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+            self.exit_codes[name] = None  # did not stop on SIGTERM: a bug
+            return
+        self.exit_codes.setdefault(name, code)
+
+    def __enter__(self) -> "Stack":
+        return self.start()
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()

@@ -1,0 +1,103 @@
+"""A read-only view of a running car from anywhere on the network: records
+ground truth, mux and safety status, and node health, and lets a caller wait
+for a condition with a deadline. Used by `racecar up` and the tests."""
+from __future__ import annotations
+
+import threading
+import time
+from typing import Callable, TypeVar
+
+from racecar import keys
+from racecar.bus import BusConfig, Node, Shutdown
+from schemas import DriveCommand, MuxStatus, NodeHealth, SafetyStatus, SimControlReply, VehicleState, decode
+
+T = TypeVar("T")
+HISTORY_DEPTH = 256  # unprocessed messages kept per key: ground truth must not be dropped
+
+
+class Monitor:
+    def __init__(self, bus: BusConfig, name: str = "monitor") -> None:
+        self._shutdown = Shutdown()  # not installed: the owner decides when to stop
+        self.node = Node(name, bus, self._shutdown)
+        self._cond = threading.Condition()
+        self.states: list[VehicleState] = []
+        self.mux: list[MuxStatus] = []
+        self.safety: list[SafetyStatus] = []
+        self.health: dict[str, NodeHealth] = {}
+        self.node.subscribe(keys.SIM_STATE, VehicleState, self._append(self.states), depth=HISTORY_DEPTH)
+        self.node.subscribe(keys.MUX_STATUS, MuxStatus, self._append(self.mux), depth=HISTORY_DEPTH)
+        self.node.subscribe(keys.SAFETY_STATUS, SafetyStatus, self._append(self.safety), depth=HISTORY_DEPTH)
+        self.node.subscribe(keys.HEALTH.format(service="*"), NodeHealth, self._on_health, depth=HISTORY_DEPTH)
+        self._thread = threading.Thread(target=self.node.spin, name="monitor", daemon=True)
+        self._thread.start()
+
+    def _append(self, target: list) -> Callable[[object], None]:
+        def handler(message: object) -> None:
+            with self._cond:
+                target.append(message)
+                self._cond.notify_all()
+        return handler
+
+    def _on_health(self, message: NodeHealth) -> None:
+        with self._cond:
+            self.health[message.service] = message
+            self._cond.notify_all()
+
+    # ------------------------------------------------------------ waiting
+    def wait_for(self, predicate: Callable[[], T], timeout_s: float, what: str) -> T:
+        """Wait until `predicate()` (evaluated under the monitor's lock) is truthy."""
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while True:
+                value = predicate()
+                if value:
+                    return value
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    raise TimeoutError(f"timed out after {timeout_s} s waiting for {what}")
+                self._cond.wait(min(remaining, 0.1))
+
+    def latest_state(self) -> VehicleState | None:
+        with self._cond:
+            return self.states[-1] if self.states else None
+
+    def alive(self) -> set[str]:
+        prefix = self.node.key(keys.ALIVE.format(service=""))
+        replies = self.node.session.liveliness().get(self.node.key(keys.ALIVE.format(service="*")), timeout=2.0)
+        return {str(r.ok.key_expr)[len(prefix):] for r in replies if r.ok is not None}
+
+    def wait_alive(self, services: tuple[str, ...], timeout_s: float) -> None:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            missing = set(services) - self.alive()
+            if not missing:
+                return
+            if time.monotonic() >= deadline:
+                raise TimeoutError(f"services not alive after {timeout_s} s: {', '.join(sorted(missing))}")
+            time.sleep(0.1)  # poll interval of the liveliness query
+
+    # ------------------------------------------------------------ control
+    def sim_control(self, key: str, timeout_s: float = 5.0) -> SimControlReply:
+        for reply in self.node.session.get(self.node.key(key), timeout=timeout_s):
+            if reply.ok is not None:
+                return decode(SimControlReply, reply.ok.payload.to_bytes())
+        raise TimeoutError(f"no reply on {self.node.key(key)} within {timeout_s} s")
+
+    def publisher(self, key: str, model: type):
+        return self.node.publisher(key, model)
+
+    def teleop(self) -> "Callable[[float, float, float], None]":
+        pub = self.node.publisher(keys.DRIVE_TELEOP, DriveCommand)
+        return lambda stamp, speed, steering: pub.put(
+            DriveCommand(stamp=stamp, speed=speed, steering_angle=steering, source="teleop"))
+
+    def close(self) -> None:
+        self._shutdown.request()
+        self._thread.join(timeout=5.0)
+        self.node.close()
+
+    def __enter__(self) -> "Monitor":
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()

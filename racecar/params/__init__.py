@@ -1,0 +1,148 @@
+"""Parameters, one YAML file per concern beside this module, each value with
+its source in a comment. Models here only validate; the numbers live in the
+YAML files so there is exactly one place to change a default.
+
+    load(CarParams)                       # the packaged car.yaml
+    load(CarParams, "my_car.yaml")        # a file of your own
+    load(CarParams, overrides={"wheelbase": 0.33})
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal, TypeVar
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+PARAM_DIR = Path(__file__).parent
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Angle = Annotated[float, Field(ge=-math.pi, le=math.pi, allow_inf_nan=False)]
+
+
+class ParamError(ValueError):
+    """A parameter file or override that does not validate."""
+
+
+class Params(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class CarParams(Params):
+    wheelbase: Positive
+    max_steering_angle: Positive
+    max_speed: Positive
+    length: Positive
+    width: Positive
+    rear_axle_to_back: NonNegative
+    lidar_x: float = Field(allow_inf_nan=False)
+
+    @property
+    def rear_axle_to_front(self) -> float:
+        """Distance from the rear axle (the car's reference point) to the front bumper."""
+        return self.length - self.rear_axle_to_back
+
+
+class LidarParams(Params):
+    beams: Annotated[int, Field(ge=2)]
+    field_of_view: Annotated[float, Field(gt=0.0, le=2 * math.pi)]
+    rate_hz: Positive
+    range_min: NonNegative
+    range_max: Positive
+    noise_std: NonNegative
+    range_resolution: NonNegative
+
+    @property
+    def angle_min(self) -> float:
+        return -self.field_of_view / 2
+
+    @property
+    def angle_increment(self) -> float:
+        return self.field_of_view / (self.beams - 1)
+
+
+class PerceptionParams(Params):
+    window_near: Angle = Field(description="window edge toward the front, for the left wall (mirrored for the right)")
+    window_far: Angle = Field(description="window edge toward the side, for the left wall")
+    max_fit_range: Positive
+    min_points: Annotated[int, Field(ge=2)]
+    front_half_angle: Annotated[float, Field(gt=0.0, le=math.pi)]
+
+
+class WallFollowerParams(Params):
+    side: Literal[-1, 1]
+    velocity: float = Field(allow_inf_nan=False)
+    desired_distance: Positive
+    kp: float = Field(allow_inf_nan=False)
+    kd: float = Field(allow_inf_nan=False)
+    ki: float = Field(allow_inf_nan=False)
+
+
+class SafetyParams(Params):
+    threshold: Positive
+    front_half_angle: Annotated[float, Field(gt=0.0, le=math.pi)]
+
+
+class MuxParams(Params):
+    priority: list[Literal["teleop", "safety", "nav_0"]] = Field(description="highest first")
+    timeout: Positive
+    heartbeat_period: Positive
+
+    @field_validator("priority")
+    @classmethod
+    def _unique(cls, value: list[str]) -> list[str]:
+        if len(set(value)) != len(value):
+            raise ValueError("each input may appear once")
+        return value
+
+
+class SimParams(Params):
+    physics_dt: Positive
+    clock_period: Positive
+    course: str
+    time_scale: Positive
+    truth_fan_beams: Annotated[int, Field(ge=3)]
+    max_lag: Positive
+
+
+def whole_steps(period: float, dt: float, what: str) -> int:
+    """How many physics steps of `dt` make `period`; it must be a whole number."""
+    steps = round(period / dt)
+    if steps < 1 or abs(steps * dt - period) > 1e-9:
+        raise ParamError(f"{what} ({period:g} s) must be a whole number of physics steps ({dt:g} s)")
+    return steps
+
+
+FILES: dict[type[Params], str] = {
+    CarParams: "car.yaml",
+    LidarParams: "lidar.yaml",
+    PerceptionParams: "perception.yaml",
+    WallFollowerParams: "wall_follower.yaml",
+    SafetyParams: "safety.yaml",
+    MuxParams: "mux.yaml",
+    SimParams: "sim.yaml",
+}
+
+P = TypeVar("P", bound=Params)
+
+
+def load(model: type[P], path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> P:
+    """Load `model` from its packaged YAML (or `path`), then apply `overrides`
+    (None values are skipped, so argparse results can be passed straight in)."""
+    source = Path(path) if path is not None else PARAM_DIR / FILES[model]
+    try:
+        data = yaml.safe_load(source.read_text()) or {}
+    except OSError as exc:
+        raise ParamError(f"{source}: cannot read: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ParamError(f"{source}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ParamError(f"{source}: expected a mapping of parameter names to values")
+    data.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = ".".join(str(p) for p in err["loc"]) or "<root>"
+        raise ParamError(f"{source.name}: {field}: {err['msg']}") from None

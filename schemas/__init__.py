@@ -1,0 +1,37 @@
+"""The wire contract: every message exchanged over Zenoh, as pydantic models.
+
+`schemas.messages` defines the models, `schemas.wire` is the one encode/decode
+path, and `python -m schemas.export` writes the JSON Schema files in
+`schemas/json/` that a service written in another language is built against.
+"""
+from schemas.messages import (
+    MESSAGE_TYPES,
+    Clock,
+    DriveCommand,
+    LaserScan,
+    MuxStatus,
+    NodeHealth,
+    SafetyStatus,
+    SimControlReply,
+    VehicleState,
+    WallEstimate,
+    WallLine,
+)
+from schemas.wire import WireError, decode, encode
+
+__all__ = [
+    "MESSAGE_TYPES",
+    "Clock",
+    "DriveCommand",
+    "LaserScan",
+    "MuxStatus",
+    "NodeHealth",
+    "SafetyStatus",
+    "SimControlReply",
+    "VehicleState",
+    "WallEstimate",
+    "WallLine",
+    "WireError",
+    "decode",
+    "encode",
+]

@@ -1,0 +1,52 @@
+"""Write the JSON Schema of every wire message into schemas/json/.
+
+    python -m schemas.export          # (re)write the files
+    python -m schemas.export --check  # exit 1 if the committed files are stale
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from schemas.messages import MESSAGE_TYPES
+
+SCHEMA_DIR = Path(__file__).parent / "json"
+
+
+def rendered() -> dict[str, str]:
+    return {
+        f"{model.__name__}.schema.json": json.dumps(model.model_json_schema(), indent=2, sort_keys=True) + "\n"
+        for model in MESSAGE_TYPES
+    }
+
+
+def stale_files(directory: Path = SCHEMA_DIR) -> list[str]:
+    expected = rendered()
+    stale = [name for name, text in expected.items()
+             if not (directory / name).exists() or (directory / name).read_text() != text]
+    extra = [p.name for p in directory.glob("*.schema.json") if p.name not in expected]
+    return sorted(stale + extra)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--check", action="store_true", help="only report stale files")
+    args = parser.parse_args(argv)
+    if args.check:
+        stale = stale_files()
+        for name in stale:
+            print(f"stale: schemas/json/{name} (run python -m schemas.export)", file=sys.stderr)
+        return 1 if stale else 0
+    SCHEMA_DIR.mkdir(exist_ok=True)
+    for old in SCHEMA_DIR.glob("*.schema.json"):
+        old.unlink()
+    for name, text in rendered().items():
+        (SCHEMA_DIR / name).write_text(text)
+    print(f"wrote {len(rendered())} schemas to {SCHEMA_DIR}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

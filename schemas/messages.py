@@ -1,0 +1,173 @@
+"""Message models. Field names follow the ROS messages they replace
+(sensor_msgs/LaserScan, ackermann_msgs/AckermannDrive) so ROS users read them
+without a glossary. Times are seconds of *simulated* time (`stamp`), the time
+the sim publishes on `clock`; nothing on the wire carries the wall clock
+except `NodeHealth`.
+"""
+from __future__ import annotations
+
+from typing import Annotated, Literal, Optional
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Stamp = Annotated[float, Field(ge=0.0, allow_inf_nan=False, description="simulated time, s")]
+DriveSource = Literal["nav_0", "safety", "teleop", "mux"]
+
+
+class Message(BaseModel):
+    # Unknown fields are ignored so a newer publisher can add fields without
+    # breaking older subscribers; missing or mistyped fields are errors.
+    model_config = ConfigDict(extra="ignore", frozen=True)
+
+
+class Clock(Message):
+    """The sim's time base (like ROS /clock); every service computes with it."""
+
+    stamp: Stamp
+    time_scale: Finite = Field(1.0, description="requested sim seconds per wall second; 0 = as fast as possible")
+
+
+class LaserScan(Message):
+    """sensor_msgs/LaserScan. A range outside [range_min, range_max], or null
+    (how JSON carries inf/NaN), means no valid return for that beam."""
+
+    stamp: Stamp
+    frame_id: str = "laser"
+    angle_min: Finite
+    angle_max: Finite
+    angle_increment: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    time_increment: Finite = 0.0
+    scan_time: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+    range_min: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+    range_max: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    ranges: list[Optional[float]]
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "LaserScan":
+        if self.angle_max <= self.angle_min:
+            raise ValueError(f"angle_max ({self.angle_max}) must exceed angle_min ({self.angle_min})")
+        if self.range_max <= self.range_min:
+            raise ValueError(f"range_max ({self.range_max}) must exceed range_min ({self.range_min})")
+        expected = self.beam_count(self.angle_min, self.angle_max, self.angle_increment)
+        if len(self.ranges) != expected:
+            raise ValueError(
+                f"ranges has {len(self.ranges)} beams but the angles imply {expected}"
+            )
+        return self
+
+    @staticmethod
+    def beam_count(angle_min: float, angle_max: float, angle_increment: float) -> int:
+        return int(round((angle_max - angle_min) / angle_increment)) + 1
+
+    def angles(self) -> np.ndarray:
+        return self.angle_min + self.angle_increment * np.arange(len(self.ranges))
+
+    def ranges_array(self) -> np.ndarray:
+        """Ranges as float64 with every invalid return (null, NaN, inf, out of
+        [range_min, range_max]) set to NaN, as REP 117 asks consumers to treat them."""
+        r = np.array(self.ranges, dtype=float)  # None -> nan
+        r[~((r >= self.range_min) & (r <= self.range_max))] = np.nan
+        return r
+
+
+class DriveCommand(Message):
+    """ackermann_msgs/AckermannDrive, reduced to what the car obeys."""
+
+    stamp: Stamp
+    speed: Finite = Field(description="m/s, forward positive")
+    steering_angle: Finite = Field(description="rad, left positive")
+    source: DriveSource
+
+
+class VehicleState(Message):
+    """Ground truth from the sim. Wall distances are from the LiDAR to the
+    nearest wall in that half-plane (left: y > 0 in the laser frame), computed
+    from the map with no noise; None when no wall is within the LiDAR range."""
+
+    stamp: Stamp
+    x: Finite
+    y: Finite
+    yaw: Finite
+    speed: Finite
+    steering_angle: Finite
+    collided: bool
+    collision_point: Optional[tuple[Finite, Finite]] = None
+    distance_driven: Finite
+    wall_distance_left: Optional[Finite] = None
+    wall_distance_right: Optional[Finite] = None
+    paused: bool = False
+
+    def wall_distance(self, side: int) -> Optional[float]:
+        return self.wall_distance_left if side > 0 else self.wall_distance_right
+
+
+class WallLine(Message):
+    """A wall fitted as the line y = slope*x + intercept in the laser frame."""
+
+    distance: Finite = Field(description="perpendicular distance from the LiDAR to the line, m")
+    slope: Finite
+    intercept: Finite
+    angle: Finite = Field(description="atan(slope): the wall's direction relative to the car's heading, rad")
+    points: int = Field(ge=0, description="beams used in the fit")
+    rms_residual: Finite
+
+
+class WallEstimate(Message):
+    """Perception's view of both walls (None where too few beams hit one) and
+    the nearest return in the front cone."""
+
+    stamp: Stamp
+    left: Optional[WallLine] = None
+    right: Optional[WallLine] = None
+    front_min_range: Optional[Finite] = None
+
+    def wall(self, side: int) -> Optional[WallLine]:
+        return self.left if side > 0 else self.right
+
+
+class SafetyStatus(Message):
+    stamp: Stamp
+    engaged: bool = Field(description="True while the safety controller is publishing stops")
+    reason: str
+    min_range: Optional[Finite] = None
+    threshold: Finite
+
+
+class MuxStatus(Message):
+    stamp: Stamp
+    active: Optional[DriveSource] = Field(description="the input whose command is being forwarded; None = no valid input, stopping")
+    output: DriveCommand
+    input_age: dict[str, Optional[Finite]] = Field(description="seconds since each input's last message; None = never heard")
+
+
+class NodeHealth(Message):
+    """Published by every node about once a second: what it received,
+    rejected and dropped, so a remote monitor sees bad input being counted."""
+
+    service: str
+    wall_time: Finite
+    counters: dict[str, int]
+
+
+class SimControlReply(Message):
+    ok: bool
+    message: str
+    stamp: Stamp
+    paused: bool
+
+
+MESSAGE_TYPES: tuple[type[Message], ...] = (
+    Clock,
+    LaserScan,
+    DriveCommand,
+    VehicleState,
+    WallLine,
+    WallEstimate,
+    SafetyStatus,
+    MuxStatus,
+    NodeHealth,
+    SimControlReply,
+)
+

@@ -1,0 +1,1 @@
+"""The stack's services, one package each: `python -m services.<name> --help`."""

@@ -1,0 +1,40 @@
+"""Priority arbitration with per-input timeouts, on an injected clock.
+
+An input is valid for `timeout` seconds after its last message; the valid
+input highest in `priority` wins; with none valid the output is a stop.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Selection:
+    source: str | None  # None: no valid input
+    speed: float
+    steering_angle: float
+
+
+STOP = Selection(None, 0.0, 0.0)
+
+
+class Arbiter:
+    def __init__(self, priority: list[str], timeout: float) -> None:
+        self.priority = list(priority)
+        self.timeout = timeout
+        self._last: dict[str, tuple[float, float, float]] = {}  # source -> (received_at, speed, steering)
+
+    def offer(self, source: str, speed: float, steering_angle: float, now: float) -> None:
+        if source not in self.priority:
+            raise ValueError(f"unknown mux input {source!r}; inputs: {self.priority}")
+        self._last[source] = (now, speed, steering_angle)
+
+    def select(self, now: float) -> Selection:
+        for source in self.priority:
+            entry = self._last.get(source)
+            if entry is not None and now - entry[0] <= self.timeout:
+                return Selection(source, entry[1], entry[2])
+        return STOP
+
+    def ages(self, now: float) -> dict[str, float | None]:
+        return {s: (now - self._last[s][0]) if s in self._last else None for s in self.priority}

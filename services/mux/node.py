@@ -1,0 +1,65 @@
+"""The mux as a service: drive/{teleop,safety,nav_0} in, drive/out and
+mux/status out. Time is the sim's `clock`, so timeouts hold at any time scale."""
+from __future__ import annotations
+
+import argparse
+
+from racecar import keys
+from racecar.bus import Node
+from racecar.params import MuxParams, load
+from schemas import Clock, DriveCommand, MuxStatus
+from services.mux.arbiter import Arbiter, Selection
+
+DESCRIPTION = "Priority mux: forwards the highest-priority valid drive input to drive/out."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--timeout", type=float, help="seconds an input stays valid (default from mux.yaml)")
+    parser.add_argument("--params", help="mux parameter file (default: packaged mux.yaml)")
+
+
+def configure(args: argparse.Namespace) -> MuxParams:
+    return load(MuxParams, args.params, {"timeout": args.timeout})
+
+
+class MuxService:
+    def __init__(self, node: Node, params: MuxParams) -> None:
+        self.params = params
+        self.arbiter = Arbiter(params.priority, params.timeout)
+        self.now: float | None = None
+        self.last_output: tuple[Selection, float] | None = None  # (selection, stamp)
+        self.out_pub = node.publisher(keys.DRIVE_OUT, DriveCommand)
+        self.status_pub = node.publisher(keys.MUX_STATUS, MuxStatus)
+        node.subscribe(keys.CLOCK, Clock, self.on_clock)
+        for source in params.priority:
+            node.subscribe(keys.MUX_INPUTS[source], DriveCommand,
+                           lambda command, source=source: self.on_input(source, command), depth=4)
+
+    def on_clock(self, clock: Clock) -> None:
+        self.now = clock.stamp
+        selection = self.arbiter.select(self.now)
+        if (self.last_output is None or selection.source != self.last_output[0].source
+                or self.now - self.last_output[1] >= self.params.heartbeat_period):
+            self.publish(selection)
+
+    def on_input(self, source: str, command: DriveCommand) -> None:
+        now = self.now if self.now is not None else command.stamp  # before the first clock tick
+        self.arbiter.offer(source, command.speed, command.steering_angle, now)
+        selection = self.arbiter.select(now)
+        if selection.source == source:  # forward at once: no waiting for the next tick
+            self.publish(selection)
+
+    def publish(self, selection: Selection) -> None:
+        now = self.now if self.now is not None else 0.0
+        output = DriveCommand(stamp=now, speed=selection.speed, steering_angle=selection.steering_angle,
+                              source=selection.source or "mux")
+        self.out_pub.put(output)
+        self.status_pub.put(MuxStatus(stamp=now, active=selection.source, output=output,
+                                      input_age=self.arbiter.ages(now)))
+        self.last_output = (selection, now)
+
+
+def run(node: Node, params: MuxParams) -> None:
+    MuxService(node, params)
+    node.announce()
+    node.spin()

@@ -1,0 +1,136 @@
+"""2-D geometry of the world: line-segment walls and circular obstacles,
+exact vectorised ray casting and footprint collision. No grid, so distances
+are exact, not quantised to a cell."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+PARALLEL_EPS = 1e-12  # |cross| below this: ray and segment are parallel, no hit
+
+
+@dataclass(frozen=True)
+class Pose:
+    x: float
+    y: float
+    yaw: float
+
+
+@dataclass
+class World:
+    """Walls as segments (N, 4: x0, y0, x1, y1) and obstacles as circles (M, 3: x, y, r)."""
+
+    walls: np.ndarray
+    obstacles: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+
+    def __post_init__(self) -> None:
+        self.walls = np.asarray(self.walls, dtype=float).reshape(-1, 4)
+        self.obstacles = np.asarray(self.obstacles, dtype=float).reshape(-1, 3)
+
+    def add_obstacle(self, x: float, y: float, radius: float) -> None:
+        if not radius > 0:
+            raise ValueError(f"obstacle radius must be positive, got {radius}")
+        self.obstacles = np.vstack([self.obstacles, [x, y, radius]])
+
+
+def cast_segments(origin: tuple[float, float], angles: np.ndarray, walls: np.ndarray) -> np.ndarray:
+    """Distance along each ray from `origin` to the first wall; inf if none."""
+    if len(walls) == 0:
+        return np.full(angles.shape, np.inf)
+    dx, dy = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    ax, ay = walls[:, 0] - origin[0], walls[:, 1] - origin[1]
+    ex, ey = walls[:, 2] - walls[:, 0], walls[:, 3] - walls[:, 1]
+    denom = dx * ey - dy * ex  # cross(d, e)
+    parallel = np.abs(denom) < PARALLEL_EPS
+    denom = np.where(parallel, 1.0, denom)
+    t = (ax * ey - ay * ex) / denom  # cross(a - p, e) / cross(d, e)
+    u = (ax * dy - ay * dx) / denom  # cross(a - p, d) / cross(d, e)
+    hit = ~parallel & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
+    return np.where(hit, t, np.inf).min(axis=1)
+
+
+def cast_circles(origin: tuple[float, float], angles: np.ndarray, circles: np.ndarray) -> np.ndarray:
+    """Distance along each ray to the first circle surface; inf if none."""
+    if len(circles) == 0:
+        return np.full(angles.shape, np.inf)
+    dx, dy = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    cx, cy, r = circles[:, 0] - origin[0], circles[:, 1] - origin[1], circles[:, 2]
+    along = cx * dx + cy * dy
+    disc = along**2 - (cx**2 + cy**2 - r**2)
+    t = along - np.sqrt(np.maximum(disc, 0.0))
+    hit = (disc >= 0.0) & (t >= 0.0)
+    return np.where(hit, t, np.inf).min(axis=1)
+
+
+def cast(world: World, origin: tuple[float, float], angles: np.ndarray, include_obstacles: bool = True) -> np.ndarray:
+    ranges = cast_segments(origin, angles, world.walls)
+    if include_obstacles and len(world.obstacles):
+        ranges = np.minimum(ranges, cast_circles(origin, angles, world.obstacles))
+    return ranges
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """The car's rectangle in its own frame (rear axle at the origin, x forward)."""
+
+    back: float  # x of the rear bumper (negative)
+    front: float  # x of the front bumper
+    half_width: float
+
+
+def _to_body(pose: Pose, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    c, s = np.cos(pose.yaw), np.sin(pose.yaw)
+    dx, dy = xs - pose.x, ys - pose.y
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+def _to_world(pose: Pose, bx: float, by: float) -> tuple[float, float]:
+    c, s = np.cos(pose.yaw), np.sin(pose.yaw)
+    return pose.x + c * bx - s * by, pose.y + s * bx + c * by
+
+
+def footprint_contact(world: World, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
+    """A world point where the footprint touches a wall or obstacle, or None."""
+    if len(world.walls):
+        x0, y0 = _to_body(pose, world.walls[:, 0], world.walls[:, 1])
+        x1, y1 = _to_body(pose, world.walls[:, 2], world.walls[:, 3])
+        for i in np.flatnonzero(_segments_touch_box(x0, y0, x1, y1, fp)):
+            lo, hi = _clip(x0[i], y0[i], x1[i], y1[i], fp)
+            u = (lo + hi) / 2
+            return _to_world(pose, x0[i] + u * (x1[i] - x0[i]), y0[i] + u * (y1[i] - y0[i]))
+    if len(world.obstacles):
+        cx, cy = _to_body(pose, world.obstacles[:, 0], world.obstacles[:, 1])
+        nx, ny = np.clip(cx, fp.back, fp.front), np.clip(cy, -fp.half_width, fp.half_width)
+        inside = (cx - nx) ** 2 + (cy - ny) ** 2 <= world.obstacles[:, 2] ** 2
+        for i in np.flatnonzero(inside):
+            return _to_world(pose, float(nx[i]), float(ny[i]))
+    return None
+
+
+def _segments_touch_box(x0, y0, x1, y1, fp: Footprint) -> np.ndarray:
+    # Quick reject by bounding boxes, then exact Liang-Barsky clipping.
+    near = ~((np.maximum(x0, x1) < fp.back) | (np.minimum(x0, x1) > fp.front)
+             | (np.maximum(y0, y1) < -fp.half_width) | (np.minimum(y0, y1) > fp.half_width))
+    out = np.zeros(len(x0), dtype=bool)
+    for i in np.flatnonzero(near):
+        lo, hi = _clip(x0[i], y0[i], x1[i], y1[i], fp)
+        out[i] = lo <= hi
+    return out
+
+
+def _clip(x0: float, y0: float, x1: float, y1: float, fp: Footprint) -> tuple[float, float]:
+    """Liang-Barsky: the parameter interval of the segment inside the box (lo > hi: none)."""
+    lo, hi = 0.0, 1.0
+    dx, dy = x1 - x0, y1 - y0
+    for p, q in ((-dx, x0 - fp.back), (dx, fp.front - x0), (-dy, y0 + fp.half_width), (dy, fp.half_width - y0)):
+        if p == 0.0:
+            if q < 0.0:
+                return 1.0, 0.0
+        else:
+            r = q / p
+            if p < 0.0:
+                lo = max(lo, r)
+            else:
+                hi = min(hi, r)
+    return lo, hi
