@@ -122,12 +122,16 @@ def open_session(config: zenoh.Config, timeout_s: float, shutdown: Shutdown | No
     """Open a session, retrying until the router answers: services may start
     before the router (docker compose starts them in any order)."""
     deadline = time.monotonic() + timeout_s
+    first_failure = True
     while True:
         try:
             return zenoh.open(config)
         except zenoh.ZError as exc:
             if time.monotonic() >= deadline or (shutdown is not None and shutdown.requested):
                 raise ConnectionError(f"cannot reach a Zenoh router: {exc}") from None
+            if first_failure:
+                log.info("no router reachable yet, retrying for %.0f s", timeout_s)
+                first_failure = False
             time.sleep(OPEN_RETRY_S)
 
 

@@ -63,6 +63,7 @@ class Stack:
         self.processes: dict[str, subprocess.Popen] = {}
         self._logs: dict[str, IO[bytes]] = {}
         self.exit_codes: dict[str, int | None] = {}
+        self.killed: set[str] = set()  # stopped on purpose by kill(); not expected to exit 0
 
     # -------------------------------------------------------------- start
     def start(self) -> "Stack":
@@ -102,10 +103,11 @@ class Stack:
         """Stop one process abruptly (fault injection) and reap it."""
         process = self.processes[name]
         process.send_signal(sig)
-        self.exit_codes[name] = process.wait(STOP_TIMEOUT_S)
+        process.wait(STOP_TIMEOUT_S)
+        self.killed.add(name)
 
     def restart(self, name: str) -> None:
-        self.exit_codes.pop(name, None)
+        self.killed.discard(name)
         if name == "router":
             self.start_router()
         else:
@@ -113,7 +115,7 @@ class Stack:
 
     def dead(self) -> dict[str, int]:
         """Processes that exited on their own (not stopped by us)."""
-        return {n: p.returncode for n, p in self.processes.items() if p.poll() is not None and n not in self.exit_codes}
+        return {n: p.returncode for n, p in self.processes.items() if p.poll() is not None and n not in self.killed}
 
     def log_text(self, name: str) -> str:
         if self.spec.log_dir is None:
@@ -152,7 +154,7 @@ class Stack:
             process.wait()
             self.exit_codes[name] = None  # did not stop on SIGTERM: a bug
             return
-        self.exit_codes.setdefault(name, code)
+        self.exit_codes[name] = code
 
     def __enter__(self) -> "Stack":
         return self.start()

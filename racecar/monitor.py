@@ -83,13 +83,26 @@ class Monitor:
                 return decode(SimControlReply, reply.ok.payload.to_bytes())
         raise TimeoutError(f"no reply on {self.node.key(key)} within {timeout_s} s")
 
-    def publisher(self, key: str, model: type):
-        return self.node.publisher(key, model)
-
-    def teleop(self) -> "Callable[[float, float, float], None]":
-        pub = self.node.publisher(keys.DRIVE_TELEOP, DriveCommand)
+    def driver(self, source: str) -> Callable[[float, float, float], None]:
+        """A function publishing DriveCommand(stamp, speed, steering) on the mux input `source`."""
+        pub = self.node.publisher(keys.MUX_INPUTS[source], DriveCommand)
         return lambda stamp, speed, steering: pub.put(
-            DriveCommand(stamp=stamp, speed=speed, steering_angle=steering, source="teleop"))
+            DriveCommand(stamp=stamp, speed=speed, steering_angle=steering, source=source))
+
+    def drive_until(self, source: str, speed: float, steering: float, done: Callable[[], object],
+                    timeout_s: float, what: str) -> object:
+        """Publish a command on `source` for every new ground-truth sample
+        (the rate a controller would), until `done()` is truthy; returns it."""
+        drive = self.driver(source)
+        seen = 0
+        deadline = time.monotonic() + timeout_s
+        while True:
+            result = done()
+            if result:
+                return result
+            self.wait_for(lambda: len(self.states) > seen, deadline - time.monotonic(), what)
+            seen = len(self.states)
+            drive(self.states[-1].stamp, speed, steering)
 
     def close(self) -> None:
         self._shutdown.request()

@@ -8,6 +8,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
+TIME_EPS = 1e-9  # stamps are kept to the nanosecond; float subtraction must not flip the boundary
+
+
 @dataclass(frozen=True)
 class Selection:
     source: str | None  # None: no valid input
@@ -32,7 +35,7 @@ class Arbiter:
     def select(self, now: float) -> Selection:
         for source in self.priority:
             entry = self._last.get(source)
-            if entry is not None and now - entry[0] <= self.timeout:
+            if entry is not None and now - entry[0] <= self.timeout + TIME_EPS:
                 return Selection(source, entry[1], entry[2])
         return STOP
 

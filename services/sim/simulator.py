@@ -12,6 +12,8 @@ from services.sim.geometry import Footprint, Pose, World, footprint_contact
 from services.sim.lidar import Lidar
 from services.sim.vehicle import advance
 
+TIME_DECIMALS = 9  # sim time is kept to the nanosecond, so 4000 steps of 5 ms are exactly 20 s
+
 
 @dataclass
 class Truth:
@@ -46,7 +48,7 @@ class Simulator:
         )
 
     def step(self, dt: float) -> None:
-        self.time += dt
+        self.time = round(self.time + dt, TIME_DECIMALS)
         t = self.truth
         if t.collided:  # a crashed car stays where it hit, stopped
             t.speed = 0.0

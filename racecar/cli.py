@@ -1,0 +1,139 @@
+"""The `racecar` command line.
+
+    racecar up                      # router + five services, live status line, Ctrl-C stops all
+    racecar up --duration 60        # headless: run 60 sim seconds, print a JSON summary
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from racecar import keys
+from racecar.bus import BusConfig, Shutdown, setup_logging
+from racecar.launch import SERVICES, Stack, StackSpec, free_port
+from racecar.metrics import summarize
+from racecar.monitor import Monitor
+from racecar.params import WallFollowerParams, load
+from schemas import MuxStatus, SafetyStatus, VehicleState
+
+STATUS_PERIOD_S = 0.25  # wall seconds between status line refreshes
+ALIVE_TIMEOUT_S = 30.0
+
+
+def _add_up(sub: argparse._SubParsersAction) -> None:
+    up = sub.add_parser("up", help="run the whole stack as separate processes",
+                        description="Start the router and the five services, show a live status line, "
+                                    "stop everything on Ctrl-C.")
+    up.add_argument("--port", type=int, default=7447, help="router port on 127.0.0.1 (0: any free port)")
+    up.add_argument("--namespace", default="", help="key prefix for this car")
+    up.add_argument("--duration", type=float, help="run this many sim seconds headless, then print a JSON summary")
+    up.add_argument("--course", help="built-in course")
+    up.add_argument("--start", help="named start pose or X,Y,YAW")
+    up.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R", help="add a cone; repeatable")
+    up.add_argument("--time-scale", type=float, help="sim seconds per wall second")
+    up.add_argument("--side", type=int, choices=(-1, 1), help="wall to follow: +1 left, -1 right")
+    up.add_argument("--velocity", type=float, help="m/s")
+    up.add_argument("--desired-distance", type=float, help="m")
+    up.add_argument("--threshold", type=float, help="safety stop threshold, m")
+    up.add_argument("--log-dir", type=Path, help="where each process writes its log (default: a temp dir)")
+    up.set_defaults(func=cmd_up)
+
+
+def _flags(**values: object) -> list[str]:
+    out: list[str] = []
+    for name, value in values.items():
+        if value is None:
+            continue
+        for item in value if isinstance(value, list) else [value]:
+            out += [f"--{name.replace('_', '-')}", str(item)]
+    return out
+
+
+def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerParams]:
+    follower = load(WallFollowerParams, overrides={"side": args.side, "velocity": args.velocity,
+                                                   "desired_distance": args.desired_distance})
+    start = args.start or ("right" if follower.side < 0 else "left")
+    spec = StackSpec(
+        port=args.port or free_port(),
+        namespace=args.namespace,
+        log_dir=args.log_dir or Path(tempfile.mkdtemp(prefix="racecar-")),
+        args={
+            "sim": ["--paused", *_flags(course=args.course, start=start, obstacle=args.obstacle,
+                                        time_scale=args.time_scale)],
+            "wall_follower": _flags(side=follower.side, velocity=follower.velocity,
+                                    desired_distance=follower.desired_distance),
+            "safety": _flags(threshold=args.threshold),
+        },
+    )
+    return spec, follower
+
+
+def status_line(state: VehicleState | None, mux: MuxStatus | None, safety: SafetyStatus | None,
+                side: int, desired: float) -> str:
+    if state is None:
+        return "waiting for the sim..."
+    wall = state.wall_distance(side)
+    wall_text = f"wall {wall:5.2f} m err {wall - desired:+5.2f}" if wall is not None else "wall  --  "
+    return (f"t {state.stamp:7.2f} s | v {state.speed:5.2f} m/s | steer {state.steering_angle:+5.2f} rad | "
+            f"{wall_text} | mux {(mux.active if mux else None) or 'stop':6} | "
+            f"safety {'STOP' if safety and safety.engaged else 'ok':4} | "
+            f"{'COLLIDED' if state.collided else ''}")
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    setup_logging()
+    shutdown = Shutdown().install()
+    spec, follower = spec_from_args(args)
+    side, desired = follower.side, follower.desired_distance
+    print(f"racecar: router on {spec.endpoint}, logs in {spec.log_dir}", file=sys.stderr)
+    stack = Stack(spec)
+    monitor: Monitor | None = None
+    try:
+        stack.start()
+        monitor = Monitor(BusConfig(connect=(spec.endpoint,), namespace=spec.namespace), name="racecar_up")
+        monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S)
+        monitor.sim_control(keys.SIM_RESUME)
+        interactive = args.duration is None and sys.stdout.isatty()
+        while not shutdown.requested:
+            if stack.dead():
+                print(f"\nracecar: exited unexpectedly: {stack.dead()}", file=sys.stderr)
+                return 1
+            state = monitor.latest_state()
+            if args.duration is not None and state is not None and state.stamp >= args.duration:
+                break
+            if args.duration is None:
+                line = status_line(state, monitor.mux[-1] if monitor.mux else None,
+                                   monitor.safety[-1] if monitor.safety else None, side, desired)
+                print(("\r" + line + "\033[K") if interactive else line, end="" if interactive else "\n", flush=True)
+            time.sleep(STATUS_PERIOD_S)  # refresh period of the display, not synchronisation
+        if args.duration is not None:
+            print(json.dumps(summarize(list(monitor.states), side, desired).as_dict()))
+        else:
+            print()
+        return 0
+    except (TimeoutError, RuntimeError) as exc:
+        print(f"racecar: {exc} (see logs in {spec.log_dir})", file=sys.stderr)
+        return 1
+    finally:
+        if monitor is not None:
+            monitor.close()
+        unclean = {name: code for name, code in stack.stop().items() if code != 0}
+        if unclean:
+            print(f"racecar: processes that did not exit cleanly: {unclean}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="racecar", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_up(sub)
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,47 @@
+"""Shared fixtures. Integration tests launch real processes: a router on a
+free loopback port and the services, each a separate OS process."""
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+from typing import Iterator
+
+import pytest
+
+from racecar import keys
+from racecar.bus import BusConfig
+from racecar.launch import SERVICES, Stack, StackSpec
+from racecar.monitor import Monitor
+
+ALIVE_TIMEOUT_S = 30.0
+
+
+@contextlib.contextmanager
+def running_stack(log_dir: Path, args: dict[str, list[str]] | None = None,
+                  services: tuple[str, ...] = SERVICES) -> Iterator[tuple[Stack, Monitor]]:
+    """Router + services + a monitor; the sim starts paused and is resumed
+    once every service is alive. On exit every process must stop cleanly."""
+    args = dict(args or {})
+    if "sim" in services:
+        args["sim"] = ["--paused", *args.get("sim", [])]
+    stack = Stack(StackSpec(args=args, services=services, log_dir=log_dir))
+    monitor = None
+    try:
+        stack.start()
+        monitor = Monitor(BusConfig(connect=(stack.spec.endpoint,)), name="test_monitor")
+        monitor.wait_alive(services, ALIVE_TIMEOUT_S)
+        if "sim" in services:
+            assert monitor.sim_control(keys.SIM_RESUME).ok
+        yield stack, monitor
+        assert not stack.dead(), f"processes died during the test: {stack.dead()}"
+    finally:
+        if monitor is not None:
+            monitor.close()
+        codes = stack.stop()
+    unclean = {name: code for name, code in codes.items() if code != 0 and name not in stack.killed}
+    assert not unclean, f"processes did not exit cleanly on SIGTERM: {unclean}; logs in {log_dir}"
+
+
+@pytest.fixture
+def stack_factory(tmp_path: Path):
+    return lambda **kw: running_stack(tmp_path / "logs", **kw)

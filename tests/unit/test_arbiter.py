@@ -1,0 +1,138 @@
+"""Unit tests of services/mux/arbiter.py with a fake clock (plain floats)."""
+from __future__ import annotations
+
+import pytest
+
+from racecar.params import MuxParams, load
+from services.mux.arbiter import STOP, Arbiter, Selection
+
+PARAMS = load(MuxParams)
+
+
+@pytest.fixture
+def mux() -> Arbiter:
+    return Arbiter(PARAMS.priority, PARAMS.timeout)
+
+
+def test_packaged_priority_and_timeout():
+    assert PARAMS.priority == ["teleop", "safety", "nav_0"]
+    assert PARAMS.timeout == 0.2
+
+
+def test_nothing_offered_is_stop(mux):
+    assert mux.select(0.0) == STOP
+    assert STOP == Selection(None, 0.0, 0.0)
+
+
+def test_single_input_is_forwarded(mux):
+    mux.offer("nav_0", 1.5, 0.1, now=1.0)
+    assert mux.select(1.05) == Selection("nav_0", 1.5, 0.1)
+
+
+def test_safety_beats_nav(mux):
+    mux.offer("nav_0", 1.5, 0.1, now=1.0)
+    mux.offer("safety", 0.0, 0.0, now=1.0)
+    assert mux.select(1.0) == Selection("safety", 0.0, 0.0)
+
+
+def test_teleop_beats_safety_and_nav(mux):
+    mux.offer("nav_0", 1.5, 0.1, now=1.0)
+    mux.offer("safety", 0.0, 0.0, now=1.0)
+    mux.offer("teleop", -0.5, -0.2, now=1.0)
+    assert mux.select(1.0) == Selection("teleop", -0.5, -0.2)
+
+
+def test_priority_not_arrival_order(mux):
+    mux.offer("teleop", 0.3, 0.0, now=1.0)
+    mux.offer("nav_0", 2.0, 0.0, now=1.1)  # newer but lower priority
+    assert mux.select(1.1).source == "teleop"
+
+
+def test_latest_message_of_a_source_replaces_the_previous(mux):
+    mux.offer("nav_0", 1.0, 0.1, now=0.0)
+    mux.offer("nav_0", 2.0, -0.1, now=0.1)
+    assert mux.select(0.1) == Selection("nav_0", 2.0, -0.1)
+
+
+@pytest.mark.parametrize("t0", [0.0, 0.5, 1.0])
+def test_valid_at_exactly_timeout(mux, t0):
+    mux.offer("nav_0", 1.0, 0.0, now=t0)
+    now = t0 + 0.2
+    assert now - t0 <= 0.2  # these t0 keep the float difference at or under 0.2
+    assert mux.select(now).source == "nav_0"
+
+
+def test_invalid_just_after_timeout(mux):
+    mux.offer("nav_0", 1.0, 0.0, now=0.0)
+    assert mux.select(0.2 + 1e-9) == STOP
+    assert mux.select(0.25) == STOP
+
+
+def test_lower_priority_wins_after_higher_times_out(mux):
+    mux.offer("nav_0", 1.0, 0.05, now=0.0)
+    mux.offer("safety", 0.0, 0.0, now=0.0)
+    mux.offer("nav_0", 1.0, 0.05, now=0.1)
+    mux.offer("nav_0", 1.0, 0.05, now=0.2)
+    assert mux.select(0.2).source == "safety"
+    mux.offer("nav_0", 1.0, 0.05, now=0.3)
+    assert mux.select(0.3) == Selection("nav_0", 1.0, 0.05)
+
+
+def test_teleop_timeout_falls_back_to_safety_then_nav(mux):
+    mux.offer("teleop", 0.5, 0.3, now=0.0)
+    mux.offer("safety", 0.0, 0.0, now=0.1)
+    mux.offer("nav_0", 1.0, 0.0, now=0.25)
+    assert mux.select(0.2).source == "teleop"
+    assert mux.select(0.25).source == "safety"
+    assert mux.select(0.35).source == "nav_0"
+    assert mux.select(0.5) == STOP
+
+
+def test_higher_priority_regains_control_when_it_speaks_again(mux):
+    mux.offer("safety", 0.0, 0.0, now=0.0)
+    mux.offer("nav_0", 1.0, 0.0, now=0.5)
+    assert mux.select(0.5).source == "nav_0"
+    mux.offer("safety", 0.0, 0.0, now=0.6)
+    assert mux.select(0.6).source == "safety"
+
+
+def test_stop_when_all_inputs_timed_out(mux):
+    for source in PARAMS.priority:
+        mux.offer(source, 1.0, 0.1, now=0.0)
+    assert mux.select(1.0) == STOP
+    assert mux.select(1.0).source is None and mux.select(1.0).speed == 0.0
+
+
+@pytest.mark.parametrize("bad", ["nav_1", "mux", "", "TELEOP"])
+def test_unknown_source_raises(mux, bad):
+    with pytest.raises(ValueError, match="unknown mux input"):
+        mux.offer(bad, 1.0, 0.0, now=0.0)
+    assert mux.select(0.0) == STOP  # nothing was recorded
+
+
+def test_ages(mux):
+    assert mux.ages(1.0) == {"teleop": None, "safety": None, "nav_0": None}
+    mux.offer("nav_0", 1.0, 0.0, now=0.5)
+    mux.offer("safety", 0.0, 0.0, now=0.75)
+    ages = mux.ages(1.0)
+    assert list(ages) == ["teleop", "safety", "nav_0"]
+    assert ages["teleop"] is None
+    assert ages["safety"] == pytest.approx(0.25)
+    assert ages["nav_0"] == pytest.approx(0.5)
+
+
+def test_custom_priority_and_timeout():
+    mux = Arbiter(["nav_0", "teleop"], 1.0)
+    mux.offer("teleop", 0.1, 0.0, now=0.0)
+    mux.offer("nav_0", 2.0, 0.0, now=0.0)
+    assert mux.select(0.9).source == "nav_0"
+    with pytest.raises(ValueError):
+        mux.offer("safety", 0.0, 0.0, now=0.0)
+
+
+def test_priority_list_is_copied():
+    prio = ["teleop", "nav_0"]
+    mux = Arbiter(prio, 0.2)
+    prio.append("safety")
+    with pytest.raises(ValueError):
+        mux.offer("safety", 0.0, 0.0, now=0.0)

@@ -1,0 +1,60 @@
+"""The repository's contracts: committed JSON Schemas are current, the README
+documents every key, docker-compose.yml runs commands the project has."""
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from racecar.keys import KEYS
+from racecar.launch import SERVICES
+from schemas.export import stale_files
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_committed_json_schemas_are_current():
+    assert stale_files() == [], "run: python -m schemas.export"
+
+
+def test_readme_key_table_lists_every_key_with_its_schema():
+    readme = (ROOT / "README.md").read_text()
+    for info in KEYS:
+        row = next((line for line in readme.splitlines() if line.startswith(f"| `{info.key}`")), None)
+        assert row is not None, f"README key table misses `{info.key}`"
+        if info.message is not None:
+            assert info.message.__name__ in row, f"README row of {info.key} does not name {info.message.__name__}"
+
+
+@pytest.fixture(scope="module")
+def compose() -> dict:
+    exe = shutil.which("docker-compose")
+    if exe is None:
+        pytest.skip("docker-compose is not installed (.ci/run installs Debian's docker-compose)")
+    result = subprocess.run([exe, "-f", str(ROOT / "docker-compose.yml"), "config"], capture_output=True,
+                            text=True, timeout=60, cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    return yaml.safe_load(result.stdout)
+
+
+def test_compose_runs_the_zenoh_router_image_and_every_service(compose):
+    services = compose["services"]
+    assert services["router"]["image"].startswith("eclipse/zenoh:")
+    assert set(services) == {"router", *SERVICES}
+    for name in SERVICES:
+        assert services[name]["environment"]["RACECAR_CONNECT"] == "tcp/router:7447"
+        assert services[name]["build"]["context"]
+
+
+@pytest.mark.parametrize("name", SERVICES)
+def test_compose_command_is_a_real_entry_point(compose, name):
+    command = compose["services"][name]["command"]
+    assert command[:3] == ["python", "-m", f"services.{name}"]
+    result = subprocess.run([sys.executable, *command[1:], "--help"], capture_output=True, text=True,
+                            timeout=60, cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    assert "--connect" in result.stdout

@@ -1,0 +1,225 @@
+"""Unit tests of racecar/params: packaged YAML, validation errors, whole_steps."""
+from __future__ import annotations
+
+import math
+
+import pytest
+import yaml
+from pydantic import ValidationError
+
+from racecar.params import (
+    FILES,
+    PARAM_DIR,
+    CarParams,
+    LidarParams,
+    MuxParams,
+    ParamError,
+    PerceptionParams,
+    SafetyParams,
+    SimParams,
+    WallFollowerParams,
+    load,
+    whole_steps,
+)
+
+
+def packaged(model) -> dict:
+    return yaml.safe_load((PARAM_DIR / FILES[model]).read_text())
+
+
+def write(tmp_path, name: str, data) -> str:
+    path = tmp_path / name
+    path.write_text(data if isinstance(data, str) else yaml.safe_dump(data))
+    return str(path)
+
+
+# ----------------------------------------------------------- packaged files
+
+
+@pytest.mark.parametrize("model", list(FILES), ids=lambda m: m.__name__)
+def test_every_packaged_yaml_loads(model):
+    params = load(model)
+    assert isinstance(params, model)
+    assert params.model_dump() == model.model_validate(packaged(model)).model_dump()
+
+
+def test_every_yaml_file_is_registered():
+    on_disk = {p.name for p in PARAM_DIR.glob("*.yaml")}
+    assert on_disk == set(FILES.values())
+
+
+def test_packaged_values_hang_together():
+    car, lidar, sim = load(CarParams), load(LidarParams), load(SimParams)
+    assert car.rear_axle_to_front == pytest.approx(car.length - car.rear_axle_to_back)
+    assert 0 < car.lidar_x < car.rear_axle_to_front  # the LiDAR is on the car
+    assert lidar.angle_min == pytest.approx(-math.radians(135))
+    assert lidar.angle_increment == pytest.approx(math.radians(0.25))
+    assert lidar.range_min < lidar.range_max
+    # the sim's periods are whole physics steps, as sim.yaml promises
+    assert whole_steps(1 / lidar.rate_hz, sim.physics_dt, "scan period") == 5
+    assert whole_steps(sim.clock_period, sim.physics_dt, "clock period") == 2
+    mux = load(MuxParams)
+    assert mux.timeout > mux.heartbeat_period
+    assert load(WallFollowerParams).side in (-1, 1)
+    pp = load(PerceptionParams)
+    assert pp.window_near < pp.window_far
+    assert load(SafetyParams).front_half_angle == pytest.approx(pp.front_half_angle)
+
+
+def test_params_are_frozen():
+    car = load(CarParams)
+    with pytest.raises(ValidationError):
+        car.wheelbase = 1.0  # type: ignore[misc]
+
+
+# --------------------------------------------------------------- overrides
+
+
+def test_overrides_apply():
+    car = load(CarParams, overrides={"wheelbase": 0.33, "max_speed": 2.0})
+    assert car.wheelbase == 0.33 and car.max_speed == 2.0
+    assert car.width == load(CarParams).width
+
+
+def test_none_overrides_are_skipped():
+    assert load(CarParams, overrides={"wheelbase": None}) == load(CarParams)
+
+
+def test_bad_override_names_file_and_field():
+    with pytest.raises(ParamError) as exc:
+        load(CarParams, overrides={"wheelbase": -0.3})
+    msg = str(exc.value)
+    assert msg.startswith("car.yaml: wheelbase: ")
+    assert "greater than 0" in msg
+
+
+# -------------------------------------------------------------- bad values
+
+
+@pytest.mark.parametrize(
+    "model,field,value",
+    [
+        (CarParams, "wheelbase", -0.325),
+        (CarParams, "max_speed", 0.0),
+        (CarParams, "wheelbase", "long"),
+        (CarParams, "lidar_x", float("inf")),
+        (CarParams, "rear_axle_to_back", -0.1),
+        (LidarParams, "beams", 1),
+        (LidarParams, "field_of_view", 7.0),
+        (LidarParams, "noise_std", float("nan")),
+        (PerceptionParams, "window_far", 4.0),
+        (PerceptionParams, "min_points", 1),
+        (WallFollowerParams, "side", 0),
+        (WallFollowerParams, "kp", float("nan")),
+        (SafetyParams, "threshold", 0.0),
+        (MuxParams, "priority", ["teleop", "teleop"]),
+        (MuxParams, "priority", ["teleop", "autopilot"]),
+        (SimParams, "truth_fan_beams", 2),
+        (SimParams, "course", ["not", "a", "string"]),
+    ],
+)
+def test_bad_value_names_file_and_field(tmp_path, model, field, value):
+    data = packaged(model)
+    data[field] = value
+    path = write(tmp_path, "custom_" + FILES[model], data)
+    with pytest.raises(ParamError) as exc:
+        load(model, path)
+    msg = str(exc.value)
+    assert msg.startswith(f"custom_{FILES[model]}: {field}")
+
+
+def test_missing_field_names_it(tmp_path):
+    data = packaged(CarParams)
+    del data["lidar_x"]
+    with pytest.raises(ParamError, match="lidar_x: Field required"):
+        load(CarParams, write(tmp_path, "car.yaml", data))
+
+
+def test_duplicate_priority_message():
+    with pytest.raises(ParamError, match="each input may appear once"):
+        load(MuxParams, overrides={"priority": ["nav_0", "safety", "nav_0"]})
+
+
+def test_param_error_is_a_value_error():
+    assert issubclass(ParamError, ValueError)
+
+
+# ------------------------------------------------------------- unknown keys
+
+
+def test_unknown_key_in_file_rejected(tmp_path):
+    data = packaged(CarParams)
+    data["wheelbaze"] = 0.3
+    with pytest.raises(ParamError, match=r"typo\.yaml: wheelbaze: Extra inputs are not permitted"):
+        load(CarParams, write(tmp_path, "typo.yaml", data))
+
+
+def test_unknown_override_rejected():
+    with pytest.raises(ParamError, match="safety.yaml: distance"):
+        load(SafetyParams, overrides={"distance": 1.0})
+
+
+# ---------------------------------------------------------- unreadable files
+
+
+def test_missing_file(tmp_path):
+    path = tmp_path / "nope.yaml"
+    with pytest.raises(ParamError) as exc:
+        load(CarParams, path)
+    assert str(path) in str(exc.value)
+    assert "cannot read" in str(exc.value)
+
+
+def test_directory_is_unreadable(tmp_path):
+    with pytest.raises(ParamError, match="cannot read"):
+        load(CarParams, tmp_path)
+
+
+def test_invalid_yaml(tmp_path):
+    path = write(tmp_path, "broken.yaml", "wheelbase: [0.3,\n  max_speed: 4")
+    with pytest.raises(ParamError) as exc:
+        load(CarParams, path)
+    assert "broken.yaml" in str(exc.value) and "not valid YAML" in str(exc.value)
+
+
+@pytest.mark.parametrize("text", ["- 1\n- 2\n", "42\n", "just a string\n"])
+def test_non_mapping_yaml(tmp_path, text):
+    path = write(tmp_path, "list.yaml", text)
+    with pytest.raises(ParamError) as exc:
+        load(CarParams, path)
+    assert "list.yaml" in str(exc.value)
+    assert "expected a mapping" in str(exc.value)
+
+
+def test_empty_file_reports_missing_fields(tmp_path):
+    path = write(tmp_path, "empty.yaml", "# nothing here\n")
+    with pytest.raises(ParamError, match="empty.yaml: .*Field required"):
+        load(SafetyParams, path)
+
+
+def test_empty_file_with_overrides_loads(tmp_path):
+    path = write(tmp_path, "empty.yaml", "")
+    params = load(SafetyParams, path, overrides={"threshold": 0.7, "front_half_angle": 0.4})
+    assert params == SafetyParams(threshold=0.7, front_half_angle=0.4)
+
+
+def test_own_file_is_used(tmp_path):
+    data = packaged(CarParams)
+    data["wheelbase"] = 0.5
+    assert load(CarParams, write(tmp_path, "mine.yaml", data)).wheelbase == 0.5
+
+
+# -------------------------------------------------------------- whole_steps
+
+
+@pytest.mark.parametrize("period,dt,steps", [(0.025, 0.005, 5), (0.01, 0.005, 2), (0.005, 0.005, 1), (1.0, 0.001, 1000), (0.1, 0.01, 10)])
+def test_whole_steps(period, dt, steps):
+    assert whole_steps(period, dt, "x") == steps
+
+
+@pytest.mark.parametrize("period,dt", [(0.0123, 0.005), (0.0026, 0.005), (0.001, 0.005), (0.0, 0.005), (0.0075, 0.005)])
+def test_whole_steps_rejects_fractions(period, dt):
+    with pytest.raises(ParamError) as exc:
+        whole_steps(period, dt, "scan period")
+    assert "scan period" in str(exc.value)
+    assert "whole number of physics steps" in str(exc.value)
