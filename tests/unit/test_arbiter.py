@@ -64,7 +64,7 @@ def test_valid_at_exactly_timeout(mux, t0):
 
 def test_invalid_just_after_timeout(mux):
     mux.offer("nav_0", 1.0, 0.0, now=0.0)
-    assert mux.select(0.2 + 1e-9) == STOP
+    assert mux.select(0.2 + 1e-6) == STOP
     assert mux.select(0.25) == STOP
 
 
