@@ -252,12 +252,21 @@ class Node:
             self.key(key), lambda sample: self._inbox.push(source, sample.payload.to_bytes()))
         self._declared.append(sub)
 
-    def queryable(self, key: str, handler: Callable[[bytes], BaseModel]) -> None:
-        """Answer queries on `key` with the message `handler(payload)` returns."""
+    def queryable(self, key: str, request: type[M] | None, handler: Callable[..., BaseModel],
+                  on_error: Callable[[str], BaseModel]) -> None:
+        """Answer queries on `key` on the node thread: `handler(message)` (or
+        `handler()` when `request` is None) returns the reply. An invalid
+        payload, or a ValueError/KeyError from the handler, is answered with
+        `on_error(text)` and counted; the node carries on."""
 
         def dispatch(query: object) -> None:
             payload = query.payload.to_bytes() if query.payload is not None else b""  # type: ignore[attr-defined]
-            reply = handler(payload)
+            try:
+                reply = handler() if request is None else handler(decode(request, payload))
+            except (WireError, ValueError, KeyError) as exc:
+                self.counters[f"{key}.invalid"] += 1
+                self.warn(f"{key}.invalid", f"refused query on {self.key(key)}: {exc}")
+                reply = on_error(str(exc).strip("'\""))
             query.reply(query.key_expr, encode(reply))  # type: ignore[attr-defined]
             self.counters[f"{key}.queries"] += 1
 

@@ -31,7 +31,7 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
     up.add_argument("--port", type=int, default=7447, help="router port on 127.0.0.1 (0: any free port)")
     up.add_argument("--namespace", default="", help="key prefix for this car")
     up.add_argument("--duration", type=float, help="run this many sim seconds headless, then print a JSON summary")
-    up.add_argument("--course", help="built-in course")
+    up.add_argument("--map", help="builtin:NAME or a ROS map_server YAML file")
     up.add_argument("--start", help="named start pose or X,Y,YAW")
     up.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R", help="add a cone; repeatable")
     up.add_argument("--time-scale", type=float, help="sim seconds per wall second")
@@ -62,7 +62,7 @@ def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerPar
         namespace=args.namespace,
         log_dir=args.log_dir or Path(tempfile.mkdtemp(prefix="racecar-")),
         args={
-            "sim": ["--paused", *_flags(course=args.course, start=start, obstacle=args.obstacle,
+            "sim": ["--paused", *_flags(map=args.map, start=start, obstacle=args.obstacle,
                                         time_scale=args.time_scale)],
             "wall_follower": _flags(side=follower.side, velocity=follower.velocity,
                                     desired_distance=follower.desired_distance),

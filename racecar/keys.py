@@ -12,8 +12,12 @@ from schemas import (
     LaserScan,
     MuxStatus,
     NodeHealth,
+    Obstacle,
+    ObstacleId,
+    Pose2D,
     SafetyStatus,
     SimControlReply,
+    SimStatus,
     VehicleState,
     WallEstimate,
 )
@@ -21,8 +25,12 @@ from schemas import (
 SCAN = "scan"
 CLOCK = "clock"
 SIM_STATE = "sim/state"
+SIM_STATUS = "sim/status"
 SIM_PAUSE = "sim/pause"
 SIM_RESUME = "sim/resume"
+SIM_RESET = "sim/reset"
+SIM_OBSTACLE_ADD = "sim/obstacles/add"
+SIM_OBSTACLE_REMOVE = "sim/obstacles/remove"
 WALL = "perception/wall"
 DRIVE_NAV = "drive/nav_0"
 DRIVE_SAFETY = "drive/safety"
@@ -39,17 +47,24 @@ MUX_INPUTS = {"nav_0": DRIVE_NAV, "safety": DRIVE_SAFETY, "teleop": DRIVE_TELEOP
 @dataclass(frozen=True)
 class KeyInfo:
     key: str
-    message: type | None
+    message: type | None  # what is published, or a query's payload (None: no payload)
     publisher: str
     meaning: str
+    reply: type | None = None  # for queryables: what they answer
 
 
 KEYS: tuple[KeyInfo, ...] = (
     KeyInfo(SCAN, LaserScan, "sim", "LiDAR scan, 40 Hz"),
-    KeyInfo(CLOCK, Clock, "sim", "simulated time, every physics step (100 Hz)"),
+    KeyInfo(CLOCK, Clock, "sim", "simulated time, every 10 ms of sim time; all services compute with it"),
     KeyInfo(SIM_STATE, VehicleState, "sim", "ground truth: pose, speed, collision, true wall distances; with every scan"),
-    KeyInfo(SIM_PAUSE, SimControlReply, "sim (queryable)", "pause the simulation"),
-    KeyInfo(SIM_RESUME, SimControlReply, "sim (queryable)", "resume the simulation"),
+    KeyInfo(SIM_STATUS, SimStatus, "sim", "real-time factor, late commands, obstacles; twice a second"),
+    KeyInfo(SIM_PAUSE, None, "sim (queryable)", "pause the simulation", SimControlReply),
+    KeyInfo(SIM_RESUME, None, "sim (queryable)", "resume the simulation", SimControlReply),
+    KeyInfo(SIM_RESET, Pose2D, "sim (queryable)", "place the car at rest at a pose (like /initialpose)",
+            SimControlReply),
+    KeyInfo(SIM_OBSTACLE_ADD, Obstacle, "sim (queryable)", "add a round obstacle; the reply carries its id",
+            SimControlReply),
+    KeyInfo(SIM_OBSTACLE_REMOVE, ObstacleId, "sim (queryable)", "remove an obstacle by id", SimControlReply),
     KeyInfo(WALL, WallEstimate, "perception", "fitted left and right walls and the front-cone minimum range, per scan"),
     KeyInfo(DRIVE_NAV, DriveCommand, "wall_follower", "navigation command, lowest priority mux input"),
     KeyInfo(DRIVE_SAFETY, DriveCommand, "safety", "stop command while an obstacle is too close"),
@@ -58,5 +73,5 @@ KEYS: tuple[KeyInfo, ...] = (
     KeyInfo(SAFETY_STATUS, SafetyStatus, "safety", "engaged or not, why, per scan"),
     KeyInfo(MUX_STATUS, MuxStatus, "mux", "active input and input ages, with every output"),
     KeyInfo(HEALTH, NodeHealth, "every node", "message, error and drop counters, 1 Hz"),
-    KeyInfo(ALIVE, None, "every node", "liveliness token, present while the node runs"),
+    KeyInfo(ALIVE, None, "every node", "present while the node runs"),
 )

@@ -97,10 +97,18 @@ class VehicleState(Message):
     distance_driven: Finite
     wall_distance_left: Optional[Finite] = None
     wall_distance_right: Optional[Finite] = None
+    obstacle_clearance: Optional[Finite] = Field(
+        None, description="smallest gap between the footprint and an obstacle since the last state, m")
+    mit_mean_abs_y_left: Optional[Finite] = Field(
+        None, description="MIT wall_follower test measure: mean |y| of noise-free beams with y > 0, 0 < x < 1.5 m")
+    mit_mean_abs_y_right: Optional[Finite] = Field(None, description="the same for y < 0")
     paused: bool = False
 
     def wall_distance(self, side: int) -> Optional[float]:
         return self.wall_distance_left if side > 0 else self.wall_distance_right
+
+    def mit_mean_abs_y(self, side: int) -> Optional[float]:
+        return self.mit_mean_abs_y_left if side > 0 else self.mit_mean_abs_y_right
 
 
 class WallLine(Message):
@@ -151,11 +159,52 @@ class NodeHealth(Message):
     counters: dict[str, int]
 
 
+class Pose2D(Message):
+    """A pose in the map frame, of the rear axle (sim/reset, like ROS /initialpose)."""
+
+    x: Finite
+    y: Finite
+    yaw: Finite = 0.0
+
+
+class Obstacle(Message):
+    """A round obstacle (a cone, a person) in the map frame (sim/obstacles/add)."""
+
+    x: Finite
+    y: Finite
+    radius: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+
+
+class ObstacleId(Message):
+    """Which obstacle to remove (sim/obstacles/remove)."""
+
+    id: int
+
+
+class PlacedObstacle(Obstacle):
+    id: int
+
+
 class SimControlReply(Message):
     ok: bool
     message: str
     stamp: Stamp
     paused: bool
+    obstacle_id: Optional[int] = None
+
+
+class SimStatus(Message):
+    """The sim's own account of a run, about twice a second (wall clock)."""
+
+    stamp: Stamp
+    map: str
+    paused: bool
+    time_scale: Finite
+    realtime_factor: Optional[Finite] = Field(description="sim seconds per wall second achieved while running")
+    scans: int
+    late_commands: int = Field(description="scans whose drive command had not arrived by the next scan")
+    overruns: int = Field(description="times the sim fell too far behind its schedule to catch up")
+    obstacles: list[PlacedObstacle]
 
 
 MESSAGE_TYPES: tuple[type[Message], ...] = (
@@ -168,6 +217,11 @@ MESSAGE_TYPES: tuple[type[Message], ...] = (
     SafetyStatus,
     MuxStatus,
     NodeHealth,
+    Pose2D,
+    Obstacle,
+    ObstacleId,
+    PlacedObstacle,
     SimControlReply,
+    SimStatus,
 )
 

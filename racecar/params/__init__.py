@@ -37,11 +37,20 @@ class CarParams(Params):
     width: Positive
     rear_axle_to_back: NonNegative
     lidar_x: float = Field(allow_inf_nan=False)
+    max_acceleration: Positive
+    max_deceleration: Positive
+    max_steering_rate: Positive
+    command_delay: NonNegative
 
     @property
     def rear_axle_to_front(self) -> float:
         """Distance from the rear axle (the car's reference point) to the front bumper."""
         return self.length - self.rear_axle_to_back
+
+    def braking_distance(self, speed: float, delay: float | None = None) -> float:
+        """Distance covered from a stop command to rest: v*delay + v^2 / (2 a_brake)."""
+        delay = self.command_delay if delay is None else delay
+        return abs(speed) * delay + speed * speed / (2 * self.max_deceleration)
 
 
 class LidarParams(Params):
@@ -100,7 +109,7 @@ class MuxParams(Params):
 class SimParams(Params):
     physics_dt: Positive
     clock_period: Positive
-    course: str
+    map: str
     time_scale: Positive
     truth_fan_beams: Annotated[int, Field(ge=3)]
     max_lag: Positive

@@ -44,14 +44,17 @@ class MuxService:
 
     def on_input(self, source: str, command: DriveCommand) -> None:
         now = self.now if self.now is not None else command.stamp  # before the first clock tick
-        self.arbiter.offer(source, command.speed, command.steering_angle, now)
+        self.arbiter.offer(source, command.speed, command.steering_angle, now, command.stamp)
         selection = self.arbiter.select(now)
         if selection.source == source:  # forward at once: no waiting for the next tick
             self.publish(selection)
 
     def publish(self, selection: Selection) -> None:
         now = self.now if self.now is not None else 0.0
-        output = DriveCommand(stamp=now, speed=selection.speed, steering_angle=selection.steering_angle,
+        # The output keeps the stamp of the command it forwards, so the car can
+        # tell how old the decision is (the sim counts late commands with it).
+        stamp = selection.stamp if selection.stamp is not None else now
+        output = DriveCommand(stamp=stamp, speed=selection.speed, steering_angle=selection.steering_angle,
                               source=selection.source or "mux")
         self.out_pub.put(output)
         self.status_pub.put(MuxStatus(stamp=now, active=selection.source, output=output,

@@ -1,12 +1,13 @@
-"""Built-in courses, generated in code. Each gives the walls and named start
-poses (rear axle, map frame)."""
+"""Built-in courses, generated in code as exact wall segments. Each has named
+start poses (rear axle, map frame) and may carry obstacles."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from services.sim.geometry import Pose, World
+from services.sim.geometry import Pose
+from services.sim.world import World
 
 
 @dataclass(frozen=True)
@@ -15,13 +16,18 @@ class Course:
     walls: np.ndarray
     starts: dict[str, Pose]
     description: str
+    obstacles: tuple[tuple[float, float, float], ...] = field(default=())
 
     def world(self) -> World:
-        return World(self.walls.copy())
+        return World(self.walls.copy(), list(self.obstacles))
 
 
 def _polyline(*points: tuple[float, float]) -> list[list[float]]:
     return [[*a, *b] for a, b in zip(points, points[1:])]
+
+
+def _box(x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
+    return _polyline((x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0))
 
 
 def u_course(length: float = 12.0, width: float = 2.5, divider: float = 1.0) -> Course:
@@ -32,17 +38,78 @@ def u_course(length: float = 12.0, width: float = 2.5, divider: float = 1.0) -> 
     with the outer wall on its right (left turns), `left` the upper corridor
     with the outer wall on its left (right turns)."""
     top = 2 * width + divider
-    outer = _polyline((0, 0), (length + width, 0), (length + width, top), (0, top), (0, 0))
+    outer = _box(0, 0, length + width, top)
     inner = _polyline((0, width), (length, width), (length, width + divider), (0, width + divider))
-    return Course(
-        name="u_course",
-        walls=np.array(outer + inner, dtype=float),
-        starts={"right": Pose(1.5, 1.0, 0.0), "left": Pose(1.5, top - 1.0, 0.0)},
-        description=f"U-shaped corridor, {length:g} m long, {width:g} m wide, two 90-degree turns",
-    )
+    return Course("u_course", np.array(outer + inner, dtype=float),
+                  {"right": Pose(1.5, 1.0, 0.0), "left": Pose(1.5, top - 1.0, 0.0)},
+                  f"U-shaped corridor, {length:g} m long, {width:g} m wide, two 90-degree turns")
 
 
-COURSES = {"u_course": u_course}
+def straight_wall(length: float = 40.0, cone_x: float = 10.0) -> Course:
+    """One straight wall along y = 0 and a cone 1 m from it at x = cone_x,
+    straight in the path of a car following the wall at 1 m (the seed's
+    safety-controller test)."""
+    return Course("straight_wall", np.array([[-5.0, 0.0, length, 0.0]]),
+                  {"right": Pose(0.0, 1.0, 0.0), "left": Pose(length - 5.0, 1.0, np.pi)},
+                  "a straight wall with a cone 1 m from it", obstacles=((cone_x, 1.0, 0.15),))
+
+
+def corridor(length: float = 40.0, width: float = 2.5) -> Course:
+    """A corridor with what breaks naive wall fits: a gap in the right wall
+    with an alcove behind it, a doorway into a room on each side, and a
+    narrowing to 1.6 m with 45-degree tapers."""
+    w = width
+    right = (_polyline((0, 0), (8, 0)) + _polyline((8, 0), (8, -1.5), (9.5, -1.5), (9.5, 0))  # alcove behind a gap
+             + _polyline((9.5, 0), (14, 0)) + _polyline((14, 0), (12, 0), (12, -4), (18, -4), (18, 0), (15, 0))  # room
+             + _polyline((15, 0), (26, 0), (26.9, 0.9), (30.1, 0.9), (31, 0), (length, 0)))  # narrowing
+    left = (_polyline((0, w), (20, w)) + _polyline((20, w), (18, w), (18, w + 4), (23, w + 4), (23, w), (21, w))  # room
+            + _polyline((21, w), (length, w)))
+    ends = _polyline((0, 0), (0, w)) + _polyline((length, 0), (length, w))
+    return Course("corridor", np.array(right + left + ends, dtype=float),
+                  {"right": Pose(1.5, 1.0, 0.0), "left": Pose(1.5, w - 1.0, 0.0)},
+                  f"{length:g} m corridor, {w:g} m wide, with a gap, two doorways and a narrowing to 1.6 m")
+
+
+def open_room(size: float = 10.0) -> Course:
+    """A square room with nothing in it."""
+    return Course("open_room", np.array(_box(0, 0, size, size), dtype=float),
+                  {"center": Pose(size / 2, size / 2, 0.0), "right": Pose(1.5, 1.0, 0.0)},
+                  f"{size:g} m square room")
+
+
+def building(width: float = 35.0, height: float = 32.0) -> Course:
+    """A building-sized floor plan (35 m x 32 m): a ring corridor round a core
+    of rooms, offices along the outside walls, doorways everywhere. For the
+    ray-casting benchmark and for driving around."""
+    walls = _box(0, 0, width, height)
+    c = 2.5  # corridor width
+    inner = (7.0 + c, 7.0 + c, width - 7.0 - c, height - 7.0 - c)  # the core's outline
+    walls += _box(7.0, 7.0, width - 7.0, height - 7.0)  # outer face of the ring corridor
+    walls += _box(*inner)  # inner face
+    offices = []
+    for x in np.arange(5.0, width, 5.0):  # office partitions along the bottom and top
+        offices += [[x, 0.0, x, 7.0], [x, height - 7.0, x, height]]
+    for y in np.arange(5.0, height, 5.0):  # and along the sides
+        offices += [[0.0, y, 7.0, y], [width - 7.0, y, width, y]]
+    walls = np.array(walls + offices, dtype=float)
+    # Doorways: cut 1 m openings in the corridor's outer face every 5 m.
+    cut = []
+    for x0, y0, x1, y1 in walls:
+        if (x0, y0, x1, y1) in [tuple(s) for s in _box(7.0, 7.0, width - 7.0, height - 7.0)]:
+            length = np.hypot(x1 - x0, y1 - y0)
+            d = np.array([x1 - x0, y1 - y0]) / length
+            for s in np.arange(0.0, length, 5.0):
+                a, b = s + 1.0, min(s + 5.0, length)  # door in [s, s + 1)
+                cut.append([x0 + d[0] * a, y0 + d[1] * a, x0 + d[0] * b, y0 + d[1] * b])
+        else:
+            cut.append([x0, y0, x1, y1])
+    return Course("building", np.array(cut, dtype=float),
+                  {"right": Pose(9.5, 8.5, 0.0), "center": Pose(width / 2, 8.25, 0.0)},
+                  f"{width:g} m x {height:g} m floor plan: ring corridor, offices, doorways")
+
+
+COURSES = {"u_course": u_course, "straight_wall": straight_wall, "corridor": corridor,
+           "open_room": open_room, "building": building}
 
 
 def get_course(name: str) -> Course:

@@ -1,9 +1,8 @@
-"""2-D geometry of the world: line-segment walls and circular obstacles,
-exact vectorised ray casting and footprint collision. No grid, so distances
-are exact, not quantised to a cell."""
+"""Exact 2-D geometry: line-segment walls and circular obstacles, vectorised
+ray casting and footprint collision. No grid, so distances are exact."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -15,23 +14,6 @@ class Pose:
     x: float
     y: float
     yaw: float
-
-
-@dataclass
-class World:
-    """Walls as segments (N, 4: x0, y0, x1, y1) and obstacles as circles (M, 3: x, y, r)."""
-
-    walls: np.ndarray
-    obstacles: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-
-    def __post_init__(self) -> None:
-        self.walls = np.asarray(self.walls, dtype=float).reshape(-1, 4)
-        self.obstacles = np.asarray(self.obstacles, dtype=float).reshape(-1, 3)
-
-    def add_obstacle(self, x: float, y: float, radius: float) -> None:
-        if not radius > 0:
-            raise ValueError(f"obstacle radius must be positive, got {radius}")
-        self.obstacles = np.vstack([self.obstacles, [x, y, radius]])
 
 
 def cast_segments(origin: tuple[float, float], angles: np.ndarray, walls: np.ndarray) -> np.ndarray:
@@ -63,13 +45,6 @@ def cast_circles(origin: tuple[float, float], angles: np.ndarray, circles: np.nd
     return np.where(hit, t, np.inf).min(axis=1)
 
 
-def cast(world: World, origin: tuple[float, float], angles: np.ndarray, include_obstacles: bool = True) -> np.ndarray:
-    ranges = cast_segments(origin, angles, world.walls)
-    if include_obstacles and len(world.obstacles):
-        ranges = np.minimum(ranges, cast_circles(origin, angles, world.obstacles))
-    return ranges
-
-
 @dataclass(frozen=True)
 class Footprint:
     """The car's rectangle in its own frame (rear axle at the origin, x forward)."""
@@ -90,22 +65,38 @@ def _to_world(pose: Pose, bx: float, by: float) -> tuple[float, float]:
     return pose.x + c * bx - s * by, pose.y + s * bx + c * by
 
 
-def footprint_contact(world: World, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
-    """A world point where the footprint touches a wall or obstacle, or None."""
-    if len(world.walls):
-        x0, y0 = _to_body(pose, world.walls[:, 0], world.walls[:, 1])
-        x1, y1 = _to_body(pose, world.walls[:, 2], world.walls[:, 3])
-        for i in np.flatnonzero(_segments_touch_box(x0, y0, x1, y1, fp)):
-            lo, hi = _clip(x0[i], y0[i], x1[i], y1[i], fp)
-            u = (lo + hi) / 2
-            return _to_world(pose, x0[i] + u * (x1[i] - x0[i]), y0[i] + u * (y1[i] - y0[i]))
-    if len(world.obstacles):
-        cx, cy = _to_body(pose, world.obstacles[:, 0], world.obstacles[:, 1])
-        nx, ny = np.clip(cx, fp.back, fp.front), np.clip(cy, -fp.half_width, fp.half_width)
-        inside = (cx - nx) ** 2 + (cy - ny) ** 2 <= world.obstacles[:, 2] ** 2
-        for i in np.flatnonzero(inside):
-            return _to_world(pose, float(nx[i]), float(ny[i]))
+def segments_contact(walls: np.ndarray, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
+    """A world point where the footprint touches a wall segment, or None."""
+    if len(walls) == 0:
+        return None
+    x0, y0 = _to_body(pose, walls[:, 0], walls[:, 1])
+    x1, y1 = _to_body(pose, walls[:, 2], walls[:, 3])
+    for i in np.flatnonzero(_segments_touch_box(x0, y0, x1, y1, fp)):
+        lo, hi = _clip(x0[i], y0[i], x1[i], y1[i], fp)
+        u = (lo + hi) / 2
+        return _to_world(pose, x0[i] + u * (x1[i] - x0[i]), y0[i] + u * (y1[i] - y0[i]))
     return None
+
+
+def circles_contact(circles: np.ndarray, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
+    """A world point where the footprint touches a circle, or None."""
+    if len(circles) == 0:
+        return None
+    cx, cy = _to_body(pose, circles[:, 0], circles[:, 1])
+    nx, ny = np.clip(cx, fp.back, fp.front), np.clip(cy, -fp.half_width, fp.half_width)
+    inside = (cx - nx) ** 2 + (cy - ny) ** 2 <= circles[:, 2] ** 2
+    for i in np.flatnonzero(inside):
+        return _to_world(pose, float(nx[i]), float(ny[i]))
+    return None
+
+
+def circles_clearance(circles: np.ndarray, pose: Pose, fp: Footprint) -> float | None:
+    """Smallest gap between the footprint and any circle's surface (<= 0 when touching), or None."""
+    if len(circles) == 0:
+        return None
+    cx, cy = _to_body(pose, circles[:, 0], circles[:, 1])
+    nx, ny = np.clip(cx, fp.back, fp.front), np.clip(cy, -fp.half_width, fp.half_width)
+    return float((np.hypot(cx - nx, cy - ny) - circles[:, 2]).min())
 
 
 def _segments_touch_box(x0, y0, x1, y1, fp: Footprint) -> np.ndarray:

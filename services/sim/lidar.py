@@ -1,11 +1,15 @@
-"""Simulated 2-D LiDAR: exact ray casting, Gaussian range noise, the
-sensor's range resolution; no return beyond range_max (reported as inf)."""
+"""Simulated 2-D LiDAR: ray casting in the world, Gaussian range noise, the
+sensor's range resolution; no return beyond range_max (reported as inf).
+Also the noise-free measures the run metrics need."""
 from __future__ import annotations
 
 import numpy as np
 
 from racecar.params import LidarParams
-from services.sim.geometry import Pose, World, cast
+from services.sim.geometry import Pose
+from services.sim.world import World
+
+MIT_BOX_AHEAD_M = 1.5  # the MIT wall_follower test scores beams with 0 < x < 1.5 m in the laser frame
 
 
 class Lidar:
@@ -18,9 +22,13 @@ class Lidar:
     def origin(self, pose: Pose) -> tuple[float, float]:
         return pose.x + self.mount_x * np.cos(pose.yaw), pose.y + self.mount_x * np.sin(pose.yaw)
 
-    def scan(self, world: World, pose: Pose) -> np.ndarray:
+    def true_ranges(self, world: World, pose: Pose) -> np.ndarray:
+        return world.cast(self.origin(pose), pose.yaw + self.beam_angles, self.params.range_max)
+
+    def measure(self, true_ranges: np.ndarray) -> np.ndarray:
+        """What the sensor reports for these true ranges."""
         p = self.params
-        ranges = cast(world, self.origin(pose), pose.yaw + self.beam_angles)
+        ranges = true_ranges
         if p.noise_std > 0:
             ranges = ranges + self.rng.normal(0.0, p.noise_std, ranges.shape)
         if p.range_resolution > 0:
@@ -28,13 +36,28 @@ class Lidar:
         ranges[ranges > p.range_max] = np.inf
         return np.maximum(ranges, 0.0)
 
+    def scan(self, world: World, pose: Pose) -> np.ndarray:
+        return self.measure(self.true_ranges(world, pose))
+
     def wall_distances(self, world: World, pose: Pose, fan_beams: int) -> tuple[float | None, float | None]:
         """True distance from the LiDAR to the nearest wall in the left and the
         right half-plane of the laser frame (walls only: obstacles are not
         walls), noise-free; None if no wall within range_max."""
         half = np.linspace(0.0, np.pi, fan_beams)
-        origin = self.origin(pose)
-        left = cast(world, origin, pose.yaw + half, include_obstacles=False).min()
-        right = cast(world, origin, pose.yaw - half, include_obstacles=False).min()
-        limit = self.params.range_max
+        origin, limit = self.origin(pose), self.params.range_max
+        left = world.cast(origin, pose.yaw + half, limit, include_obstacles=False).min()
+        right = world.cast(origin, pose.yaw - half, limit, include_obstacles=False).min()
         return (float(left) if left <= limit else None), (float(right) if right <= limit else None)
+
+    def mit_mean_abs_y(self, true_ranges: np.ndarray) -> tuple[float | None, float | None]:
+        """Per side, the mean |y| of the noise-free beams with side*y > 0 and
+        0 < x < 1.5 m in the laser frame: the MIT wall_follower test's measure."""
+        finite = np.isfinite(true_ranges)
+        x = np.where(finite, true_ranges * np.cos(self.beam_angles), np.nan)
+        y = np.where(finite, true_ranges * np.sin(self.beam_angles), np.nan)
+        ahead = finite & (x > 0) & (x < MIT_BOX_AHEAD_M)
+        out = []
+        for side in (1, -1):
+            use = ahead & (side * y > 0)
+            out.append(float(np.abs(y[use]).mean()) if use.any() else None)
+        return out[0], out[1]

@@ -1,20 +1,34 @@
 """The sim as a service: steps physics in (scaled) real time, publishes
-clock, scan and ground truth, obeys drive/out, answers pause and resume."""
+clock, scan and ground truth, obeys drive/out, and answers control queries
+(pause, resume, reset, obstacles)."""
 from __future__ import annotations
 
 import argparse
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from racecar import keys
 from racecar.bus import Node
 from racecar.params import CarParams, LidarParams, SimParams, load, whole_steps
-from schemas import Clock, DriveCommand, LaserScan, SimControlReply, VehicleState
-from services.sim.courses import get_course
+from schemas import (
+    Clock,
+    DriveCommand,
+    LaserScan,
+    Obstacle,
+    ObstacleId,
+    PlacedObstacle,
+    Pose2D,
+    SimControlReply,
+    SimStatus,
+    VehicleState,
+)
 from services.sim.geometry import Pose
+from services.sim.maps import load_map
 from services.sim.simulator import Simulator
 
 DESCRIPTION = "Racecar simulator: publishes scan, clock and sim/state; drives on drive/out."
+STATUS_PERIOD_S = 0.5  # wall seconds between sim/status messages
 
 
 @dataclass(frozen=True)
@@ -22,16 +36,21 @@ class SimConfig:
     car: CarParams
     lidar: LidarParams
     sim: SimParams
-    simulator: Simulator  # built here so a bad start pose or obstacle fails before the bus opens
+    map_name: str
+    simulator: Simulator  # built here so a bad map, start pose or obstacle fails before the bus opens
     paused: bool
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--course", help="built-in course (default from sim.yaml)")
+    parser.add_argument("--map", help="builtin:NAME (u_course, straight_wall, corridor, open_room, building) "
+                                      "or a ROS map_server YAML file (default from sim.yaml)")
     parser.add_argument("--start", default="right",
-                        help="named start pose of the course, or X,Y,YAW of the rear axle (default %(default)s)")
+                        help="named start pose of a built-in course, or X,Y,YAW of the rear axle "
+                             "(default %(default)s)")
     parser.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R",
                         help="add a round obstacle (a cone) of radius R; repeatable")
+    parser.add_argument("--no-course-obstacles", action="store_true",
+                        help="leave out the obstacles a built-in course comes with")
     parser.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the LiDAR noise (default %(default)s)")
     parser.add_argument("--paused", action="store_true", help="start paused; resume with a query on sim/resume")
@@ -40,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sim-params", help="sim parameter file (default: packaged sim.yaml)")
 
 
-def _floats(text: str, count: int, what: str) -> tuple[float, ...]:
+def parse_floats(text: str, count: int, what: str) -> tuple[float, ...]:
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
@@ -51,20 +70,23 @@ def _floats(text: str, count: int, what: str) -> tuple[float, ...]:
 
 
 def configure(args: argparse.Namespace) -> SimConfig:
-    sim = load(SimParams, args.sim_params, {"course": args.course, "time_scale": args.time_scale})
-    course = get_course(sim.course)
-    if args.start in course.starts:
-        start = course.starts[args.start]
+    sim = load(SimParams, args.sim_params, {"map": args.map, "time_scale": args.time_scale})
+    loaded = load_map(sim.map, Path.cwd())
+    if args.start in loaded.starts:
+        start = loaded.starts[args.start]
     elif "," in args.start:
-        start = Pose(*_floats(args.start, 3, "--start"))
+        start = Pose(*parse_floats(args.start, 3, "--start"))
     else:
-        raise ValueError(f"--start {args.start!r}: not X,Y,YAW nor a start of {course.name} "
-                         f"({', '.join(course.starts)})")
-    world = course.world()
+        named = f" ({', '.join(loaded.starts)})" if loaded.starts else " (a map file has none: give X,Y,YAW)"
+        raise ValueError(f"--start {args.start!r}: not X,Y,YAW nor a named start of {loaded.name}{named}")
+    world = loaded.world()
+    if args.no_course_obstacles:
+        for obstacle_id, *_ in world.obstacle_items():
+            world.remove_obstacle(obstacle_id)
     for obstacle in args.obstacle:
-        world.add_obstacle(*_floats(obstacle, 3, "--obstacle"))
+        world.add_obstacle(*parse_floats(obstacle, 3, "--obstacle"))
     car, lidar = load(CarParams, args.car_params), load(LidarParams, args.lidar_params)
-    return SimConfig(car, lidar, sim, Simulator(world, car, lidar, start, args.seed), args.paused)
+    return SimConfig(car, lidar, sim, loaded.name, Simulator(world, car, lidar, start, args.seed), args.paused)
 
 
 class SimService:
@@ -77,15 +99,39 @@ class SimService:
         self.steps_per_clock = whole_steps(config.sim.clock_period, dt, "clock_period")
         self.step_count = 0
         self.paused = config.paused
+        # Late-command accounting: the stamp of the last scan, and whether a
+        # drive command answering it (stamped at or after it) has arrived.
+        self.awaiting: float | None = None
+        self.answered = True
+        self.scans = 0
+        self.late_commands = 0
+        self.run_sim_s = 0.0  # sim and wall time spent running (not paused): the real-time factor
+        self.run_wall_s = 0.0
+        self.next_status = 0.0
+        self._mit: tuple[float | None, float | None] = (None, None)  # MIT test measure of the last scan
         self.scan_pub = node.publisher(keys.SCAN, LaserScan)
         self.clock_pub = node.publisher(keys.CLOCK, Clock)
         self.state_pub = node.publisher(keys.SIM_STATE, VehicleState)
-        node.subscribe(keys.DRIVE_OUT, DriveCommand, self.on_drive)
-        node.queryable(keys.SIM_PAUSE, lambda _payload: self.set_paused(True))
-        node.queryable(keys.SIM_RESUME, lambda _payload: self.set_paused(False))
+        self.status_pub = node.publisher(keys.SIM_STATUS, SimStatus)
+        node.subscribe(keys.DRIVE_OUT, DriveCommand, self.on_drive, depth=4)
+        node.queryable(keys.SIM_PAUSE, None, lambda: self.set_paused(True), self.refuse)
+        node.queryable(keys.SIM_RESUME, None, lambda: self.set_paused(False), self.refuse)
+        node.queryable(keys.SIM_RESET, Pose2D, self.reset, self.refuse)
+        node.queryable(keys.SIM_OBSTACLE_ADD, Obstacle, self.add_obstacle, self.refuse)
+        node.queryable(keys.SIM_OBSTACLE_REMOVE, ObstacleId, self.remove_obstacle, self.refuse)
 
+    # ---------------------------------------------------------- inputs
     def on_drive(self, command: DriveCommand) -> None:
         self.sim.set_command(command.speed, command.steering_angle)
+        if self.awaiting is not None and command.stamp >= self.awaiting:
+            self.answered = True
+
+    def reply(self, message: str, ok: bool = True, obstacle_id: int | None = None) -> SimControlReply:
+        return SimControlReply(ok=ok, message=message, stamp=self.sim.time, paused=self.paused,
+                               obstacle_id=obstacle_id)
+
+    def refuse(self, reason: str) -> SimControlReply:
+        return self.reply(reason, ok=False)
 
     def set_paused(self, paused: bool) -> SimControlReply:
         changed = paused != self.paused
@@ -93,9 +139,22 @@ class SimService:
         self._anchor()
         self.publish_state()
         verb = "paused" if paused else "running"
-        return SimControlReply(ok=True, message=verb if changed else f"already {verb}", stamp=self.sim.time,
-                               paused=self.paused)
+        return self.reply(verb if changed else f"already {verb}")
 
+    def reset(self, pose: Pose2D) -> SimControlReply:
+        self.sim.reset(Pose(pose.x, pose.y, pose.yaw))  # ValueError (overlap) -> refused
+        self.publish_state()
+        return self.reply(f"car placed at ({pose.x:g}, {pose.y:g}, {pose.yaw:g})")
+
+    def add_obstacle(self, obstacle: Obstacle) -> SimControlReply:
+        obstacle_id = self.sim.world.add_obstacle(obstacle.x, obstacle.y, obstacle.radius)
+        return self.reply(f"obstacle {obstacle_id} added", obstacle_id=obstacle_id)
+
+    def remove_obstacle(self, request: ObstacleId) -> SimControlReply:
+        self.sim.world.remove_obstacle(request.id)  # KeyError (no such id) -> refused
+        return self.reply(f"obstacle {request.id} removed", obstacle_id=request.id)
+
+    # ------------------------------------------------------------ loop
     def _anchor(self) -> None:
         self.anchor_wall, self.anchor_step = time.monotonic(), self.step_count
 
@@ -103,13 +162,15 @@ class SimService:
         self._anchor()
         self.publish_state()
         self.node.announce()
-        self.node.log.info("course %s, start %s, %s", self.config.sim.course, self.sim.truth.pose,
+        self.node.log.info("map %s, start %s, %s", self.config.map_name, self.sim.truth.pose,
                            "paused" if self.paused else "running")
         dt, scale = self.config.sim.physics_dt, self.config.sim.time_scale
         while self.node.running:
+            self.publish_status()
             if self.paused:
                 self.node.spin_once(0.05)
                 continue
+            started = time.monotonic()
             self.step_count += 1
             self.sim.step(dt)
             if self.step_count % self.steps_per_clock == 0:
@@ -122,22 +183,45 @@ class SimService:
                 self.node.counters["overruns"] += 1
                 self._anchor()
             self.node.spin_until(due)
+            self.run_sim_s += dt
+            self.run_wall_s += time.monotonic() - started
 
     def publish_scan(self) -> None:
+        if self.awaiting is not None and not self.answered:
+            self.late_commands += 1
+        self.awaiting, self.answered = self.sim.time, False
+        self.scans += 1
         lidar = self.config.lidar
+        true_ranges = self.sim.lidar.true_ranges(self.sim.world, self.sim.truth.pose)
+        self._mit = self.sim.lidar.mit_mean_abs_y(true_ranges)
         self.scan_pub.put(LaserScan(
             stamp=self.sim.time, frame_id="laser", angle_min=lidar.angle_min,
             angle_max=lidar.angle_min + lidar.angle_increment * (lidar.beams - 1),
             angle_increment=lidar.angle_increment, time_increment=0.0, scan_time=1.0 / lidar.rate_hz,
-            range_min=lidar.range_min, range_max=lidar.range_max, ranges=self.sim.scan().tolist()))
+            range_min=lidar.range_min, range_max=lidar.range_max,
+            ranges=self.sim.lidar.measure(true_ranges).tolist()))
 
     def publish_state(self) -> None:
         t = self.sim.truth
         left, right = self.sim.wall_distances(self.config.sim.truth_fan_beams)
+        mit_left, mit_right = self._mit
         self.state_pub.put(VehicleState(
             stamp=self.sim.time, x=t.pose.x, y=t.pose.y, yaw=t.pose.yaw, speed=t.speed, steering_angle=t.steering,
             collided=t.collided, collision_point=t.collision_point, distance_driven=t.distance,
-            wall_distance_left=left, wall_distance_right=right, paused=self.paused))
+            wall_distance_left=left, wall_distance_right=right, obstacle_clearance=self.sim.take_min_clearance(),
+            mit_mean_abs_y_left=mit_left, mit_mean_abs_y_right=mit_right, paused=self.paused))
+
+    def publish_status(self) -> None:
+        now = time.monotonic()
+        if now < self.next_status:
+            return
+        self.next_status = now + STATUS_PERIOD_S
+        self.status_pub.put(SimStatus(
+            stamp=self.sim.time, map=self.config.map_name, paused=self.paused,
+            time_scale=self.config.sim.time_scale,
+            realtime_factor=(self.run_sim_s / self.run_wall_s) if self.run_wall_s > 0 else None,
+            scans=self.scans, late_commands=self.late_commands, overruns=self.node.counters["overruns"],
+            obstacles=[PlacedObstacle(id=i, x=x, y=y, radius=r) for i, x, y, r in self.sim.world.obstacle_items()]))
 
 
 def run(node: Node, config: SimConfig) -> None:

@@ -1,5 +1,5 @@
-"""The simulated car in its world: vehicle state, commanded actuation,
-collisions and sensing. Pure: time advances only when `step()` is called."""
+"""The simulated car in its world: actuated bicycle model, collisions at
+every physics step, sensing. Pure: time advances only when `step()` is called."""
 from __future__ import annotations
 
 import math
@@ -8,9 +8,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from racecar.params import CarParams, LidarParams
-from services.sim.geometry import Footprint, Pose, World, footprint_contact
+from services.sim.geometry import Footprint, Pose
 from services.sim.lidar import Lidar
-from services.sim.vehicle import advance
+from services.sim.vehicle import Actuators, advance_arc
+from services.sim.world import World
 
 TIME_DECIMALS = 9  # sim time is kept to the nanosecond, so 4000 steps of 5 ms are exactly 20 s
 
@@ -23,6 +24,7 @@ class Truth:
     collided: bool = False
     collision_point: tuple[float, float] | None = None
     distance: float = 0.0
+    min_clearance: float | None = None  # footprint to nearest obstacle surface since the last read
 
 
 class Simulator:
@@ -31,36 +33,60 @@ class Simulator:
         self.car = car
         self.lidar = Lidar(lidar, car.lidar_x, np.random.default_rng(seed))
         self.footprint = Footprint(-car.rear_axle_to_back, car.rear_axle_to_front, car.width / 2)
+        self.actuators = Actuators(car)
         self.time = 0.0
         self.truth = Truth(start)
-        self.command = (0.0, 0.0)
-        contact = footprint_contact(world, start, self.footprint)
+        self.check_pose(start)
+
+    def check_pose(self, pose: Pose) -> None:
+        if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
+            raise ValueError(f"pose must be finite, got {pose}")
+        contact = self.world.contact(pose, self.footprint)
         if contact is not None:
-            raise ValueError(f"start pose ({start.x}, {start.y}, {start.yaw}) overlaps the map at {contact}")
+            raise ValueError(f"pose ({pose.x:g}, {pose.y:g}, {pose.yaw:g}) overlaps the map or an obstacle "
+                             f"at ({contact[0]:.2f}, {contact[1]:.2f})")
+
+    @property
+    def command(self) -> tuple[float, float]:
+        """The latest drive command received, clamped to the car's limits."""
+        return self.actuators.last_command
 
     def set_command(self, speed: float, steering: float) -> None:
-        """Clamp to the car's limits: the servo and the VESC cannot do more."""
         if not (math.isfinite(speed) and math.isfinite(steering)):
             raise ValueError("drive command must be finite")
-        self.command = (
-            float(np.clip(speed, -self.car.max_speed, self.car.max_speed)),
-            float(np.clip(steering, -self.car.max_steering_angle, self.car.max_steering_angle)),
-        )
+        self.actuators.command(self.time, speed, steering)
+
+    def reset(self, pose: Pose) -> None:
+        """Place the car at rest at `pose` (like ROS /initialpose); clears a collision."""
+        self.check_pose(pose)
+        self.actuators.stop_now()
+        self.truth = Truth(pose)
 
     def step(self, dt: float) -> None:
-        self.time = round(self.time + dt, TIME_DECIMALS)
         t = self.truth
+        now = self.time
+        self.time = round(now + dt, TIME_DECIMALS)
         if t.collided:  # a crashed car stays where it hit, stopped
-            t.speed = 0.0
             return
-        t.speed, t.steering = self.command
-        pose = advance(t.pose, t.speed, t.steering, self.car.wheelbase, dt)
-        contact = footprint_contact(self.world, pose, self.footprint)
+        distance, steering, speed = self.actuators.step(now, dt)
+        pose = advance_arc(t.pose, distance, math.tan(steering) / self.car.wheelbase)
+        t.steering = steering
+        contact = self.world.contact(pose, self.footprint)
         if contact is not None:
             t.collided, t.collision_point, t.speed = True, contact, 0.0
+            self.actuators.stop_now()
             return
-        t.distance += math.hypot(pose.x - t.pose.x, pose.y - t.pose.y)
+        t.speed = speed
+        t.distance += abs(distance)
         t.pose = pose
+        clearance = self.world.obstacle_clearance(pose, self.footprint)
+        if clearance is not None and (t.min_clearance is None or clearance < t.min_clearance):
+            t.min_clearance = clearance
+
+    def take_min_clearance(self) -> float | None:
+        """The smallest obstacle clearance since the last call (then starts over)."""
+        value, self.truth.min_clearance = self.truth.min_clearance, None
+        return value
 
     def scan(self) -> np.ndarray:
         return self.lidar.scan(self.world, self.truth.pose)

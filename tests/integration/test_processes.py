@@ -114,7 +114,8 @@ def test_malformed_scans_at_high_rate_are_counted_and_the_nodes_keep_working(tmp
 
 @pytest.mark.parametrize("argv,message", [
     (["services.sim", "--start", "1,2"], "--start must be 3 comma-separated numbers"),
-    (["services.sim", "--course", "moon"], "unknown course 'moon'"),
+    (["services.sim", "--map", "builtin:moon"], "unknown course 'moon'"),
+    (["services.sim", "--map", "missing.yaml"], "missing.yaml: cannot read"),
     (["services.sim", "--start", "0,0,0"], "overlaps the map"),
     (["services.sim", "--obstacle", "3,1,-1"], "radius must be positive"),
     (["services.mux", "--timeout", "-1"], "mux.yaml: timeout: Input should be greater than 0"),

@@ -26,8 +26,9 @@ def test_readme_key_table_lists_every_key_with_its_schema():
     for info in KEYS:
         row = next((line for line in readme.splitlines() if line.startswith(f"| `{info.key}`")), None)
         assert row is not None, f"README key table misses `{info.key}`"
-        if info.message is not None:
-            assert info.message.__name__ in row, f"README row of {info.key} does not name {info.message.__name__}"
+        for model in (info.message, info.reply):
+            if model is not None:
+                assert model.__name__ in row, f"README row of {info.key} does not name {model.__name__}"
 
 
 @pytest.fixture(scope="module")

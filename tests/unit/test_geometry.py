@@ -6,14 +6,12 @@ import math
 import numpy as np
 import pytest
 
+from services.sim.world import World
 from services.sim.geometry import (
     Footprint,
     Pose,
-    World,
-    cast,
     cast_circles,
     cast_segments,
-    footprint_contact,
 )
 
 W, H = 4.0, 3.0  # box room [0, 4] x [0, 3]
@@ -167,8 +165,8 @@ def test_no_circles_is_inf():
 def test_cast_combines_walls_and_obstacles():
     world = World(BOX, [[2.5, 1.0, 0.5]])
     angles = np.array([0.0, math.pi / 2])
-    np.testing.assert_allclose(cast(world, ORIGIN, angles), [1.0, 2.0], atol=1e-12)
-    np.testing.assert_allclose(cast(world, ORIGIN, angles, include_obstacles=False), [3.0, 2.0], atol=1e-12)
+    np.testing.assert_allclose(world.cast(ORIGIN, angles), [1.0, 2.0], atol=1e-12)
+    np.testing.assert_allclose(world.cast(ORIGIN, angles, include_obstacles=False), [3.0, 2.0], atol=1e-12)
 
 
 # ------------------------------------------------------ footprint contact
@@ -176,13 +174,13 @@ def test_cast_combines_walls_and_obstacles():
 
 def test_footprint_clear_of_walls():
     world = World(BOX)
-    assert footprint_contact(world, Pose(2.0, 1.5, 0.0), FP) is None
-    assert footprint_contact(world, Pose(1.0, 1.0, 2.0), FP) is None
+    assert world.contact(Pose(2.0, 1.5, 0.0), FP) is None
+    assert world.contact(Pose(1.0, 1.0, 2.0), FP) is None
 
 
 def test_footprint_overlapping_front_wall():
     world = World(BOX)
-    point = footprint_contact(world, Pose(3.7, 1.5, 0.0), FP)  # front bumper at 4.1375
+    point = world.contact(Pose(3.7, 1.5, 0.0), FP)  # front bumper at 4.1375
     assert point is not None
     x, y = point
     assert x == pytest.approx(W, abs=1e-9)
@@ -191,7 +189,7 @@ def test_footprint_overlapping_front_wall():
 
 def test_footprint_overlapping_side_wall():
     world = World(BOX)
-    point = footprint_contact(world, Pose(2.0, 0.1, 0.0), FP)  # right side at y = -0.05
+    point = world.contact(Pose(2.0, 0.1, 0.0), FP)  # right side at y = -0.05
     assert point is not None
     x, y = point
     assert y == pytest.approx(0.0, abs=1e-9)
@@ -202,17 +200,17 @@ def test_footprint_overlapping_side_wall():
 def test_footprint_just_clear_and_just_touching():
     world = World(BOX)
     gap = 1e-6
-    assert footprint_contact(world, Pose(W - FP.front - gap, 1.5, 0.0), FP) is None
-    assert footprint_contact(world, Pose(W - FP.front + gap, 1.5, 0.0), FP) is not None
+    assert world.contact(Pose(W - FP.front - gap, 1.5, 0.0), FP) is None
+    assert world.contact(Pose(W - FP.front + gap, 1.5, 0.0), FP) is not None
 
 
 def test_footprint_rotated_pose_hits_top_wall():
     world = World(BOX)
     # facing +y: the front bumper is at y + front
-    assert footprint_contact(world, Pose(2.0, 2.6, math.pi / 2), FP) is not None
+    assert world.contact(Pose(2.0, 2.6, math.pi / 2), FP) is not None
     # the same position facing +x only spans y +- half_width: clear
-    assert footprint_contact(world, Pose(2.0, 2.6, 0.0), FP) is None
-    x, y = footprint_contact(world, Pose(2.0, 2.6, math.pi / 2), FP)
+    assert world.contact(Pose(2.0, 2.6, 0.0), FP) is None
+    x, y = world.contact(Pose(2.0, 2.6, math.pi / 2), FP)
     assert y == pytest.approx(H, abs=1e-9)
     assert x == pytest.approx(2.0, abs=1e-9)
 
@@ -230,8 +228,8 @@ def test_footprint_diagonal_pose_corner_crossing():
     reach = math.sin(yaw) * FP.front + math.cos(yaw) * FP.half_width  # front-left corner's y offset
     clear = Pose(2.0, H - reach - 0.01, yaw)
     touching = Pose(2.0, H - reach + 0.01, yaw)
-    assert footprint_contact(world, clear, FP) is None
-    point = footprint_contact(world, touching, FP)
+    assert world.contact(clear, FP) is None
+    point = world.contact(touching, FP)
     assert point is not None
     assert point[1] == pytest.approx(H, abs=1e-9)
     assert _in_footprint(touching, point, FP)
@@ -243,7 +241,7 @@ def test_footprint_contact_point_lies_on_wall_and_in_footprint():
     hits = 0
     for _ in range(300):
         pose = Pose(float(rng.uniform(-0.2, W + 0.2)), float(rng.uniform(-0.2, H + 0.2)), float(rng.uniform(-math.pi, math.pi)))
-        point = footprint_contact(world, pose, FP)
+        point = world.contact(pose, FP)
         if point is None:
             continue
         hits += 1
@@ -259,36 +257,36 @@ def test_footprint_entirely_inside_large_room_is_clear_everywhere():
     rng = np.random.default_rng(9)
     for _ in range(100):
         pose = Pose(float(rng.uniform(0.5, 3.5)), float(rng.uniform(0.5, 2.5)), float(rng.uniform(-math.pi, math.pi)))
-        assert footprint_contact(world, pose, FP) is None
+        assert world.contact(pose, FP) is None
 
 
 def test_footprint_touching_circle_obstacle():
     fp = Footprint(back=-0.25, front=0.5, half_width=0.25)  # exact binary numbers
     world = World(np.zeros((0, 4)), [[2.75, 1.0, 0.25]])
-    assert footprint_contact(world, Pose(2.0, 1.0, 0.0), fp) == pytest.approx((2.5, 1.0), abs=1e-12)
+    assert world.contact(Pose(2.0, 1.0, 0.0), fp) == pytest.approx((2.5, 1.0), abs=1e-12)
     world_far = World(np.zeros((0, 4)), [[2.75 + 1e-6, 1.0, 0.25]])
-    assert footprint_contact(world_far, Pose(2.0, 1.0, 0.0), fp) is None
+    assert world_far.contact(Pose(2.0, 1.0, 0.0), fp) is None
 
 
 def test_footprint_overlapping_circle_returns_nearest_footprint_point():
     world = World(BOX, [[2.6, 1.7, 0.2]])
     pose = Pose(2.0, 1.5, 0.0)
-    point = footprint_contact(world, pose, FP)
+    point = world.contact(pose, FP)
     assert point == pytest.approx((2.0 + FP.front, 1.5 + FP.half_width), abs=1e-12)  # the front-left corner
 
 
 def test_footprint_inside_big_circle():
     world = World(np.zeros((0, 4)), [[0.1, 0.0, 5.0]])
-    assert footprint_contact(world, Pose(0.0, 0.0, 0.3), FP) == pytest.approx((0.1, 0.0), abs=1e-12)
+    assert world.contact(Pose(0.0, 0.0, 0.3), FP) == pytest.approx((0.1, 0.0), abs=1e-12)
 
 
 def test_footprint_rotated_pose_against_circle():
     world = World(np.zeros((0, 4)), [[0.0, 0.6, 0.2]])
-    assert footprint_contact(world, Pose(0.0, 0.0, 0.0), FP) is None  # circle beside the car
-    point = footprint_contact(world, Pose(0.0, 0.0, math.pi / 2), FP)  # now straight ahead
+    assert world.contact(Pose(0.0, 0.0, 0.0), FP) is None  # circle beside the car
+    point = world.contact(Pose(0.0, 0.0, math.pi / 2), FP)  # now straight ahead
     assert point == pytest.approx((0.0, FP.front), abs=1e-12)
 
 
 def test_circle_obstacle_clear():
     world = World(BOX, [[1.0, 2.5, 0.3]])
-    assert footprint_contact(world, Pose(2.0, 1.5, 0.0), FP) is None
+    assert world.contact(Pose(2.0, 1.5, 0.0), FP) is None

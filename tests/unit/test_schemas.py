@@ -16,8 +16,13 @@ from schemas import (
     LaserScan,
     MuxStatus,
     NodeHealth,
+    Obstacle,
+    ObstacleId,
+    PlacedObstacle,
+    Pose2D,
     SafetyStatus,
     SimControlReply,
+    SimStatus,
     VehicleState,
     WallEstimate,
     WallLine,
@@ -51,6 +56,13 @@ SAMPLES = {
                          input_age={"teleop": None, "safety": 0.01, "nav_0": 0.3}),
     NodeHealth: NodeHealth(service="perception", wall_time=1.7e9, counters={"received": 10, "rejected": 1}),
     SimControlReply: SimControlReply(ok=True, message="paused", stamp=7.0, paused=True),
+    Pose2D: Pose2D(x=1.0, y=2.0, yaw=-0.5),
+    Obstacle: Obstacle(x=3.0, y=1.0, radius=0.15),
+    ObstacleId: ObstacleId(id=4),
+    PlacedObstacle: PlacedObstacle(id=0, x=3.0, y=1.0, radius=0.15),
+    SimStatus: SimStatus(stamp=8.0, map="builtin:u_course", paused=False, time_scale=2.0, realtime_factor=1.97,
+                         scans=320, late_commands=1, overruns=0,
+                         obstacles=[PlacedObstacle(id=0, x=3.0, y=1.0, radius=0.15)]),
 }
 
 

@@ -7,12 +7,16 @@ import numpy as np
 import pytest
 
 from racecar.params import CarParams, LidarParams, SimParams, load
-from services.sim.geometry import Pose, World
+from services.sim.geometry import Pose
+from services.sim.world import World
 from services.sim.lidar import Lidar
 from services.sim.simulator import Simulator
 from services.sim.vehicle import advance
 
-CAR = load(CarParams)
+# An ideal car (no delay, instant speed and steering) isolates geometry and
+# integration; tests/unit/test_dynamics.py covers the real actuation limits.
+CAR = load(CarParams).model_copy(update={"command_delay": 0.0, "max_acceleration": 1e15,
+                                         "max_deceleration": 1e15, "max_steering_rate": 1e15})
 LIDAR = load(LidarParams)
 EXACT = LIDAR.model_copy(update={"noise_std": 0.0})
 FAN = load(SimParams).truth_fan_beams
@@ -217,11 +221,8 @@ def test_steps_integrate_the_bicycle_exactly():
     assert sim.truth.pose.x == pytest.approx(expected.x, abs=1e-9)
     assert sim.truth.pose.y == pytest.approx(expected.y, abs=1e-9)
     assert sim.truth.steering == 0.3
-    # distance driven sums the chords of the steps' arcs
-    radius = CAR.wheelbase / math.tan(0.3)
-    chord = 2 * radius * math.sin(2.0 * DT / (2 * radius))
-    assert sim.truth.distance == pytest.approx(400 * chord, abs=1e-9)
-    assert sim.truth.distance < 4.0
+    # distance driven is the arc length travelled, like the car's odometry
+    assert sim.truth.distance == pytest.approx(400 * 2.0 * DT, abs=1e-9)
 
 
 def test_driving_into_a_wall_collides_and_stops():

@@ -1,0 +1,144 @@
+"""Occupancy-grid maps: ray casting by ray marching on a distance field
+(range_libc's "RM" method), compiled with numba, and footprint collision.
+
+Cell (row i, column j) covers [j*res, (j+1)*res) x [i*res, (i+1)*res) in the
+grid frame, whose origin and yaw in the world are the map's `origin` (the ROS
+map_server convention: row 0 is the *bottom* of the map here, the image is
+flipped on load). Outside the grid there are no returns, and the car may not
+drive there (it counts as an obstacle for collisions).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from scipy.ndimage import distance_transform_edt
+
+from services.sim.geometry import Footprint, Pose
+
+MIN_STEP_CELLS = 0.5  # smallest march step, in cells: bounds the hit error to under one cell
+FOOTPRINT_SAMPLE_CELLS = 0.5  # spacing of the footprint's test points, in cells
+
+
+@dataclass
+class GridMap:
+    occupied: np.ndarray  # bool (rows, cols), row 0 at the bottom
+    resolution: float  # m per cell
+    origin: Pose  # world pose of the grid frame (the lower-left corner of cell 0, 0)
+
+    def __post_init__(self) -> None:
+        self.occupied = np.ascontiguousarray(self.occupied, dtype=bool)
+        if self.occupied.ndim != 2 or self.occupied.size == 0:
+            raise ValueError("an occupancy grid must be a non-empty 2-D array")
+        if not self.resolution > 0:
+            raise ValueError(f"map resolution must be positive, got {self.resolution}")
+        # Free distance in metres, made conservative by one cell so a march
+        # step can never jump over a wall one cell thick.
+        edt = distance_transform_edt(~self.occupied) if self.occupied.any() else np.full(self.occupied.shape, 1e9)
+        self.field = np.ascontiguousarray(np.maximum(edt - 1.0, 0.0) * self.resolution, dtype=np.float64)
+        self._cos, self._sin = math.cos(self.origin.yaw), math.sin(self.origin.yaw)
+
+    @property
+    def size_m(self) -> tuple[float, float]:
+        rows, cols = self.occupied.shape
+        return cols * self.resolution, rows * self.resolution
+
+    def to_grid(self, x: np.ndarray | float, y: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        dx, dy = np.subtract(x, self.origin.x), np.subtract(y, self.origin.y)
+        return self._cos * dx + self._sin * dy, -self._sin * dx + self._cos * dy
+
+    def to_world(self, gx: float, gy: float) -> tuple[float, float]:
+        return (self.origin.x + self._cos * gx - self._sin * gy, self.origin.y + self._sin * gx + self._cos * gy)
+
+    def cast(self, origin: tuple[float, float], angles: np.ndarray, max_range: float) -> np.ndarray:
+        gx, gy = self.to_grid(origin[0], origin[1])
+        out = np.empty(len(angles))
+        march(self.occupied, self.field, self.resolution, float(gx), float(gy),
+              np.ascontiguousarray(angles - self.origin.yaw, dtype=np.float64), float(max_range), out)
+        return out
+
+    def contact(self, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
+        step = self.resolution * FOOTPRINT_SAMPLE_CELLS
+        bx, by = np.meshgrid(np.linspace(fp.back, fp.front, max(2, int(math.ceil((fp.front - fp.back) / step)) + 1)),
+                             np.linspace(-fp.half_width, fp.half_width, max(2, int(math.ceil(2 * fp.half_width / step)) + 1)))
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        wx, wy = pose.x + c * bx - s * by, pose.y + s * bx + c * by
+        gx, gy = self.to_grid(wx.ravel(), wy.ravel())
+        cols, rows = np.floor(gx / self.resolution).astype(int), np.floor(gy / self.resolution).astype(int)
+        n_rows, n_cols = self.occupied.shape
+        outside = (rows < 0) | (rows >= n_rows) | (cols < 0) | (cols >= n_cols)
+        hit = outside.copy()
+        inside = ~outside
+        hit[inside] = self.occupied[rows[inside], cols[inside]]
+        if not hit.any():
+            return None
+        k = int(np.flatnonzero(hit)[0])
+        return float(wx.ravel()[k]), float(wy.ravel()[k])
+
+
+@numba.njit(cache=True, nogil=True)
+def march(occupied, field, resolution, ox, oy, angles, max_range, out):  # pragma: no cover - compiled
+    """Ray marching in the grid frame: step by the free distance (at least
+    half a cell) until the ray enters an occupied cell (hit), leaves the grid
+    or passes max_range (no return: inf)."""
+    rows, cols = occupied.shape
+    min_step = resolution * MIN_STEP_CELLS
+    for k in range(angles.shape[0]):
+        dx, dy = math.cos(angles[k]), math.sin(angles[k])
+        t = 0.0
+        out[k] = math.inf
+        while t <= max_range:
+            px, py = ox + t * dx, oy + t * dy
+            j, i = int(math.floor(px / resolution)), int(math.floor(py / resolution))
+            if i < 0 or i >= rows or j < 0 or j >= cols:
+                break
+            if occupied[i, j]:
+                out[k] = t
+                break
+            d = field[i, j]
+            t += d if d > min_step else min_step
+
+
+@numba.njit(cache=True, nogil=True)
+def march_fixed_step(occupied, resolution, ox, oy, angles, max_range, out):  # pragma: no cover - compiled
+    """The simple per-beam baseline: fixed half-cell steps, no distance field."""
+    rows, cols = occupied.shape
+    step = resolution * MIN_STEP_CELLS
+    for k in range(angles.shape[0]):
+        dx, dy = math.cos(angles[k]), math.sin(angles[k])
+        t = 0.0
+        out[k] = math.inf
+        while t <= max_range:
+            j, i = int(math.floor((ox + t * dx) / resolution)), int(math.floor((oy + t * dy) / resolution))
+            if i < 0 or i >= rows or j < 0 or j >= cols:
+                break
+            if occupied[i, j]:
+                out[k] = t
+                break
+            t += step
+
+
+def rasterize(walls: np.ndarray, resolution: float, margin: float = 1.0, thickness: float | None = None) -> GridMap:
+    """Draw wall segments into a grid (cells whose centre lies within
+    `thickness`/2 of a segment; default one cell), `margin` metres around them."""
+    walls = np.asarray(walls, dtype=float).reshape(-1, 4)
+    half = (thickness if thickness is not None else resolution) / 2
+    x_lo, y_lo = walls[:, [0, 2]].min() - margin, walls[:, [1, 3]].min() - margin
+    x_hi, y_hi = walls[:, [0, 2]].max() + margin, walls[:, [1, 3]].max() + margin
+    cols, rows = int(math.ceil((x_hi - x_lo) / resolution)), int(math.ceil((y_hi - y_lo) / resolution))
+    cx = x_lo + (np.arange(cols) + 0.5) * resolution
+    cy = y_lo + (np.arange(rows) + 0.5) * resolution
+    occupied = np.zeros((rows, cols), dtype=bool)
+    for x0, y0, x1, y1 in walls:
+        # only the cells in the segment's bounding box (plus the half thickness) can be on it
+        j0, j1 = np.searchsorted(cx, min(x0, x1) - half - resolution), np.searchsorted(cx, max(x0, x1) + half + resolution)
+        i0, i1 = np.searchsorted(cy, min(y0, y1) - half - resolution), np.searchsorted(cy, max(y0, y1) + half + resolution)
+        px, py = np.meshgrid(cx[j0:j1], cy[i0:i1])
+        ex, ey = x1 - x0, y1 - y0
+        length2 = ex * ex + ey * ey
+        u = np.clip(((px - x0) * ex + (py - y0) * ey) / length2, 0.0, 1.0) if length2 > 0 else 0.0
+        dist2 = (px - (x0 + u * ex)) ** 2 + (py - (y0 + u * ey)) ** 2
+        occupied[i0:i1, j0:j1] |= dist2 <= half * half
+    return GridMap(occupied, resolution, Pose(x_lo, y_lo, 0.0))

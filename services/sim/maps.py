@@ -1,0 +1,118 @@
+"""Maps: ROS map_server map files (YAML + PGM/PNG image) and the built-in
+courses, behind one spec string: `builtin:NAME` or a path to a map YAML.
+
+map_server's occupancy rules (ROS 2 nav2_map_server, "trinary" mode by
+default): a pixel's value v (the mean of its colour channels) gives
+p = (255 - v) / 255, or v / 255 with `negate: 1`; p > occupied_thresh is
+occupied, p < free_thresh is free, anything between is unknown. Unknown cells
+count as obstacles, as in racecar_simulator. In "scale" mode a transparent
+pixel is unknown; in "raw" mode v is the occupancy in percent (0..100),
+anything above 100 unknown. `origin` [x, y, yaw] is the world pose of the
+lower-left pixel."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import yaml
+from PIL import Image, UnidentifiedImageError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from services.sim.courses import Course, get_course
+from services.sim.geometry import Pose
+from services.sim.grid import GridMap
+from services.sim.world import StaticMap, World
+
+BUILTIN = "builtin:"
+
+
+class MapError(ValueError):
+    """A map file that cannot be loaded."""
+
+
+class MapYaml(BaseModel):
+    model_config = ConfigDict(extra="ignore")  # map_server files often carry extra keys
+    image: str
+    resolution: float = Field(gt=0, allow_inf_nan=False)
+    origin: tuple[float, float, float] = Field(description="x, y, yaw of the lower-left pixel")
+    negate: Literal[0, 1] = 0
+    occupied_thresh: float = Field(0.65, ge=0, le=1)
+    free_thresh: float = Field(0.196, ge=0, le=1)
+    mode: Literal["trinary", "scale", "raw"] = "trinary"
+
+
+def occupancy_from_image(pixels: np.ndarray, meta: MapYaml) -> np.ndarray:
+    """Boolean obstacle grid (True = occupied or unknown), same orientation as the image."""
+    alpha = None
+    if pixels.ndim == 3:
+        if pixels.shape[2] in (2, 4):  # LA or RGBA
+            alpha, pixels = pixels[..., -1], pixels[..., :-1]
+        value = pixels.astype(float).mean(axis=2)
+    else:
+        value = pixels.astype(float)
+    if meta.mode == "raw":
+        occupied = value > meta.occupied_thresh * 100
+        free = value < meta.free_thresh * 100
+        return occupied | ~free | (value > 100)  # > 100: unknown
+    p = value / 255.0 if meta.negate else (255.0 - value) / 255.0
+    free = p < meta.free_thresh
+    if meta.mode == "scale" and alpha is not None:
+        free &= alpha > 0  # transparent: unknown
+    return ~free  # occupied or unknown
+
+
+def load_map_file(path: str | Path) -> GridMap:
+    path = Path(path)
+    try:
+        meta = MapYaml.model_validate(yaml.safe_load(path.read_text()))
+    except OSError as exc:
+        raise MapError(f"{path}: cannot read: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise MapError(f"{path}: not valid YAML: {exc}") from None
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise MapError(f"{path.name}: {'.'.join(map(str, err['loc'])) or '<root>'}: {err['msg']}") from None
+    if meta.free_thresh >= meta.occupied_thresh:
+        raise MapError(f"{path.name}: free_thresh ({meta.free_thresh}) must be below occupied_thresh "
+                       f"({meta.occupied_thresh})")
+    image_path = (path.parent / meta.image) if not Path(meta.image).is_absolute() else Path(meta.image)
+    try:
+        with Image.open(image_path) as image:
+            pixels = np.asarray(image.convert("LA") if image.mode in ("P", "PA") else image)
+    except (OSError, UnidentifiedImageError) as exc:
+        raise MapError(f"{path.name}: image {meta.image!r}: {exc}") from None
+    if pixels.ndim == 3 and pixels.shape[2] not in (2, 3, 4):
+        raise MapError(f"{path.name}: image {meta.image!r} has {pixels.shape[2]} channels")
+    occupied = occupancy_from_image(pixels, meta)[::-1]  # image row 0 is the top of the map
+    x, y, yaw = meta.origin
+    return GridMap(occupied, meta.resolution, Pose(x, y, yaw))
+
+
+@dataclass(frozen=True)
+class LoadedMap:
+    name: str
+    static: StaticMap
+    starts: dict[str, Pose]
+    obstacles: tuple[tuple[float, float, float], ...]
+
+    def world(self) -> World:
+        return World(self.static, list(self.obstacles))
+
+
+def load_map(spec: str, base_dir: Path | None = None) -> LoadedMap:
+    """`builtin:NAME` (or a bare built-in name) or the path of a map YAML,
+    relative to `base_dir` if given."""
+    name = spec[len(BUILTIN):] if spec.startswith(BUILTIN) else spec
+    if spec.startswith(BUILTIN) or not name.endswith((".yaml", ".yml")):
+        course: Course = get_course(name)
+        return LoadedMap(course.name, course.world().static, course.starts, course.obstacles)
+    path = Path(spec) if base_dir is None or Path(spec).is_absolute() else base_dir / spec
+    grid = load_map_file(path)
+    return LoadedMap(str(path), grid, {}, ())
+
+
+def grid_to_image(grid: GridMap) -> np.ndarray:
+    """The grid as a map_server image (occupied black, free white, row 0 at the top)."""
+    return np.where(grid.occupied[::-1], 0, 254).astype(np.uint8)

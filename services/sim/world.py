@@ -1,0 +1,94 @@
+"""The world the car drives in: a static map (exact wall segments, or an
+occupancy grid loaded from a map file) plus round obstacles that can be added
+and removed at run time."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from services.sim.geometry import (
+    Footprint,
+    Pose,
+    cast_circles,
+    cast_segments,
+    circles_clearance,
+    circles_contact,
+    segments_contact,
+)
+from services.sim.grid import GridMap
+
+
+class SegmentMap:
+    def __init__(self, walls: np.ndarray) -> None:
+        self.walls = np.asarray(walls, dtype=float).reshape(-1, 4)
+
+    def cast(self, origin: tuple[float, float], angles: np.ndarray, max_range: float) -> np.ndarray:
+        ranges = cast_segments(origin, angles, self.walls)
+        ranges[ranges > max_range] = np.inf
+        return ranges
+
+    def contact(self, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
+        return segments_contact(self.walls, pose, fp)
+
+
+StaticMap = SegmentMap | GridMap
+
+
+class World:
+    def __init__(self, static: StaticMap | np.ndarray | list, obstacles: np.ndarray | list = ()) -> None:
+        self.static: StaticMap = static if isinstance(static, (SegmentMap, GridMap)) else SegmentMap(static)
+        self._obstacles: dict[int, tuple[float, float, float]] = {}
+        self._next_id = 0
+        self._array = np.zeros((0, 3))
+        for x, y, r in np.asarray(obstacles, dtype=float).reshape(-1, 3):
+            self.add_obstacle(x, y, r)
+
+    @property
+    def walls(self) -> np.ndarray:
+        return self.static.walls if isinstance(self.static, SegmentMap) else np.zeros((0, 4))
+
+    @property
+    def obstacles(self) -> np.ndarray:
+        """(M, 3): x, y, radius of every obstacle, in id order."""
+        return self._array
+
+    def obstacle_items(self) -> list[tuple[int, float, float, float]]:
+        return [(i, *o) for i, o in self._obstacles.items()]
+
+    def add_obstacle(self, x: float, y: float, radius: float) -> int:
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ValueError(f"obstacle position must be finite, got ({x}, {y})")
+        if not (math.isfinite(radius) and radius > 0):
+            raise ValueError(f"obstacle radius must be positive, got {radius}")
+        obstacle_id = self._next_id
+        self._next_id += 1
+        self._obstacles[obstacle_id] = (float(x), float(y), float(radius))
+        self._refresh()
+        return obstacle_id
+
+    def remove_obstacle(self, obstacle_id: int) -> None:
+        if obstacle_id not in self._obstacles:
+            raise KeyError(f"no obstacle with id {obstacle_id}; ids: {sorted(self._obstacles)}")
+        del self._obstacles[obstacle_id]
+        self._refresh()
+
+    def _refresh(self) -> None:
+        self._array = np.array(list(self._obstacles.values()), dtype=float).reshape(-1, 3)
+
+    def cast(self, origin: tuple[float, float], angles: np.ndarray, max_range: float = math.inf,
+             include_obstacles: bool = True) -> np.ndarray:
+        ranges = self.static.cast(origin, angles, max_range)
+        if include_obstacles and len(self._array):
+            hits = cast_circles(origin, angles, self._array)
+            hits[hits > max_range] = np.inf
+            ranges = np.minimum(ranges, hits)
+        return ranges
+
+    def contact(self, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
+        return self.static.contact(pose, fp) or circles_contact(self._array, pose, fp)
+
+    def obstacle_clearance(self, pose: Pose, fp: Footprint) -> float | None:
+        return circles_clearance(self._array, pose, fp)
+
+
