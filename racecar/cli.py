@@ -2,6 +2,7 @@
 
     racecar up                      # router + five services, live status line, Ctrl-C stops all
     racecar up --duration 60        # headless: run 60 sim seconds, print a JSON summary
+    racecar scenario FILE [--json]  # run a scenario file through the stack, print its metrics
 """
 from __future__ import annotations
 
@@ -18,6 +19,8 @@ from racecar.launch import SERVICES, Stack, StackSpec, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
 from racecar.params import WallFollowerParams, load
+from racecar.runner import RunFailed, run_scenario
+from racecar.scenario import ScenarioError, load_scenario
 from schemas import MuxStatus, SafetyStatus, VehicleState
 
 STATUS_PERIOD_S = 0.25  # wall seconds between status line refreshes
@@ -126,11 +129,46 @@ def cmd_up(args: argparse.Namespace) -> int:
             print(f"racecar: processes that did not exit cleanly: {unclean}", file=sys.stderr)
 
 
+def _add_scenario(sub: argparse._SubParsersAction) -> None:
+    sc = sub.add_parser("scenario", help="run a scenario file through the whole stack and print its metrics",
+                        description="Start the multi-process stack on a scenario file, wait for its end, "
+                                    "stop everything and print the metrics.")
+    sc.add_argument("file", type=Path, help="scenario YAML file")
+    sc.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    sc.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
+    sc.add_argument("--log-dir", type=Path, help="where each process writes its log (default: a temp dir)")
+    sc.set_defaults(func=cmd_scenario)
+
+
+def cmd_scenario(args: argparse.Namespace) -> int:
+    setup_logging()
+    try:
+        loaded = load_scenario(args.file)
+    except ScenarioError as exc:
+        print(f"racecar: {exc}", file=sys.stderr)
+        return 2
+    Shutdown().install()  # Ctrl-C ends the wait; the runner still stops every process
+    try:
+        metrics = run_scenario(loaded, args.time_scale, args.log_dir)
+    except RunFailed as exc:
+        print(f"racecar: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(metrics))
+    else:
+        width = max(map(len, metrics))
+        print(f"scenario {args.file}")
+        for key, value in metrics.items():
+            print(f"  {key:<{width}}  {value}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="racecar", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     _add_up(sub)
+    _add_scenario(sub)
     args = parser.parse_args(argv)
     return args.func(args)
 

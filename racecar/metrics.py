@@ -39,3 +39,37 @@ def summarize(states: list[VehicleState], side: int, desired_distance: float) ->
         max_abs_error_m=round(float(errors.max()), 4) if errors.size else None,
         samples=len(states),
     )
+
+
+def scenario_metrics(states: list[VehicleState], side: int, desired_distance: float,
+                     end: tuple[float, float, float] | None, realtime_factor: float | None,
+                     late_commands: int | None) -> dict:
+    """The metrics of a scenario run (see README, "Scenario files")."""
+    errors = wall_errors(states, side, desired_distance)
+    mit = [abs(v - desired_distance) for v in (s.mit_mean_abs_y(side) for s in states) if v is not None]
+    clearances = [s.obstacle_clearance for s in states if s.obstacle_clearance is not None]
+    last = states[-1] if states else None
+    return {
+        "reached_end": end is not None and any(reached(s, end) for s in states),
+        "collided": any(s.collided for s in states),
+        "time_s": round(last.stamp, 3) if last else 0.0,
+        "distance_m": round(last.distance_driven, 3) if last else 0.0,
+        "mean_abs_error_m": _round(np.abs(errors).mean()) if errors.size else None,
+        "max_abs_error_m": _round(np.abs(errors).max()) if errors.size else None,
+        "mit_loss_m": _round(np.mean(mit)) if mit else None,
+        "min_obstacle_clearance_m": _round(min(clearances)) if clearances else None,
+        "stopped": bool(last is not None and abs(last.speed) < STOPPED_SPEED and not last.collided),
+        "realtime_factor": round(realtime_factor, 3) if realtime_factor is not None else None,
+        "late_commands": late_commands,
+    }
+
+
+STOPPED_SPEED = 1e-6  # m/s: at rest
+
+
+def reached(state: VehicleState, end: tuple[float, float, float]) -> bool:
+    return (state.x - end[0]) ** 2 + (state.y - end[1]) ** 2 <= end[2] ** 2
+
+
+def _round(value: float) -> float:
+    return round(float(value), 4)

@@ -9,7 +9,19 @@ from typing import Callable, TypeVar
 
 from racecar import keys
 from racecar.bus import BusConfig, Node, Shutdown
-from schemas import DriveCommand, MuxStatus, NodeHealth, SafetyStatus, SimControlReply, VehicleState, decode
+from pydantic import BaseModel
+
+from schemas import (
+    DriveCommand,
+    MuxStatus,
+    NodeHealth,
+    SafetyStatus,
+    SimControlReply,
+    SimStatus,
+    VehicleState,
+    decode,
+    encode,
+)
 
 T = TypeVar("T")
 HISTORY_DEPTH = 256  # unprocessed messages kept per key: ground truth must not be dropped
@@ -24,10 +36,12 @@ class Monitor:
         self.mux: list[MuxStatus] = []
         self.safety: list[SafetyStatus] = []
         self.health: dict[str, NodeHealth] = {}
+        self.sim_status: SimStatus | None = None
         self.node.subscribe(keys.SIM_STATE, VehicleState, self._append(self.states), depth=HISTORY_DEPTH)
         self.node.subscribe(keys.MUX_STATUS, MuxStatus, self._append(self.mux), depth=HISTORY_DEPTH)
         self.node.subscribe(keys.SAFETY_STATUS, SafetyStatus, self._append(self.safety), depth=HISTORY_DEPTH)
         self.node.subscribe(keys.HEALTH.format(service="*"), NodeHealth, self._on_health, depth=HISTORY_DEPTH)
+        self.node.subscribe(keys.SIM_STATUS, SimStatus, self._on_sim_status, depth=4)
         self._thread = threading.Thread(target=self.node.spin, name="monitor", daemon=True)
         self._thread.start()
 
@@ -41,6 +55,11 @@ class Monitor:
     def _on_health(self, message: NodeHealth) -> None:
         with self._cond:
             self.health[message.service] = message
+            self._cond.notify_all()
+
+    def _on_sim_status(self, message: SimStatus) -> None:
+        with self._cond:
+            self.sim_status = message
             self._cond.notify_all()
 
     # ------------------------------------------------------------ waiting
@@ -77,8 +96,10 @@ class Monitor:
             time.sleep(0.1)  # poll interval of the liveliness query
 
     # ------------------------------------------------------------ control
-    def sim_control(self, key: str, timeout_s: float = 5.0) -> SimControlReply:
-        for reply in self.node.session.get(self.node.key(key), timeout=timeout_s):
+    def sim_control(self, key: str, request: BaseModel | None = None, timeout_s: float = 5.0) -> SimControlReply:
+        """Query a sim control key (sim/pause, sim/reset, ...) and return its reply."""
+        payload = encode(request) if request is not None else None
+        for reply in self.node.session.get(self.node.key(key), payload=payload, timeout=timeout_s):
             if reply.ok is not None:
                 return decode(SimControlReply, reply.ok.payload.to_bytes())
         raise TimeoutError(f"no reply on {self.node.key(key)} within {timeout_s} s")

@@ -78,21 +78,24 @@ class GridMap:
         return float(wx.ravel()[k]), float(wy.ravel()[k])
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath=True)
 def march(occupied, field, resolution, ox, oy, angles, max_range, out):  # pragma: no cover - compiled
     """Ray marching in the grid frame: step by the free distance (at least
     half a cell) until the ray enters an occupied cell (hit), leaves the grid
     or passes max_range (no return: inf)."""
     rows, cols = occupied.shape
     min_step = resolution * MIN_STEP_CELLS
+    inv = 1.0 / resolution
     for k in range(angles.shape[0]):
         dx, dy = math.cos(angles[k]), math.sin(angles[k])
         t = 0.0
         out[k] = math.inf
         while t <= max_range:
-            px, py = ox + t * dx, oy + t * dy
-            j, i = int(math.floor(px / resolution)), int(math.floor(py / resolution))
-            if i < 0 or i >= rows or j < 0 or j >= cols:
+            px, py = (ox + t * dx) * inv, (oy + t * dy) * inv
+            if px < 0.0 or py < 0.0:
+                break
+            j, i = int(px), int(py)  # truncation is floor for non-negative values
+            if i >= rows or j >= cols:
                 break
             if occupied[i, j]:
                 out[k] = t

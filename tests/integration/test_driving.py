@@ -9,11 +9,12 @@ import pytest
 
 from racecar.launch import SERVICES
 from racecar.metrics import summarize
-from racecar.params import CarParams, WallFollowerParams, load
+from racecar.params import CarParams, MuxParams, WallFollowerParams, load
 from services.sim.courses import u_course
 
 COURSE = u_course()
 CAR = load(CarParams)
+MUX = load(MuxParams)
 DESIRED = load(WallFollowerParams).desired_distance
 PASS_TIMEOUT_S = 120.0  # wall seconds for one pass at 1 m/s (about 32 sim s)
 EVENT_TIMEOUT_S = 30.0
@@ -120,8 +121,13 @@ def test_killing_the_wall_follower_stops_the_car_and_a_restart_resumes(stack_fac
         stack.kill("wall_follower", signal.SIGKILL)
         stopped = mon.wait_for(lambda: next((s for s in mon.states if s.stamp > killed_at and s.speed == 0.0), None),
                                EVENT_TIMEOUT_S, "the car to stop")
-        print(f"\nstopped {stopped.stamp - killed_at:.3f} sim s after the kill")
-        assert stopped.stamp - killed_at <= 0.5
+        commanded = next(m for m in mon.mux if m.stamp > killed_at and m.active is None)
+        print(f"\nstop commanded {commanded.stamp - killed_at:.3f} sim s and the car at rest "
+              f"{stopped.stamp - killed_at:.3f} sim s after the kill")
+        # The mux gives up on nav_0 0.2 s after its last message (plus one 10 ms clock tick);
+        # then the car needs its command delay and v / a_brake to come to rest.
+        assert commanded.stamp - killed_at <= MUX.timeout + 0.05
+        assert stopped.stamp - commanded.stamp <= CAR.command_delay + 1.0 / CAR.max_deceleration + 0.05
         assert mon.mux[-1].active is None
         stack.restart("wall_follower")
         mon.wait_for(lambda: mon.states[-1].stamp > stopped.stamp and mon.states[-1].speed >= 0.99,

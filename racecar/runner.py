@@ -1,0 +1,84 @@
+"""Run one scenario through the whole multi-process stack and measure it:
+the engine of `racecar scenario` (and of the experiments built on it)."""
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import yaml
+
+from racecar import keys
+from racecar.bus import BusConfig
+from racecar.launch import SERVICES, Stack, StackSpec
+from racecar.metrics import reached, scenario_metrics
+from racecar.monitor import Monitor
+from racecar.scenario import LoadedScenario
+
+ALIVE_TIMEOUT_S = 30.0
+STATUS_TIMEOUT_S = 5.0  # wall seconds to wait for the sim's closing status
+WALL_MARGIN = 3.0  # a run may take this many times its sim time limit (divided by the time scale) in wall time
+
+
+class RunFailed(RuntimeError):
+    pass
+
+
+def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path) -> StackSpec:
+    s = loaded.scenario
+    log_dir.mkdir(parents=True, exist_ok=True)
+    follower_file, safety_file = log_dir / "wall_follower.yaml", log_dir / "safety.yaml"
+    follower_file.write_text(yaml.safe_dump(loaded.follower.model_dump()))
+    safety_file.write_text(yaml.safe_dump(loaded.safety.model_dump()))
+    sim = ["--paused", "--map", loaded.map_spec, "--start", f"{s.start.x},{s.start.y},{s.start.yaw}",
+           "--seed", str(s.seed)]
+    if s.obstacles is not None:
+        sim.append("--no-course-obstacles")
+        for o in s.obstacles:
+            sim += ["--obstacle", f"{o.x},{o.y},{o.radius}"]
+    if time_scale is not None:
+        sim += ["--time-scale", str(time_scale)]
+    return StackSpec(log_dir=log_dir, args={"sim": sim, "wall_follower": ["--params", str(follower_file)],
+                                           "safety": ["--params", str(safety_file)]})
+
+
+def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_dir: Path | None = None) -> dict:
+    """Start the stack on the scenario, wait for its end (end zone reached,
+    collision, or time limit), stop everything, return the metrics."""
+    s = loaded.scenario
+    log_dir = log_dir or Path(tempfile.mkdtemp(prefix="racecar-scenario-"))
+    spec = stack_spec(loaded, time_scale, log_dir)
+    end = (s.end.x, s.end.y, s.end.radius) if s.end else None
+    wall_budget = ALIVE_TIMEOUT_S + WALL_MARGIN * s.time_limit / (time_scale or 1.0)
+    stack = Stack(spec)
+    monitor: Monitor | None = None
+    try:
+        stack.start()
+        monitor = Monitor(BusConfig(connect=(spec.endpoint,)), name="scenario_runner")
+        monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S)
+        monitor.sim_control(keys.SIM_RESUME)
+
+        def finished() -> bool:
+            if stack.dead():
+                raise RunFailed(f"processes exited during the run: {stack.dead()} (logs in {log_dir})")
+            last = monitor.states[-1] if monitor.states else None
+            return last is not None and (last.collided or last.stamp >= s.time_limit
+                                         or (end is not None and reached(last, end)))
+
+        monitor.wait_for(finished, wall_budget, f"the end of {loaded.path.name}")
+        monitor.sim_control(keys.SIM_PAUSE)
+        final_scans = monitor.states[-1].stamp
+        status = monitor.wait_for(lambda: monitor.sim_status if monitor.sim_status and
+                                  monitor.sim_status.stamp >= final_scans else None,
+                                  STATUS_TIMEOUT_S, "the sim's closing status")
+        states = [st for st in monitor.states if st.stamp <= s.time_limit + 1e-9]
+    except TimeoutError as exc:
+        raise RunFailed(f"{exc} (logs in {log_dir})") from None
+    finally:
+        if monitor is not None:
+            monitor.close()
+        codes = stack.stop()
+    unclean = {n: c for n, c in codes.items() if c != 0}
+    if unclean:
+        raise RunFailed(f"processes did not exit cleanly: {unclean} (logs in {log_dir})")
+    f = loaded.follower
+    return scenario_metrics(states, f.side, f.desired_distance, end, status.realtime_factor, status.late_commands)

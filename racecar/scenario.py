@@ -1,0 +1,123 @@
+"""Scenario files: one YAML file describes a run (map, start, follower and
+safety parameters, obstacles, end zone, time limit, seed).
+
+    map: path/to/map.yaml          # relative to the scenario file, or builtin:NAME
+    start: {x: -4.0, y: -5.4, yaw: 0.0}
+    follower: {side: -1, velocity: 2.0, desired_distance: 1.0}
+    safety: {}                     # optional parameters of the safety controller
+    obstacles: [{x: 3.0, y: -5.0, radius: 0.15}]   # optional
+    end: {x: 5.0, y: -5.0, radius: 1.0}             # optional
+    time_limit: 120                # simulated seconds
+    seed: 0
+
+A built-in course's own obstacles are used unless `obstacles` is given.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal, Optional
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from racecar.params import ParamError, SafetyParams, WallFollowerParams, load
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+
+
+class ScenarioError(ValueError):
+    """A scenario file that does not validate; the message names the field."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Start(_Strict):
+    x: Finite
+    y: Finite
+    yaw: Finite = 0.0
+
+
+class Follower(_Strict):
+    side: Optional[Literal[-1, 1]] = None
+    velocity: Optional[Finite] = None
+    desired_distance: Optional[Positive] = None
+
+
+class Circle(_Strict):
+    x: Finite
+    y: Finite
+    radius: Positive
+
+
+class Scenario(_Strict):
+    map: str = Field(min_length=1)
+    start: Start
+    follower: Follower = Follower()
+    safety: dict[str, Any] = Field(default_factory=dict)
+    obstacles: Optional[list[Circle]] = None
+    end: Optional[Circle] = None
+    time_limit: Positive
+    seed: int = 0
+
+
+class LoadedScenario:
+    """A validated scenario with its parameters resolved against the defaults."""
+
+    def __init__(self, path: Path, scenario: Scenario, follower: WallFollowerParams, safety: SafetyParams) -> None:
+        self.path = path
+        self.scenario = scenario
+        self.follower = follower
+        self.safety = safety
+
+    @property
+    def map_spec(self) -> str:
+        """The map as the sim takes it: builtin:NAME, or an absolute path."""
+        spec = self.scenario.map
+        if spec.startswith("builtin:"):
+            return spec
+        return str((self.path.parent / spec).resolve())
+
+
+def load_scenario(path: str | Path) -> LoadedScenario:
+    path = Path(path)
+    name = path.name
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{name}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{name}: a scenario is a mapping with keys map, start, time_limit, ...")
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = ".".join(str(p) for p in err["loc"]) or "<root>"
+        raise ScenarioError(f"{name}: {field}: {err['msg']}") from None
+    if not scenario.map.startswith("builtin:"):
+        map_path = path.parent / scenario.map
+        if not map_path.is_file():
+            raise ScenarioError(f"{name}: map: no map file at {map_path}")
+    else:
+        from services.sim.courses import COURSES  # the course list lives with the sim
+
+        course = scenario.map[len("builtin:"):]
+        if course not in COURSES:
+            raise ScenarioError(f"{name}: map: unknown built-in course {course!r}; "
+                                f"built-in courses: {', '.join(sorted(COURSES))}")
+    follower = _params(name, "follower", WallFollowerParams, scenario.follower.model_dump(exclude_none=True))
+    safety = _params(name, "safety", SafetyParams, scenario.safety)
+    return LoadedScenario(path, scenario, follower, safety)
+
+
+def _params(name: str, section: str, model: type, values: dict[str, Any]):
+    try:
+        return load(model, overrides=values)
+    except ParamError as exc:
+        # "safety.yaml: threshold: ..." -> "scenario.yaml: safety.threshold: ..."
+        detail = str(exc).split(": ", 1)[1]
+        raise ScenarioError(f"{name}: {section}.{detail}") from None
