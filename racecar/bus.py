@@ -253,16 +253,22 @@ class Node:
         self._declared.append(sub)
 
     def queryable(self, key: str, request: type[M] | None, handler: Callable[..., BaseModel],
-                  on_error: Callable[[str], BaseModel]) -> None:
+                  on_error: Callable[[str], BaseModel], optional: bool = False) -> None:
         """Answer queries on `key` on the node thread: `handler(message)` (or
-        `handler()` when `request` is None) returns the reply. An invalid
-        payload, or a ValueError/KeyError from the handler, is answered with
-        `on_error(text)` and counted; the node carries on."""
+        `handler()` when `request` is None; `handler(None)` for an empty payload
+        when `optional`) returns the reply. An invalid payload, or a
+        ValueError/KeyError from the handler, is answered with `on_error(text)`
+        and counted; the node carries on."""
 
         def dispatch(query: object) -> None:
             payload = query.payload.to_bytes() if query.payload is not None else b""  # type: ignore[attr-defined]
             try:
-                reply = handler() if request is None else handler(decode(request, payload))
+                if request is None:
+                    reply = handler()
+                elif optional and not payload:
+                    reply = handler(None)
+                else:
+                    reply = handler(decode(request, payload))
             except (WireError, ValueError, KeyError) as exc:
                 self.counters[f"{key}.invalid"] += 1
                 self.warn(f"{key}.invalid", f"refused query on {self.key(key)}: {exc}")

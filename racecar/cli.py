@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 import tempfile
 import time
@@ -149,7 +150,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         return 2
     Shutdown().install()  # Ctrl-C ends the wait; the runner still stops every process
     try:
-        metrics = run_scenario(loaded, args.time_scale, args.log_dir)
+        metrics = run_scenario(loaded, args.time_scale, args.log_dir).metrics
     except RunFailed as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 1
@@ -163,12 +164,38 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_experiment(sub: argparse._SubParsersAction) -> None:
+    ex = sub.add_parser("experiment", help="reproduce the seed report's Table 1 or Table 2 through the full stack")
+    which = ex.add_subparsers(dest="experiment", required=True)
+    t1 = which.add_parser("table1", help="wall following on the U-course at 1.0..4.0 m/s, seed PD vs pursuit")
+    t1.add_argument("--json", action="store_true", help="print one JSON array, a row per run")
+    t1.add_argument("--out", type=Path, help="write table1.csv, table1.md and the Fig. 4 / Fig. 5 PNGs here")
+    t1.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
+    t1.add_argument("--velocities", type=float, nargs="+", help="instead of 1.0 1.25 1.5 1.75 2.0 2.5 3.0 3.5 4.0")
+    t1.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
+    t1.set_defaults(func=cmd_experiment)
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    setup_logging()
+    logging.getLogger().setLevel(logging.WARNING)  # the progress bar and the table, not every node's start-up
+    Shutdown().install()
+    from racecar.experiments import table1
+
+    try:
+        return table1.main(args)
+    except RunFailed as exc:
+        print(f"racecar: {exc}", file=sys.stderr)
+        return 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="racecar", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     _add_up(sub)
     _add_scenario(sub)
+    _add_experiment(sub)
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -9,11 +9,14 @@ from dataclasses import dataclass
 from schemas import (
     Clock,
     DriveCommand,
+    FollowerParamsUpdate,
+    FollowerStatus,
     LaserScan,
     MuxStatus,
     NodeHealth,
     Obstacle,
     ObstacleId,
+    ParamsReply,
     Pose2D,
     SafetyStatus,
     SimControlReply,
@@ -32,6 +35,8 @@ SIM_RESET = "sim/reset"
 SIM_OBSTACLE_ADD = "sim/obstacles/add"
 SIM_OBSTACLE_REMOVE = "sim/obstacles/remove"
 WALL = "perception/wall"
+FOLLOWER_STATUS = "wall_follower/status"
+FOLLOWER_PARAMS = "wall_follower/params"
 DRIVE_NAV = "drive/nav_0"
 DRIVE_SAFETY = "drive/safety"
 DRIVE_TELEOP = "drive/teleop"
@@ -66,6 +71,10 @@ KEYS: tuple[KeyInfo, ...] = (
             SimControlReply),
     KeyInfo(SIM_OBSTACLE_REMOVE, ObstacleId, "sim (queryable)", "remove an obstacle by id", SimControlReply),
     KeyInfo(WALL, WallEstimate, "perception", "fitted left and right walls and the front-cone minimum range, per scan"),
+    KeyInfo(FOLLOWER_STATUS, FollowerStatus, "wall_follower", "estimate, command and mode, per scan"),
+    KeyInfo(FOLLOWER_PARAMS, FollowerParamsUpdate, "wall_follower (queryable)",
+            "change side, velocity, desired distance, gains or controller at run time; empty payload: read them",
+            ParamsReply),
     KeyInfo(DRIVE_NAV, DriveCommand, "wall_follower", "navigation command, lowest priority mux input"),
     KeyInfo(DRIVE_SAFETY, DriveCommand, "safety", "stop command while an obstacle is too close"),
     KeyInfo(DRIVE_TELEOP, DriveCommand, "teleop (any operator tool)", "manual command, highest priority mux input"),

@@ -46,7 +46,8 @@ def scenario_metrics(states: list[VehicleState], side: int, desired_distance: fl
                      late_commands: int | None) -> dict:
     """The metrics of a scenario run (see README, "Scenario files")."""
     errors = wall_errors(states, side, desired_distance)
-    mit = [abs(v - desired_distance) for v in (s.mit_mean_abs_y(side) for s in states) if v is not None]
+    mit = [abs(v - desired_distance) for v in (s.mit_mean_abs_y(side) for s in states if not s.paused)
+           if v is not None]
     clearances = [s.obstacle_clearance for s in states if s.obstacle_clearance is not None]
     last = states[-1] if states else None
     return {
@@ -73,3 +74,14 @@ def reached(state: VehicleState, end: tuple[float, float, float]) -> bool:
 
 def _round(value: float) -> float:
     return round(float(value), 4)
+
+
+def settle_time(stamps: np.ndarray, errors: np.ndarray, band: float, hold_s: float = 1.0) -> float | None:
+    """The first time from which |error| stays within `band` for `hold_s`
+    (or to the end of the run, if shorter); None if it never does."""
+    inside = np.abs(errors) <= band
+    for i in np.flatnonzero(inside):
+        window = (stamps >= stamps[i]) & (stamps <= stamps[i] + hold_s)
+        if inside[window].all():
+            return round(float(stamps[i]), 3)
+    return None

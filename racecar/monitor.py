@@ -13,6 +13,7 @@ from pydantic import BaseModel
 
 from schemas import (
     DriveCommand,
+    FollowerStatus,
     MuxStatus,
     NodeHealth,
     SafetyStatus,
@@ -35,11 +36,13 @@ class Monitor:
         self.states: list[VehicleState] = []
         self.mux: list[MuxStatus] = []
         self.safety: list[SafetyStatus] = []
+        self.follower: list[FollowerStatus] = []
         self.health: dict[str, NodeHealth] = {}
         self.sim_status: SimStatus | None = None
         self.node.subscribe(keys.SIM_STATE, VehicleState, self._append(self.states), depth=HISTORY_DEPTH)
         self.node.subscribe(keys.MUX_STATUS, MuxStatus, self._append(self.mux), depth=HISTORY_DEPTH)
         self.node.subscribe(keys.SAFETY_STATUS, SafetyStatus, self._append(self.safety), depth=HISTORY_DEPTH)
+        self.node.subscribe(keys.FOLLOWER_STATUS, FollowerStatus, self._append(self.follower), depth=HISTORY_DEPTH)
         self.node.subscribe(keys.HEALTH.format(service="*"), NodeHealth, self._on_health, depth=HISTORY_DEPTH)
         self.node.subscribe(keys.SIM_STATUS, SimStatus, self._on_sim_status, depth=4)
         self._thread = threading.Thread(target=self.node.spin, name="monitor", daemon=True)

@@ -3,6 +3,7 @@ the engine of `racecar scenario` (and of the experiments built on it)."""
 from __future__ import annotations
 
 import tempfile
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
@@ -13,6 +14,7 @@ from racecar.launch import SERVICES, Stack, StackSpec
 from racecar.metrics import reached, scenario_metrics
 from racecar.monitor import Monitor
 from racecar.scenario import LoadedScenario
+from schemas import FollowerStatus, MuxStatus, SafetyStatus, VehicleState
 
 ALIVE_TIMEOUT_S = 30.0
 STATUS_TIMEOUT_S = 5.0  # wall seconds to wait for the sim's closing status
@@ -21,6 +23,17 @@ WALL_MARGIN = 3.0  # a run may take this many times its sim time limit (divided 
 
 class RunFailed(RuntimeError):
     pass
+
+
+@dataclass
+class RunRecord:
+    """Everything a run produced: its metrics and the time series behind them."""
+
+    metrics: dict
+    states: list[VehicleState] = field(default_factory=list)
+    follower: list[FollowerStatus] = field(default_factory=list)
+    safety: list[SafetyStatus] = field(default_factory=list)
+    mux: list[MuxStatus] = field(default_factory=list)
 
 
 def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path) -> StackSpec:
@@ -41,7 +54,7 @@ def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path) 
                                            "safety": ["--params", str(safety_file)]})
 
 
-def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_dir: Path | None = None) -> dict:
+def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_dir: Path | None = None) -> RunRecord:
     """Start the stack on the scenario, wait for its end (end zone reached,
     collision, or time limit), stop everything, return the metrics."""
     s = loaded.scenario
@@ -70,7 +83,10 @@ def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_di
         status = monitor.wait_for(lambda: monitor.sim_status if monitor.sim_status and
                                   monitor.sim_status.stamp >= final_scans else None,
                                   STATUS_TIMEOUT_S, "the sim's closing status")
-        states = [st for st in monitor.states if st.stamp <= s.time_limit + 1e-9]
+        limit = s.time_limit + 1e-9
+        states = [st for st in monitor.states if st.stamp <= limit]
+        series = ([m for m in monitor.follower if m.stamp <= limit], [m for m in monitor.safety if m.stamp <= limit],
+                  [m for m in monitor.mux if m.stamp <= limit])
     except TimeoutError as exc:
         raise RunFailed(f"{exc} (logs in {log_dir})") from None
     finally:
@@ -81,4 +97,5 @@ def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_di
     if unclean:
         raise RunFailed(f"processes did not exit cleanly: {unclean} (logs in {log_dir})")
     f = loaded.follower
-    return scenario_metrics(states, f.side, f.desired_distance, end, status.realtime_factor, status.late_commands)
+    metrics = scenario_metrics(states, f.side, f.desired_distance, end, status.realtime_factor, status.late_commands)
+    return RunRecord(metrics, states, *series)

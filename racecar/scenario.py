@@ -60,7 +60,7 @@ class Scenario(_Strict):
     obstacles: Optional[list[Circle]] = None
     end: Optional[Circle] = None
     time_limit: Positive
-    seed: int = 0
+    seed: int = Field(0, ge=0)
 
 
 class LoadedScenario:

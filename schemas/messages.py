@@ -122,17 +122,73 @@ class WallLine(Message):
     rms_residual: Finite
 
 
+class LineFeature(Message):
+    """A wall found by the robust fit: the line n.p = distance in the laser
+    frame, n the unit normal from the LiDAR toward the wall."""
+
+    normal: tuple[Finite, Finite]
+    distance: Finite = Field(description="perpendicular distance from the LiDAR, m")
+    angle: Finite = Field(description="the wall's direction relative to the heading, rad, in (-pi/2, pi/2]")
+    inliers: int = Field(ge=0)
+    x_min: Finite = Field(description="extent of the inlier points along the laser x axis, m")
+    x_max: Finite
+    rms_residual: Finite
+
+
 class WallEstimate(Message):
-    """Perception's view of both walls (None where too few beams hit one) and
-    the nearest return in the front cone."""
+    """Perception's view of the walls, per scan: the seed's least-squares fits
+    (`left`, `right`), the robust fits (`left_robust`, `right_robust`, and the
+    wall across the path ahead, `front`), the nearest return in the front cone
+    and the free length of the car-wide lane straight ahead. None where too few
+    beams support a fit."""
 
     stamp: Stamp
     left: Optional[WallLine] = None
     right: Optional[WallLine] = None
+    left_robust: Optional[LineFeature] = None
+    right_robust: Optional[LineFeature] = None
+    front: Optional[LineFeature] = None
     front_min_range: Optional[Finite] = None
+    free_ahead: Optional[Finite] = None
 
     def wall(self, side: int) -> Optional[WallLine]:
         return self.left if side > 0 else self.right
+
+    def robust(self, side: int) -> Optional[LineFeature]:
+        return self.left_robust if side > 0 else self.right_robust
+
+
+class FollowerStatus(Message):
+    """What the wall follower estimated and decided, per scan."""
+
+    stamp: Stamp
+    controller: str
+    side: int
+    desired_distance: Finite
+    estimated_distance: Optional[Finite] = Field(None, description="the controller's own wall distance estimate, m")
+    speed: Finite
+    steering_angle: Finite
+    mode: str = Field(description="seed; or pursuit's follow, corner, centre, other_wall, blind")
+
+
+class FollowerParamsUpdate(Message):
+    """A change of the wall follower's parameters (wall_follower/params); fields left out stay as they are."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    controller: Optional[Literal["pursuit", "seed"]] = None
+    side: Optional[Literal[-1, 1]] = None
+    velocity: Optional[Finite] = None
+    desired_distance: Optional[Annotated[float, Field(gt=0.0, allow_inf_nan=False)]] = None
+    kp: Optional[Finite] = None
+    kd: Optional[Finite] = None
+    ki: Optional[Finite] = None
+    pursuit: Optional[dict[str, Finite]] = None
+
+
+class ParamsReply(Message):
+    ok: bool
+    message: str
+    params: dict
 
 
 class SafetyStatus(Message):
@@ -213,7 +269,11 @@ MESSAGE_TYPES: tuple[type[Message], ...] = (
     DriveCommand,
     VehicleState,
     WallLine,
+    LineFeature,
     WallEstimate,
+    FollowerStatus,
+    FollowerParamsUpdate,
+    ParamsReply,
     SafetyStatus,
     MuxStatus,
     NodeHealth,

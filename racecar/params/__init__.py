@@ -77,15 +77,43 @@ class PerceptionParams(Params):
     max_fit_range: Positive
     min_points: Annotated[int, Field(ge=2)]
     front_half_angle: Annotated[float, Field(gt=0.0, le=math.pi)]
+    robust_side_window: tuple[Angle, Angle]
+    robust_max_range: Positive
+    robust_front_half_angle: Annotated[float, Field(gt=0.0, le=math.pi)]
+    robust_front_range: Positive
+    max_side_angle: Annotated[float, Field(gt=0.0, lt=math.pi / 2)]
+    inlier_distance: Positive
+    ransac_pair_gap: Annotated[int, Field(ge=2)]
+    ransac_stride: Annotated[int, Field(ge=1)]
+    free_ahead_half_width: Positive
+
+
+class PursuitParams(Params):
+    lookahead_min: Positive
+    lookahead_time: Positive
+    processing_latency: NonNegative
+    corner_range: Positive
+    max_lateral_acceleration: Positive
+    planning_deceleration: Positive
+    stop_margin: NonNegative
+    min_speed: NonNegative
+    blind_speed: NonNegative
+    fillet_radius: Positive
+    apex_shift: NonNegative
+    path_step: Positive
+    path_length: Positive
+    parallel_tolerance: Positive
 
 
 class WallFollowerParams(Params):
+    controller: Literal["pursuit", "seed"]
     side: Literal[-1, 1]
     velocity: float = Field(allow_inf_nan=False)
     desired_distance: Positive
     kp: float = Field(allow_inf_nan=False)
     kd: float = Field(allow_inf_nan=False)
     ki: float = Field(allow_inf_nan=False)
+    pursuit: PursuitParams
 
 
 class SafetyParams(Params):

@@ -1,7 +1,27 @@
-# PD wall follower of the seed report, section 2.2.
+# Wall follower. `controller: seed` is the seed report's PD law, unchanged (section 2.2);
+# `controller: pursuit` is ours (services/wall_follower/pursuit.py).
+controller: pursuit
 side: -1                # +1 follow the left wall, -1 the right (MIT wall_follower params.yaml default -1)
 velocity: 1.0           # m/s, MIT wall_follower default; the seed tested 1.0..2.0
 desired_distance: 1.0   # m, MIT wall_follower default
+# The seed's gains:
 kp: 1.0                 # seed: K_p = 1.0
 kd: 0.5                 # seed: K_d = 0.5 (weights the wall slope)
 ki: 0.0                 # seed: K_i = 0, "found to hinder performance"
+# The pursuit controller's tuning (ours: a random search on the U-course in the in-process
+# closed loop, racecar/closed_loop.py, at 1, 1.5, 2, 3 and 4 m/s):
+pursuit:
+  lookahead_min: 0.53              # m, shortest look-ahead
+  lookahead_time: 0.33             # s, look-ahead grows with speed: L = max(lookahead_min, lookahead_time * v)
+  processing_latency: 0.01         # s, scan to command on the bus, added to the car's command_delay for the prediction
+  corner_range: 6.0                # m, a wall ahead closer than this is planned around
+  max_lateral_acceleration: 4.7    # m/s^2, speed cap on curves: v <= sqrt(a / curvature)
+  planning_deceleration: 2.9       # m/s^2, speed cap from the free distance ahead: v <= sqrt(2 a d), below the 3.5 braking limit
+  stop_margin: 0.3                 # m, free distance kept ahead of the front bumper
+  min_speed: 0.5                   # m/s, slowest the caps may make the car (unless a wall is right ahead)
+  blind_speed: 1.0                 # m/s, speed when no wall is seen at all
+  fillet_radius: 1.02              # m, radius of the planned arc round a concave corner (>= the 0.92 m minimum turning radius, 0.325/tan(0.34))
+  apex_shift: 0.11                 # m, the arc is moved this far toward the corner, so it cuts in less (0.146 * radius evens the error)
+  path_step: 0.05                  # m, spacing of the planned path's points
+  path_length: 6.0                 # m, how far the path is planned past the car (and past a corner)
+  parallel_tolerance: 0.26         # rad, 15 deg: two walls this parallel form a corridor (for centring)

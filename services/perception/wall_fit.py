@@ -8,7 +8,8 @@ import numpy as np
 
 from racecar.params import PerceptionParams
 from racecar.scan_math import sector_min
-from schemas import WallEstimate, WallLine
+from schemas import LineFeature, WallEstimate, WallLine
+from services.perception.robust_fit import Line, fit_front, fit_side
 
 
 def window(side: int, params: PerceptionParams) -> tuple[float, float]:
@@ -38,11 +39,29 @@ def fit_wall(angles: np.ndarray, ranges: np.ndarray, side: int, params: Percepti
     )
 
 
+def free_ahead(angles: np.ndarray, ranges: np.ndarray, half_width: float) -> float | None:
+    """Length of the free lane of width 2*half_width straight ahead of the LiDAR (None: nothing in it)."""
+    x, y = ranges * np.cos(angles), ranges * np.sin(angles)
+    in_lane = ~np.isnan(ranges) & (x > 0) & (np.abs(y) <= half_width)
+    return float(x[in_lane].min()) if in_lane.any() else None
+
+
+def feature(line: Line | None) -> LineFeature | None:
+    if line is None:
+        return None
+    return LineFeature(normal=(line.nx, line.ny), distance=line.c, angle=line.angle, inliers=line.inliers,
+                       x_min=line.x_min, x_max=line.x_max, rms_residual=line.rms)
+
+
 def estimate(stamp: float, angles: np.ndarray, ranges: np.ndarray, params: PerceptionParams) -> WallEstimate:
     half = params.front_half_angle
     return WallEstimate(
         stamp=stamp,
         left=fit_wall(angles, ranges, +1, params),
         right=fit_wall(angles, ranges, -1, params),
+        left_robust=feature(fit_side(angles, ranges, +1, params)),
+        right_robust=feature(fit_side(angles, ranges, -1, params)),
+        front=feature(fit_front(angles, ranges, params)),
         front_min_range=sector_min(angles, ranges, -half, half),
+        free_ahead=free_ahead(angles, ranges, params.free_ahead_half_width),
     )

@@ -18,8 +18,9 @@ from scipy.ndimage import distance_transform_edt
 
 from services.sim.geometry import Footprint, Pose
 
-MIN_STEP_CELLS = 0.5  # smallest march step, in cells: bounds the hit error to under one cell
+MIN_STEP_CELLS = 0.5  # step of the fixed-step baseline, in cells
 FOOTPRINT_SAMPLE_CELLS = 0.5  # spacing of the footprint's test points, in cells
+RASTER_THICKNESS_CELLS = 1.42  # > sqrt(2): a rasterized wall is 4-connected (side-adjacent cells), never joined only at corners
 
 
 @dataclass
@@ -34,8 +35,8 @@ class GridMap:
             raise ValueError("an occupancy grid must be a non-empty 2-D array")
         if not self.resolution > 0:
             raise ValueError(f"map resolution must be positive, got {self.resolution}")
-        # Free distance in metres, made conservative by one cell so a march
-        # step can never jump over a wall one cell thick.
+        # Free distance in metres, made conservative by one cell: a leap from
+        # anywhere in a cell cannot reach an occupied cell.
         edt = distance_transform_edt(~self.occupied) if self.occupied.any() else np.full(self.occupied.shape, 1e9)
         self.field = np.ascontiguousarray(np.maximum(edt - 1.0, 0.0) * self.resolution, dtype=np.float64)
         self._cos, self._sin = math.cos(self.origin.yaw), math.sin(self.origin.yaw)
@@ -80,16 +81,17 @@ class GridMap:
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
 def march(occupied, field, resolution, ox, oy, angles, max_range, out):  # pragma: no cover - compiled
-    """Ray marching in the grid frame: step by the free distance (at least
-    half a cell) until the ray enters an occupied cell (hit), leaves the grid
-    or passes max_range (no return: inf)."""
+    """Ray marching in the grid frame: leap by the free distance while far
+    from walls; within a cell of one, walk cell by cell (Amanatides-Woo), so
+    no occupied cell is ever stepped over, not even where a diagonal wall's
+    cells touch only at their corners. Stops on entering an occupied cell
+    (hit), leaving the grid or passing max_range (no return: inf)."""
     rows, cols = occupied.shape
-    min_step = resolution * MIN_STEP_CELLS
     inv = 1.0 / resolution
     for k in range(angles.shape[0]):
         dx, dy = math.cos(angles[k]), math.sin(angles[k])
-        t = 0.0
         out[k] = math.inf
+        t = 0.0
         while t <= max_range:
             px, py = (ox + t * dx) * inv, (oy + t * dy) * inv
             if px < 0.0 or py < 0.0:
@@ -101,7 +103,13 @@ def march(occupied, field, resolution, ox, oy, angles, max_range, out):  # pragm
                 out[k] = t
                 break
             d = field[i, j]
-            t += d if d > min_step else min_step
+            if d >= resolution:
+                t += d
+                continue
+            # Near a wall: advance to the next cell boundary the ray crosses.
+            tx = ((j + 1 - px) if dx > 0 else (px - j)) * resolution / abs(dx) if dx != 0.0 else math.inf
+            ty = ((i + 1 - py) if dy > 0 else (py - i)) * resolution / abs(dy) if dy != 0.0 else math.inf
+            t += min(tx, ty) + 1e-9
 
 
 @numba.njit(cache=True, nogil=True)
@@ -125,9 +133,11 @@ def march_fixed_step(occupied, resolution, ox, oy, angles, max_range, out):  # p
 
 def rasterize(walls: np.ndarray, resolution: float, margin: float = 1.0, thickness: float | None = None) -> GridMap:
     """Draw wall segments into a grid (cells whose centre lies within
-    `thickness`/2 of a segment; default one cell), `margin` metres around them."""
+    `thickness`/2 of a segment), `margin` metres around them. The default
+    thickness, 1.42 cells, joins the cells of any wall side to side, never only
+    at a corner, so a closed room stays closed."""
     walls = np.asarray(walls, dtype=float).reshape(-1, 4)
-    half = (thickness if thickness is not None else resolution) / 2
+    half = (thickness if thickness is not None else RASTER_THICKNESS_CELLS * resolution) / 2
     x_lo, y_lo = walls[:, [0, 2]].min() - margin, walls[:, [1, 3]].min() - margin
     x_hi, y_hi = walls[:, [0, 2]].max() + margin, walls[:, [1, 3]].max() + margin
     cols, rows = int(math.ceil((x_hi - x_lo) / resolution)), int(math.ceil((y_hi - y_lo) / resolution))

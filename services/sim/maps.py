@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 import yaml
@@ -26,6 +26,8 @@ from services.sim.grid import GridMap
 from services.sim.world import StaticMap, World
 
 BUILTIN = "builtin:"
+MAP_SUFFIXES = (".yaml", ".yml")
+Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
 class MapError(ValueError):
@@ -36,7 +38,7 @@ class MapYaml(BaseModel):
     model_config = ConfigDict(extra="ignore")  # map_server files often carry extra keys
     image: str
     resolution: float = Field(gt=0, allow_inf_nan=False)
-    origin: tuple[float, float, float] = Field(description="x, y, yaw of the lower-left pixel")
+    origin: tuple[Finite, Finite, Finite] = Field(description="x, y, yaw of the lower-left pixel")
     negate: Literal[0, 1] = 0
     occupied_thresh: float = Field(0.65, ge=0, le=1)
     free_thresh: float = Field(0.196, ge=0, le=1)
@@ -63,6 +65,18 @@ def occupancy_from_image(pixels: np.ndarray, meta: MapYaml) -> np.ndarray:
     return ~free  # occupied or unknown
 
 
+def _eight_bit(image: Image.Image) -> np.ndarray:
+    """Pixel values on map_server's 0..255 scale, whatever the image's mode."""
+    if image.mode in ("P", "PA"):
+        image = image.convert("LA")
+    if image.mode == "1":
+        image = image.convert("L")  # bool pixels would read as 0/1
+    pixels = np.asarray(image)
+    if pixels.dtype.itemsize > 1:  # 16- or 32-bit grey (I;16, I): rescale to 8 bits
+        pixels = pixels.astype(float) / float(np.iinfo(np.uint16).max) * 255.0
+    return pixels
+
+
 def load_map_file(path: str | Path) -> GridMap:
     path = Path(path)
     try:
@@ -80,7 +94,7 @@ def load_map_file(path: str | Path) -> GridMap:
     image_path = (path.parent / meta.image) if not Path(meta.image).is_absolute() else Path(meta.image)
     try:
         with Image.open(image_path) as image:
-            pixels = np.asarray(image.convert("LA") if image.mode in ("P", "PA") else image)
+            pixels = _eight_bit(image)
     except (OSError, UnidentifiedImageError) as exc:
         raise MapError(f"{path.name}: image {meta.image!r}: {exc}") from None
     if pixels.ndim == 3 and pixels.shape[2] not in (2, 3, 4):
@@ -105,12 +119,16 @@ def load_map(spec: str, base_dir: Path | None = None) -> LoadedMap:
     """`builtin:NAME` (or a bare built-in name) or the path of a map YAML,
     relative to `base_dir` if given."""
     name = spec[len(BUILTIN):] if spec.startswith(BUILTIN) else spec
-    if spec.startswith(BUILTIN) or not name.endswith((".yaml", ".yml")):
+    if spec.startswith(BUILTIN) or not is_map_path(name):
         course: Course = get_course(name)
         return LoadedMap(course.name, course.world().static, course.starts, course.obstacles)
     path = Path(spec) if base_dir is None or Path(spec).is_absolute() else base_dir / spec
     grid = load_map_file(path)
     return LoadedMap(str(path), grid, {}, ())
+
+
+def is_map_path(spec: str) -> bool:
+    return Path(spec).suffix.lower() in MAP_SUFFIXES or "/" in spec
 
 
 def grid_to_image(grid: GridMap) -> np.ndarray:

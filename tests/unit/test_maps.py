@@ -125,10 +125,6 @@ def test_palette_image_is_converted(tmp_path):
     np.testing.assert_array_equal(grid.occupied, [[False, True], [False, False]])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: a 1-bit (mode '1') PNG/PGM is read by np.asarray as a bool array, so white is v=1, "
-    "p=(255-1)/255 > occupied_thresh and the whole map is an obstacle; the image is not "
-    "converted to 0..255 (e.g. image.convert('L')) before thresholding"))
 def test_one_bit_image_is_read_as_black_and_white(tmp_path):
     px = np.ones((3, 4), dtype=bool)  # True = white
     px[1, 2] = False  # one black pixel
@@ -141,9 +137,6 @@ def test_one_bit_image_is_read_as_black_and_white(tmp_path):
     np.testing.assert_array_equal(grid.occupied, expected)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: a 16-bit (mode 'I;16') image is thresholded as if it were 0..255: p = (255 - v)/255 "
-    "is negative for every v > 255, so a mid-grey (unknown) pixel of 32768 counts as free space"))
 def test_sixteen_bit_mid_grey_is_unknown(tmp_path):
     px = np.full((1, 3), 65535, dtype=np.uint16)
     px[0, 1] = 32768  # mid grey: p ~ 0.5, between the thresholds -> unknown -> obstacle
@@ -375,9 +368,6 @@ def test_absolute_image_path(tmp_path):
     assert load_map_file(path).occupied.sum() == 1
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: MapYaml.origin accepts NaN/inf (resolution is allow_inf_nan=False, origin is not), "
-    "so a map at NaN loads and every coordinate transform gives NaN"))
 def test_non_finite_origin_is_rejected(tmp_path):
     Image.fromarray(white(2, 2)).save(tmp_path / "map.pgm")
     path = tmp_path / "nan.yaml"

@@ -1,0 +1,63 @@
+"""The stack's pure cores in one process, in lockstep: sim -> perception ->
+wall follower -> sim, no bus, no mux. Deterministic and as fast as the CPU,
+for tuning and for closed-loop unit tests of the controllers. It is not the
+system: the experiments and integration tests run the real processes."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from racecar.params import CarParams, LidarParams, PerceptionParams, SimParams, WallFollowerParams, load, whole_steps
+from schemas import VehicleState
+from services.perception.wall_fit import estimate
+from services.sim.geometry import Pose
+from services.sim.simulator import Simulator
+from services.sim.world import World
+from services.wall_follower.controller import SeedPD
+from services.wall_follower.pursuit import Pursuit
+
+
+@dataclass
+class LoopResult:
+    states: list[VehicleState]
+    modes: list[str]
+
+
+def run_loop(world: World, start: Pose, follower: WallFollowerParams, duration: float,
+             end: tuple[float, float, float] | None = None, car: CarParams | None = None, seed: int = 0,
+             on_scan=None) -> LoopResult:
+    car = car or load(CarParams)
+    lidar, sim_params, perception = load(LidarParams), load(SimParams), load(PerceptionParams)
+    sim = Simulator(world, car, lidar, start, seed)
+    seed_pd, pursuit = SeedPD(follower, car.max_steering_angle), Pursuit(follower, follower.pursuit, car)
+    dt = sim_params.physics_dt
+    per_scan = whole_steps(1.0 / lidar.rate_hz, dt, "LiDAR period")
+    angles = sim.lidar.beam_angles
+    states, modes, step = [], [], 0
+    while sim.time < duration and not sim.truth.collided:
+        sim.step(dt)
+        step += 1
+        if step % per_scan:
+            continue
+        ranges = sim.scan()
+        ranges = np.where(np.isfinite(ranges), ranges, np.nan)
+        wall = estimate(sim.time, angles, ranges, perception)
+        if follower.controller == "seed":
+            steer, mode = seed_pd.update(sim.time, wall.wall(follower.side)), "seed"
+        else:
+            plan = pursuit.update(sim.time, wall)
+            steer, mode = plan.steer, plan.mode
+        sim.set_command(steer.speed, steer.steering_angle)
+        t = sim.truth
+        left, right = sim.wall_distances(sim_params.truth_fan_beams)
+        state = VehicleState(stamp=sim.time, x=t.pose.x, y=t.pose.y, yaw=t.pose.yaw, speed=t.speed,
+                             steering_angle=t.steering, collided=t.collided, distance_driven=t.distance,
+                             wall_distance_left=left, wall_distance_right=right)
+        states.append(state)
+        modes.append(mode)
+        if on_scan is not None:
+            on_scan(sim, state)
+        if end is not None and (t.pose.x - end[0]) ** 2 + (t.pose.y - end[1]) ** 2 <= end[2] ** 2:
+            break
+    return LoopResult(states, modes)

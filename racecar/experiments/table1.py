@@ -1,0 +1,171 @@
+"""The seed report's Table 1 experiment, reproduced in the sim and extended:
+wall following on the U-course at 1.0..2.0 m/s (and 2.5..4.0), the seed's PD
+controller and ours, every run through the full multi-process stack, errors
+from the sim's ground truth.
+
+    racecar experiment table1 [--json] [--out DIR] [--time-scale K]
+"""
+from __future__ import annotations
+
+import csv
+import json
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from racecar.metrics import settle_time, wall_errors
+from racecar.params import WallFollowerParams, load
+from racecar.runner import RunRecord, run_scenario
+from racecar.scenario import LoadedScenario, Scenario
+from racecar.params import SafetyParams
+from services.sim.courses import u_course
+
+# The seed's Table 1 (velocity: maximum, minimum, average error, m), real car, Stata basement.
+SEED_TABLE1 = {1.0: (0.54, 0.0, -0.1348875), 1.25: (0.52, 0.0, -0.0384424), 1.5: (0.52, 0.0, -0.0319718),
+               1.75: (0.76, 0.0, -0.1408474), 2.0: (0.91, 0.0, -0.0723125)}
+VELOCITIES = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 3.5, 4.0)
+CONTROLLERS = ("seed", "pursuit")
+SKIP_S = 3.0  # errors are counted after the first 3 s of a run (the targets' convention)
+SETTLE_BAND_M = 0.1
+COURSE_LENGTH_M = 26.0  # one pass of the U-course, for the time limit
+
+
+@dataclass(frozen=True)
+class Row:
+    controller: str
+    velocity: float
+    max_error_m: float | None
+    min_error_m: float | None
+    avg_error_m: float | None
+    mean_abs_error_m: float | None
+    rms_error_m: float | None
+    settle_time_s: float | None
+    collided: bool
+    reached_end: bool
+
+
+def scenario(controller: str, velocity: float) -> LoadedScenario:
+    course = u_course()
+    start = course.starts["right"]
+    s = Scenario(map="builtin:u_course", start={"x": start.x, "y": start.y, "yaw": start.yaw},
+                 follower={"side": -1, "velocity": velocity, "desired_distance": 1.0},
+                 end={"x": 2.5, "y": 5.0, "radius": 1.0}, time_limit=COURSE_LENGTH_M / velocity + 15.0, seed=0)
+    follower = load(WallFollowerParams, overrides={"controller": controller, **s.follower.model_dump(exclude_none=True)})
+    return LoadedScenario(Path("table1.yaml"), s, follower, load(SafetyParams))
+
+
+def row(controller: str, velocity: float, record: RunRecord, desired: float = 1.0) -> Row:
+    errors = wall_errors(record.states, -1, desired, after_s=SKIP_S)
+    stamps = [s.stamp for s in record.states if s.wall_distance_right is not None and s.stamp >= SKIP_S]
+    r = lambda v: round(float(v), 4)  # noqa: E731
+    if errors.size == 0:
+        return Row(controller, velocity, None, None, None, None, None, None, record.metrics["collided"],
+                   record.metrics["reached_end"])
+    return Row(controller, velocity, r(np.abs(errors).max()), r(np.abs(errors).min()), r(errors.mean()),
+               r(np.abs(errors).mean()), r(np.sqrt(np.mean(errors**2))),
+               settle_time(np.array(stamps), errors, SETTLE_BAND_M), record.metrics["collided"],
+               record.metrics["reached_end"])
+
+
+def run(out: Path | None, time_scale: float | None, velocities=VELOCITIES, controllers=CONTROLLERS,
+        progress: bool = True) -> tuple[list[Row], dict[tuple[str, float], RunRecord]]:
+    from tqdm import tqdm
+
+    rows, records = [], {}
+    jobs = [(c, v) for c in controllers for v in velocities]
+    bar = tqdm(jobs, desc="table1", unit="run", file=sys.stderr, disable=not progress)
+    for controller, velocity in bar:
+        bar.set_postfix_str(f"{controller} {velocity:g} m/s")
+        log_dir = (out / "logs" / f"{controller}_{velocity:g}") if out else None
+        record = run_scenario(scenario(controller, velocity), time_scale, log_dir)
+        records[(controller, velocity)] = record
+        rows.append(row(controller, velocity, record))
+    return rows, records
+
+
+# ------------------------------------------------------------------ output
+def _fmt(v: object) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.3f}"
+    return str(v)
+
+
+def markdown(rows: list[Row]) -> str:
+    head = ("| controller | velocity (m/s) | max error (m) | min error (m) | average error (m) | mean abs error (m) "
+            "| RMS error (m) | settle within 0.1 m (s) | collided | seed report: max / min / average (m) |")
+    lines = [head, "|" + "---|" * 10]
+    for x in rows:
+        seed = SEED_TABLE1.get(x.velocity) if x.controller == "seed" else None
+        seed_text = f"{seed[0]:.2f} / {seed[1]:.0f} / {seed[2]:.3f}" if seed else ""
+        lines.append(f"| {x.controller} | {x.velocity:g} | {_fmt(x.max_error_m)} | {_fmt(x.min_error_m)} "
+                     f"| {_fmt(x.avg_error_m)} | {_fmt(x.mean_abs_error_m)} | {_fmt(x.rms_error_m)} "
+                     f"| {_fmt(x.settle_time_s)} | {_fmt(x.collided)} | {seed_text} |")
+    return "\n".join(lines) + ("\n\nErrors: true LiDAR-to-wall distance (sim ground truth) minus the desired 1.0 m, "
+                               f"after the first {SKIP_S:g} s; max and min of |error|, average of the signed error, "
+                               "as the seed's columns. The seed's figures are from the real car.\n")
+
+
+def write_outputs(rows: list[Row], records: dict, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "table1.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(asdict(rows[0])) + ["seed_max_m", "seed_min_m", "seed_avg_m"])
+        writer.writeheader()
+        for x in rows:
+            seed = SEED_TABLE1.get(x.velocity) if x.controller == "seed" else None
+            writer.writerow({**asdict(x), "seed_max_m": seed[0] if seed else "", "seed_min_m": seed[1] if seed else "",
+                             "seed_avg_m": seed[2] if seed else ""})
+    (out / "table1.md").write_text(markdown(rows))
+    plot(records, out)
+
+
+def plot(records: dict, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for velocity in sorted({v for _, v in records}):
+        fig4, ax4 = plt.subplots(figsize=(9, 4))
+        fig5, ax5 = plt.subplots(figsize=(9, 4))
+        for controller in CONTROLLERS:
+            record = records.get((controller, velocity))
+            if record is None:
+                continue
+            t = [s.stamp for s in record.states if s.wall_distance_right is not None]
+            d = [s.wall_distance_right for s in record.states if s.wall_distance_right is not None]
+            ax4.plot(t, d, label=f"{controller}: true distance")
+            est = [(m.stamp, m.estimated_distance) for m in record.follower if m.estimated_distance is not None]
+            if est:
+                ax4.plot(*zip(*est), linestyle=":", label=f"{controller}: estimated")
+            ax5.plot(t, np.array(d) - 1.0, label=controller)
+        ax4.axhline(1.0, color="k", linewidth=0.8, label="desired")
+        for ax, fig, name, ylabel in ((ax4, fig4, "fig4", "distance to wall (m)"), (ax5, fig5, "fig5", "error (m)")):
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel(ylabel)
+            ax.set_title(f"U-course, right wall, {velocity:g} m/s")
+            ax.legend(loc="best", fontsize=8)
+            ax.grid(alpha=0.3)
+            fig.tight_layout()
+            fig.savefig(out / f"{name}_v{velocity:.2f}.png", dpi=100)
+            plt.close(fig)
+
+
+def main(args) -> int:
+    velocities = tuple(args.velocities) if args.velocities else VELOCITIES
+    controllers = tuple(args.controllers) if args.controllers else CONTROLLERS
+    rows, records = run(args.out, args.time_scale, velocities, controllers, progress=not args.json)
+    if args.out:
+        write_outputs(rows, records, args.out)
+    if args.json:
+        print(json.dumps([{k: v for k, v in asdict(x).items() if k != "reached_end"} for x in rows]))
+    else:
+        print(markdown(rows))
+        if args.out:
+            print(f"wrote table1.csv, table1.md and fig4/fig5 PNGs to {args.out}")
+    return 0

@@ -1,0 +1,215 @@
+"""The new wall follower: pure pursuit of the path that runs `desired_distance`
+off the walls, planned from the robust wall fits, with the command delay
+compensated and the speed adapted to the curvature and the free distance.
+
+Why it beats the seed's PD on slope:
+- the path is built from robust lines (outliers, doorways and gaps do not bend
+  it), and at a concave corner it continues along the wall ahead, offset by the
+  same distance, so the look-ahead point rounds the corner and the car turns in
+  time instead of reacting once the wall is already close;
+- pure pursuit steers by the geometry of the look-ahead point: its lateral
+  offset is the distance error plus look-ahead times the heading error, and
+  the heading error is the derivative of the distance error (de/dt = v sin
+  heading), so this is a PD law on error and its rate, with the gains set by
+  the look-ahead instead of hand-tuned;
+- the car's pose is predicted over the command delay before planning, so
+  commands land where they were meant;
+- speed is capped by the path curvature (lateral acceleration) and by the
+  free distance ahead (braking);
+- both walls are seen: where the corridor is narrower than twice the desired
+  distance the car centres, and if the followed wall is lost it holds its
+  lane against the other wall until it returns.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from racecar.params import CarParams, PursuitParams, WallFollowerParams
+from schemas import LineFeature, WallEstimate
+from services.wall_follower.controller import Steer
+
+Vec = np.ndarray
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What the controller decided for one scan (for status and tests)."""
+
+    steer: Steer
+    target: tuple[float, float] | None  # look-ahead point in the predicted rear-axle frame
+    curvature: float
+    mode: str  # "follow", "corner", "centre", "other_wall", "blind"
+
+
+def _unit(v: Vec) -> Vec:
+    return v / np.hypot(v[0], v[1])
+
+
+def offset_line(wall: LineFeature, offset: float, lidar_x: float) -> tuple[Vec, Vec]:
+    """The line `offset` metres off `wall` on the car's side, as (point, forward direction),
+    in the rear-axle frame."""
+    n = np.array(wall.normal)
+    point = n * (wall.distance - offset) + np.array([lidar_x, 0.0])
+    direction = np.array([-n[1], n[0]])
+    if direction[0] < 0:
+        direction = -direction
+    return point, direction
+
+
+def intersect(p: Vec, d: Vec, q: Vec, e: Vec) -> Vec | None:
+    """Intersection of the lines p + s d and q + t e (None if parallel)."""
+    den = d[0] * e[1] - d[1] * e[0]
+    if abs(den) < 1e-9:
+        return None
+    s = ((q[0] - p[0]) * e[1] - (q[1] - p[1]) * e[0]) / den
+    return p + s * d
+
+
+def circle_hit(p: Vec, d: Vec, radius: float) -> Vec | None:
+    """The point of the ray p + s d (s >= 0, |d| = 1) at `radius` from the origin, farthest along; None if none."""
+    b = p @ d
+    disc = b * b - (p @ p - radius * radius)
+    if disc < 0:
+        return None
+    s = -b + math.sqrt(disc)
+    return p + s * d if s >= 0 else None
+
+
+def predict(v: float, steering: float, wheelbase: float, horizon: float) -> tuple[Vec, float]:
+    """Rear-axle position and heading after `horizon` s at constant speed and steering."""
+    distance, curvature = v * horizon, math.tan(steering) / wheelbase
+    if abs(curvature) < 1e-9:
+        return np.array([distance, 0.0]), 0.0
+    yaw = distance * curvature
+    return np.array([math.sin(yaw), 1.0 - math.cos(yaw)]) / curvature, yaw
+
+
+def _rotate(v: Vec, angle: float) -> Vec:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+def to_frame(point: Vec, origin: Vec, yaw: float) -> Vec:
+    """`point` in the frame at `origin` rotated by `yaw`."""
+    return _rotate(point - origin, -yaw)
+
+
+class Pursuit:
+    def __init__(self, params: WallFollowerParams, tuning: PursuitParams, car: CarParams) -> None:
+        self.params = params
+        self.tuning = tuning
+        self.car = car
+        self.last = (0.0, 0.0)  # the last command (speed, steering), for the delay prediction
+        self.lane_to_other: float | None = None  # distance kept to the other wall, when ours was last seen
+
+    def update(self, stamp: float, estimate: WallEstimate) -> Plan:
+        p, k, car = self.params, self.tuning, self.car
+        side = p.side
+        ours, other = estimate.robust(side), estimate.robust(-side)
+        offset, mode, wall = p.desired_distance, "follow", ours
+        if ours is not None and other is not None:
+            width = ours.distance + other.distance
+            self.lane_to_other = other.distance
+            parallel = abs(ours.angle - other.angle) < k.parallel_tolerance
+            if parallel and width < 2 * p.desired_distance:  # too narrow to keep the distance: centre
+                offset, mode = width / 2, "centre"
+        elif ours is None and other is not None and self.lane_to_other is not None:
+            wall, offset, mode = other, self.lane_to_other, "other_wall"
+        if wall is None:
+            steer = Steer(self._speed(0.0, estimate, blind=True), 0.0, None)
+            self.last = (steer.speed, 0.0)
+            return Plan(steer, None, 0.0, "blind")
+
+        point, direction = offset_line(wall, offset, car.lidar_x)
+        corner = None
+        front = estimate.front
+        turn = -side if wall is ours else side  # a concave corner turns away from the followed wall
+        if front is not None and front.distance < k.corner_range:
+            corner = self._corner(point, direction, front, offset, turn)
+            if corner is not None and mode == "follow":
+                mode = "corner"
+
+        # Plan from where the car will be when this command takes effect.
+        v0, steering0 = self.last
+        origin, yaw = predict(v0, steering0, car.wheelbase, car.command_delay + k.processing_latency)
+        path = self._sample_path(point, direction, corner, origin, yaw)
+        lookahead = max(k.lookahead_min, k.lookahead_time * abs(v0 if v0 else p.velocity))
+        ahead = np.hypot(path[:, 0], path[:, 1])
+        beyond = np.flatnonzero((ahead >= lookahead) & (path[:, 0] > 0))
+        target = path[beyond[0]] if len(beyond) else path[-1]
+        curvature = 2.0 * target[1] / float(target @ target)
+        steering = float(np.clip(math.atan(curvature * car.wheelbase), -car.max_steering_angle,
+                                 car.max_steering_angle))
+        speed = self._speed(curvature, estimate, corner, origin, yaw)
+        error = p.desired_distance - ours.distance if ours is not None else None
+        self.last = (speed, steering)
+        return Plan(Steer(speed, steering, error), (float(target[0]), float(target[1])), curvature, mode)
+
+    def _corner(self, point: Vec, direction: Vec, front: LineFeature, offset: float, turn: int):
+        """The fillet of a concave corner: (start of the arc, its centre, its
+        end, the direction after it), in the rear-axle frame; None if the wall
+        ahead does not cross the path ahead."""
+        k = self.tuning
+        f_point, f_dir = offset_line(front, offset - k.apex_shift, self.car.lidar_x)
+        if f_dir @ np.array([0.0, float(turn)]) < 0:
+            f_dir = -f_dir
+        # Both lines moved apex_shift toward the corner, so the arc cuts in less.
+        n_in = np.array([-direction[1], direction[0]]) * -turn  # toward the followed wall
+        shifted = point + n_in * k.apex_shift
+        vertex = intersect(shifted, direction, f_point, f_dir)
+        if vertex is None or vertex[0] <= 0:
+            return None
+        cos_turn = float(np.clip(direction @ f_dir, -1.0, 1.0))
+        half = math.acos(cos_turn) / 2  # half the turning angle
+        if half < 1e-3:
+            return None
+        back = k.fillet_radius * math.tan(half)  # tangent length from the vertex
+        start, end = vertex - direction * back, vertex + f_dir * back
+        centre = start + np.array([-direction[1], direction[0]]) * turn * k.fillet_radius
+        return start, centre, end, f_dir
+
+    def _sample_path(self, point: Vec, direction: Vec, corner, origin: Vec, yaw: float) -> Vec:
+        """The path as points every `path_step` m from the car's foot point, in the predicted frame."""
+        k = self.tuning
+        foot = point - ((point - origin) @ direction) * direction
+        span = k.path_length
+        if corner is None:
+            pts = foot + np.outer(np.arange(0.0, span, k.path_step), direction)
+        else:
+            start, centre, end, f_dir = corner
+            to_start = max(0.0, (start - foot) @ direction)
+            straight = foot + np.outer(np.arange(0.0, to_start, k.path_step), direction)
+            a0 = math.atan2(*(start - centre)[::-1])
+            a1 = math.atan2(*(end - centre)[::-1])
+            sweep = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
+            count = max(2, int(abs(sweep) * k.fillet_radius / k.path_step))
+            arc = centre + k.fillet_radius * np.column_stack([np.cos(a0 + np.linspace(0, sweep, count)),
+                                                               np.sin(a0 + np.linspace(0, sweep, count))])
+            after = end + np.outer(np.arange(0.0, span, k.path_step), f_dir)
+            pts = np.vstack([straight, arc, after]) if len(straight) else np.vstack([arc, after])
+        c, s = math.cos(-yaw), math.sin(-yaw)
+        rel = pts - origin
+        return np.column_stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]])
+
+    def _speed(self, curvature: float, estimate: WallEstimate, corner=None, origin: Vec | None = None,
+               yaw: float = 0.0, blind: bool = False) -> float:
+        p, k, car = self.params, self.tuning, self.car
+        speed = p.velocity if not blind else min(p.velocity, k.blind_speed)
+        curvatures = [abs(curvature)]
+        if corner is not None and origin is not None:
+            # Brake in time for the corner's arc: v^2 <= v_arc^2 + 2 a d.
+            v_arc = math.sqrt(k.max_lateral_acceleration * k.fillet_radius)
+            distance = max(0.0, float(np.hypot(*(corner[0] - origin))))
+            speed = min(speed, math.sqrt(v_arc * v_arc + 2.0 * k.planning_deceleration * distance))
+        for kappa in curvatures:
+            if kappa > 1e-6:
+                speed = min(speed, math.sqrt(k.max_lateral_acceleration / kappa))
+        if estimate.free_ahead is not None:
+            room = estimate.free_ahead - (car.rear_axle_to_front - car.lidar_x) - k.stop_margin
+            if room <= 0:
+                return 0.0  # a wall right ahead: stop rather than creep into the safety controller
+            speed = min(speed, math.sqrt(2.0 * k.planning_deceleration * room))
+        return max(speed, min(k.min_speed, p.velocity)) if p.velocity > 0 else speed
