@@ -164,10 +164,7 @@ FILES: dict[type[Params], str] = {
 P = TypeVar("P", bound=Params)
 
 
-def load(model: type[P], path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> P:
-    """Load `model` from its packaged YAML (or `path`), then apply `overrides`
-    (None values are skipped, so argparse results can be passed straight in)."""
-    source = Path(path) if path is not None else PARAM_DIR / FILES[model]
+def _read(source: Path) -> dict[str, Any]:
     try:
         data = yaml.safe_load(source.read_text()) or {}
     except OSError as exc:
@@ -176,7 +173,27 @@ def load(model: type[P], path: str | Path | None = None, overrides: dict[str, An
         raise ParamError(f"{source}: not valid YAML: {exc}") from None
     if not isinstance(data, dict):
         raise ParamError(f"{source}: expected a mapping of parameter names to values")
-    data.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    return data
+
+
+def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in top.items():
+        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def load(model: type[P], path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> P:
+    """Load `model` from its packaged YAML, with the values of the file at
+    `path` (which may give only some of them) and then `overrides` on top
+    (None values are skipped, so argparse results can be passed straight in)."""
+    packaged = PARAM_DIR / FILES[model]
+    data = _read(packaged)
+    source = packaged
+    if path is not None:
+        source = Path(path)
+        data = _merge(data, _read(source))
+    data = _merge(data, {k: v for k, v in (overrides or {}).items() if v is not None})
     try:
         return model.model_validate(data)
     except ValidationError as exc:

@@ -128,11 +128,17 @@ def test_bad_value_names_file_and_field(tmp_path, model, field, value):
     assert msg.startswith(f"custom_{FILES[model]}: {field}")
 
 
-def test_missing_field_names_it(tmp_path):
+def test_a_file_of_your_own_may_give_only_some_values(tmp_path):
     data = packaged(CarParams)
     del data["lidar_x"]
-    with pytest.raises(ParamError, match="lidar_x: Field required"):
-        load(CarParams, write(tmp_path, "car.yaml", data))
+    car = load(CarParams, write(tmp_path, "car.yaml", {**data, "wheelbase": 0.33}))
+    assert car.wheelbase == 0.33 and car.lidar_x == load(CarParams).lidar_x
+
+
+def test_nested_values_merge_over_the_packaged_ones(tmp_path):
+    mine = load(WallFollowerParams, write(tmp_path, "gains.yaml", {"pursuit": {"lookahead_min": 0.9}}))
+    assert mine.pursuit.lookahead_min == 0.9
+    assert mine.pursuit.fillet_radius == load(WallFollowerParams).pursuit.fillet_radius
 
 
 def test_duplicate_priority_message():
@@ -191,10 +197,9 @@ def test_non_mapping_yaml(tmp_path, text):
     assert "expected a mapping" in str(exc.value)
 
 
-def test_empty_file_reports_missing_fields(tmp_path):
+def test_empty_file_means_the_packaged_values(tmp_path):
     path = write(tmp_path, "empty.yaml", "# nothing here\n")
-    with pytest.raises(ParamError, match="empty.yaml: .*Field required"):
-        load(SafetyParams, path)
+    assert load(SafetyParams, path) == load(SafetyParams)
 
 
 def test_empty_file_with_overrides_loads(tmp_path):
