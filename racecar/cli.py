@@ -173,6 +173,8 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     t1.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
     t1.add_argument("--velocities", type=float, nargs="+", help="instead of 1.0 1.25 1.5 1.75 2.0 2.5 3.0 3.5 4.0")
     t1.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
+    t1.add_argument("--car-params", type=Path, help="a car parameter file for every service (e.g. a longer "
+                                                      "command_delay, to see how the controllers cope with latency)")
     t1.set_defaults(func=cmd_experiment)
 
 

@@ -16,6 +16,7 @@ from schemas import (
     NodeHealth,
     Obstacle,
     ObstacleId,
+    Odometry,
     ParamsReply,
     Pose2D,
     SafetyStatus,
@@ -28,6 +29,7 @@ from schemas import (
 SCAN = "scan"
 CLOCK = "clock"
 SIM_STATE = "sim/state"
+ODOM = "odom"
 SIM_STATUS = "sim/status"
 SIM_PAUSE = "sim/pause"
 SIM_RESUME = "sim/resume"
@@ -62,6 +64,7 @@ KEYS: tuple[KeyInfo, ...] = (
     KeyInfo(SCAN, LaserScan, "sim", "LiDAR scan, 40 Hz"),
     KeyInfo(CLOCK, Clock, "sim", "simulated time, every 10 ms of sim time; all services compute with it"),
     KeyInfo(SIM_STATE, VehicleState, "sim", "ground truth: pose, speed, collision, true wall distances; with every scan"),
+    KeyInfo(ODOM, Odometry, "sim (the car)", "measured speed and steering angle, with every scan (like VESC odometry)"),
     KeyInfo(SIM_STATUS, SimStatus, "sim", "real-time factor, late commands, obstacles; twice a second"),
     KeyInfo(SIM_PAUSE, None, "sim (queryable)", "pause the simulation", SimControlReply),
     KeyInfo(SIM_RESUME, None, "sim (queryable)", "resume the simulation", SimControlReply),

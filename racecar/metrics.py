@@ -21,11 +21,19 @@ class RunSummary:
         return asdict(self)
 
 
+def wall_error_series(states: list[VehicleState], side: int, desired_distance: float,
+                      after_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps, errors): the true distance to the followed wall minus the
+    desired distance, per ground-truth sample from `after_s` on (paused
+    samples and samples with no wall in range skipped)."""
+    pairs = [(s.stamp, s.wall_distance(side)) for s in states if s.stamp >= after_s and not s.paused]
+    pairs = [(t, d - desired_distance) for t, d in pairs if d is not None]
+    stamps = np.array([t for t, _ in pairs], dtype=float)
+    return stamps, np.array([e for _, e in pairs], dtype=float)
+
+
 def wall_errors(states: list[VehicleState], side: int, desired_distance: float, after_s: float = 0.0) -> np.ndarray:
-    """True distance to the followed wall minus the desired distance, per
-    ground-truth sample after `after_s` (samples with no wall in range skipped)."""
-    values = [s.wall_distance(side) for s in states if s.stamp >= after_s and not s.paused]
-    return np.array([v - desired_distance for v in values if v is not None], dtype=float)
+    return wall_error_series(states, side, desired_distance, after_s)[1]
 
 
 def summarize(states: list[VehicleState], side: int, desired_distance: float) -> RunSummary:

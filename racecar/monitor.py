@@ -99,13 +99,16 @@ class Monitor:
             time.sleep(0.1)  # poll interval of the liveliness query
 
     # ------------------------------------------------------------ control
-    def sim_control(self, key: str, request: BaseModel | None = None, timeout_s: float = 5.0) -> SimControlReply:
-        """Query a sim control key (sim/pause, sim/reset, ...) and return its reply."""
+    def query(self, key: str, request: BaseModel | None, reply_type: type[T], timeout_s: float = 5.0) -> T:
+        """Query a queryable (sim/reset, wall_follower/params, ...) and return its decoded reply."""
         payload = encode(request) if request is not None else None
         for reply in self.node.session.get(self.node.key(key), payload=payload, timeout=timeout_s):
             if reply.ok is not None:
-                return decode(SimControlReply, reply.ok.payload.to_bytes())
+                return decode(reply_type, reply.ok.payload.to_bytes())
         raise TimeoutError(f"no reply on {self.node.key(key)} within {timeout_s} s")
+
+    def sim_control(self, key: str, request: BaseModel | None = None, timeout_s: float = 5.0) -> SimControlReply:
+        return self.query(key, request, SimControlReply, timeout_s)
 
     def driver(self, source: str) -> Callable[[float, float, float], None]:
         """A function publishing DriveCommand(stamp, speed, steering) on the mux input `source`."""

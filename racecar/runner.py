@@ -36,7 +36,8 @@ class RunRecord:
     mux: list[MuxStatus] = field(default_factory=list)
 
 
-def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path) -> StackSpec:
+def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path,
+               car_params: Path | None = None) -> StackSpec:
     s = loaded.scenario
     log_dir.mkdir(parents=True, exist_ok=True)
     follower_file, safety_file = log_dir / "wall_follower.yaml", log_dir / "safety.yaml"
@@ -50,16 +51,21 @@ def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path) 
             sim += ["--obstacle", f"{o.x},{o.y},{o.radius}"]
     if time_scale is not None:
         sim += ["--time-scale", str(time_scale)]
-    return StackSpec(log_dir=log_dir, args={"sim": sim, "wall_follower": ["--params", str(follower_file)],
-                                           "safety": ["--params", str(safety_file)]})
+    follower = ["--params", str(follower_file)]
+    safety = ["--params", str(safety_file)]
+    if car_params is not None:  # one car for every service that models it
+        for args in (sim, follower, safety):
+            args += ["--car-params", str(car_params)]
+    return StackSpec(log_dir=log_dir, args={"sim": sim, "wall_follower": follower, "safety": safety})
 
 
-def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_dir: Path | None = None) -> RunRecord:
+def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_dir: Path | None = None,
+                 car_params: Path | None = None) -> RunRecord:
     """Start the stack on the scenario, wait for its end (end zone reached,
     collision, or time limit), stop everything, return the metrics."""
     s = loaded.scenario
     log_dir = log_dir or Path(tempfile.mkdtemp(prefix="racecar-scenario-"))
-    spec = stack_spec(loaded, time_scale, log_dir)
+    spec = stack_spec(loaded, time_scale, log_dir, car_params)
     end = (s.end.x, s.end.y, s.end.radius) if s.end else None
     wall_budget = ALIVE_TIMEOUT_S + WALL_MARGIN * s.time_limit / (time_scale or 1.0)
     stack = Stack(spec)

@@ -130,8 +130,9 @@ class LineFeature(Message):
     distance: Finite = Field(description="perpendicular distance from the LiDAR, m")
     angle: Finite = Field(description="the wall's direction relative to the heading, rad, in (-pi/2, pi/2]")
     inliers: int = Field(ge=0)
-    x_min: Finite = Field(description="extent of the inlier points along the laser x axis, m")
-    x_max: Finite
+    along_min: Finite = Field(description="extent of the inliers along the wall's direction (-n_y, n_x), "
+                                          "measured from the foot of the normal, m")
+    along_max: Finite
     rms_residual: Finite
 
 
@@ -191,12 +192,25 @@ class ParamsReply(Message):
     params: dict
 
 
+class Odometry(Message):
+    """What the car measures of itself (the VESC's speed, the servo's angle), with every scan."""
+
+    stamp: Stamp
+    speed: Finite
+    steering_angle: Finite
+
+
 class SafetyStatus(Message):
     stamp: Stamp
+    controller: str = "seed"
     engaged: bool = Field(description="True while the safety controller is publishing stops")
     reason: str
     min_range: Optional[Finite] = None
-    threshold: Finite
+    threshold: Optional[Finite] = Field(None, description="the seed controller's fixed threshold, m")
+    stop_distance: Optional[Finite] = Field(None, description="predictive: distance needed to stop now, m")
+    path_distance: Optional[Finite] = Field(
+        None, description="predictive: arc length to the first contact of the swept footprint, m (None: clear)")
+    ittc: Optional[Finite] = Field(None, description="F1TENTH's instantaneous time to collision, min over beams, s")
 
 
 class MuxStatus(Message):
@@ -274,6 +288,7 @@ MESSAGE_TYPES: tuple[type[Message], ...] = (
     FollowerStatus,
     FollowerParamsUpdate,
     ParamsReply,
+    Odometry,
     SafetyStatus,
     MuxStatus,
     NodeHealth,

@@ -15,11 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from racecar.metrics import settle_time, wall_errors
-from racecar.params import WallFollowerParams, load
+from racecar.metrics import settle_time, wall_error_series
+from racecar.params import SafetyParams, WallFollowerParams, load
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
-from racecar.params import SafetyParams
 from services.sim.courses import u_course
 
 # The seed's Table 1 (velocity: maximum, minimum, average error, m), real car, Stata basement.
@@ -47,6 +46,7 @@ class Row:
 
 
 def scenario(controller: str, velocity: float) -> LoadedScenario:
+    """One run of the protocol: a pass of the U-course on the right (outer) wall at `velocity`."""
     course = u_course()
     start = course.starts["right"]
     s = Scenario(map="builtin:u_course", start={"x": start.x, "y": start.y, "yaw": start.yaw},
@@ -57,20 +57,20 @@ def scenario(controller: str, velocity: float) -> LoadedScenario:
 
 
 def row(controller: str, velocity: float, record: RunRecord, desired: float = 1.0) -> Row:
-    errors = wall_errors(record.states, -1, desired, after_s=SKIP_S)
-    stamps = [s.stamp for s in record.states if s.wall_distance_right is not None and s.stamp >= SKIP_S]
+    stamps, errors = wall_error_series(record.states, -1, desired, after_s=SKIP_S)
+    all_stamps, all_errors = wall_error_series(record.states, -1, desired)
     r = lambda v: round(float(v), 4)  # noqa: E731
     if errors.size == 0:
         return Row(controller, velocity, None, None, None, None, None, None, record.metrics["collided"],
                    record.metrics["reached_end"])
     return Row(controller, velocity, r(np.abs(errors).max()), r(np.abs(errors).min()), r(errors.mean()),
                r(np.abs(errors).mean()), r(np.sqrt(np.mean(errors**2))),
-               settle_time(np.array(stamps), errors, SETTLE_BAND_M), record.metrics["collided"],
+               settle_time(all_stamps, all_errors, SETTLE_BAND_M), record.metrics["collided"],
                record.metrics["reached_end"])
 
 
 def run(out: Path | None, time_scale: float | None, velocities=VELOCITIES, controllers=CONTROLLERS,
-        progress: bool = True) -> tuple[list[Row], dict[tuple[str, float], RunRecord]]:
+        progress: bool = True, car_params: Path | None = None) -> tuple[list[Row], dict[tuple[str, float], RunRecord]]:
     from tqdm import tqdm
 
     rows, records = [], {}
@@ -79,7 +79,7 @@ def run(out: Path | None, time_scale: float | None, velocities=VELOCITIES, contr
     for controller, velocity in bar:
         bar.set_postfix_str(f"{controller} {velocity:g} m/s")
         log_dir = (out / "logs" / f"{controller}_{velocity:g}") if out else None
-        record = run_scenario(scenario(controller, velocity), time_scale, log_dir)
+        record = run_scenario(scenario(controller, velocity), time_scale, log_dir, car_params)
         records[(controller, velocity)] = record
         rows.append(row(controller, velocity, record))
     return rows, records
@@ -159,7 +159,8 @@ def plot(records: dict, out: Path) -> None:
 def main(args) -> int:
     velocities = tuple(args.velocities) if args.velocities else VELOCITIES
     controllers = tuple(args.controllers) if args.controllers else CONTROLLERS
-    rows, records = run(args.out, args.time_scale, velocities, controllers, progress=not args.json)
+    rows, records = run(args.out, args.time_scale, velocities, controllers, progress=not args.json,
+                        car_params=args.car_params)
     if args.out:
         write_outputs(rows, records, args.out)
     if args.json:

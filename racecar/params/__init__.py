@@ -85,6 +85,7 @@ class PerceptionParams(Params):
     inlier_distance: Positive
     ransac_pair_gap: Annotated[int, Field(ge=2)]
     ransac_stride: Annotated[int, Field(ge=1)]
+    segment_gap: Positive
     free_ahead_half_width: Positive
 
 
@@ -103,6 +104,8 @@ class PursuitParams(Params):
     path_step: Positive
     path_length: Positive
     parallel_tolerance: Positive
+    span_margin: NonNegative
+    obstacle_braking: bool
 
 
 class WallFollowerParams(Params):
@@ -117,8 +120,16 @@ class WallFollowerParams(Params):
 
 
 class SafetyParams(Params):
+    controller: Literal["predictive", "seed"]
     threshold: Positive
     front_half_angle: Annotated[float, Field(gt=0.0, le=math.pi)]
+    margin: NonNegative
+    latency: NonNegative
+    sweep_step: Positive
+    release_margin: NonNegative
+    min_hold: NonNegative
+    stale_timeout: Positive
+    max_check_distance: Positive
 
 
 class MuxParams(Params):

@@ -13,4 +13,5 @@ max_side_angle: 0.7853981633974483  # rad, 45 deg: a side wall runs within this 
 inlier_distance: 0.05          # m, 5 sigma of the LiDAR's 1 cm noise
 ransac_pair_gap: 8             # beams between the two points of a hypothesis (2 deg at 0.25 deg per beam)
 ransac_stride: 4               # a hypothesis starts at every 4th point, and hypotheses are scored on every 4th point
+segment_gap: 0.3              # m, inliers further apart than this along a line belong to different wall segments
 free_ahead_half_width: 0.2     # m, half the width of the lane ahead whose free length is reported (car 0.15 + 5 cm)

@@ -25,3 +25,5 @@ pursuit:
   path_step: 0.05                  # m, spacing of the planned path's points
   path_length: 6.0                 # m, how far the path is planned past the car (and past a corner)
   parallel_tolerance: 0.26         # rad, 15 deg: two walls this parallel form a corridor (for centring)
+  span_margin: 0.3                 # m, a wall ahead counts as a corner only if it reaches this close to the path line
+  obstacle_braking: true           # slow down for what is in the lane ahead (off: hold the speed, leave it to the safety controller)

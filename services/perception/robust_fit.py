@@ -30,8 +30,8 @@ class Line:
     ny: float
     c: float  # perpendicular distance from the LiDAR
     inliers: int
-    x_min: float  # extent of the inliers along the laser x axis
-    x_max: float
+    along_min: float  # extent of the inliers along the line's direction (-ny, nx), from the foot of the normal
+    along_max: float
     rms: float
 
     @property
@@ -77,9 +77,20 @@ def ransac_line(pts: np.ndarray, params: PerceptionParams, along: bool) -> Line 
     score = (np.abs(sample @ normals.T - offsets) < params.inlier_distance).sum(axis=0)
     best = int(np.argmax(score))
     inliers = pts[np.abs(pts @ normals[best] - offsets[best]) < params.inlier_distance]
+    inliers = largest_run(inliers, normals[best], params.segment_gap)
     if len(inliers) < params.min_points:
         return None
     return _refine(inliers)
+
+
+def largest_run(inliers: np.ndarray, normal: np.ndarray, gap: float) -> np.ndarray:
+    """The biggest stretch of inliers with no gap over `gap` along the line:
+    one wall segment, not every wall that happens to cross its line."""
+    along = inliers @ np.array([-normal[1], normal[0]])
+    order = np.argsort(along)
+    breaks = np.flatnonzero(np.diff(along[order]) > gap) + 1
+    runs = np.split(order, breaks)
+    return inliers[max(runs, key=len)]
 
 
 def _refine(inliers: np.ndarray) -> Line:
@@ -91,7 +102,8 @@ def _refine(inliers: np.ndarray) -> Line:
     if c < 0:
         nx, ny, c = -nx, -ny, -c
     residual = inliers @ np.array([nx, ny]) - c
-    return Line(float(nx), float(ny), float(c), len(inliers), float(inliers[:, 0].min()), float(inliers[:, 0].max()),
+    along = inliers @ np.array([-ny, nx])
+    return Line(float(nx), float(ny), float(c), len(inliers), float(along.min()), float(along.max()),
                 float(np.sqrt(np.mean(residual**2))))
 
 

@@ -50,7 +50,7 @@ def feature(line: Line | None) -> LineFeature | None:
     if line is None:
         return None
     return LineFeature(normal=(line.nx, line.ny), distance=line.c, angle=line.angle, inliers=line.inliers,
-                       x_min=line.x_min, x_max=line.x_max, rms_residual=line.rms)
+                       along_min=line.along_min, along_max=line.along_max, rms_residual=line.rms)
 
 
 def estimate(stamp: float, angles: np.ndarray, ranges: np.ndarray, params: PerceptionParams) -> WallEstimate:

@@ -1,38 +1,95 @@
-"""The safety controller as a service: scan in (never perception's output,
-so a perception fault cannot blind it), stops on drive/safety."""
+"""The safety controller as a service: reads `scan` itself (never
+perception's output, so a perception fault cannot blind it), the car's `odom`
+and the navigation's request on drive/nav_0 (as the seed's safety node does),
+and publishes stops on drive/safety. With no scan for `stale_timeout` of sim
+time it stops the car (fail-safe)."""
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 
 from racecar import keys
 from racecar.bus import Node
-from racecar.params import SafetyParams, load
-from schemas import DriveCommand, LaserScan, SafetyStatus
+from racecar.params import CarParams, LidarParams, SafetyParams, load
+from schemas import Clock, DriveCommand, LaserScan, Odometry, SafetyStatus
 from services.safety.policy import threshold_stop
+from services.safety.predictive import PredictiveSafety
 
-DESCRIPTION = "Safety controller: publishes a stop on drive/safety while an obstacle is too close ahead."
+DESCRIPTION = "Safety controller: publishes a stop on drive/safety while the car could not stop in time."
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    params: SafetyParams
+    car: CarParams
+    scan_period: float
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--threshold", type=float, help="stop distance T from the LiDAR, m")
+    parser.add_argument("--controller", choices=("predictive", "seed"), help="predictive (ours) or seed (threshold)")
+    parser.add_argument("--threshold", type=float, help="the seed controller's stop distance T from the LiDAR, m")
     parser.add_argument("--params", help="safety parameter file (default: packaged safety.yaml)")
+    parser.add_argument("--car-params", help="car parameter file (default: packaged car.yaml)")
+    parser.add_argument("--lidar-params", help="LiDAR parameter file (default: packaged lidar.yaml)")
 
 
-def configure(args: argparse.Namespace) -> SafetyParams:
-    return load(SafetyParams, args.params, {"threshold": args.threshold})
+def configure(args: argparse.Namespace) -> SafetyConfig:
+    params = load(SafetyParams, args.params, {"controller": args.controller, "threshold": args.threshold})
+    return SafetyConfig(params, load(CarParams, args.car_params), 1.0 / load(LidarParams, args.lidar_params).rate_hz)
 
 
-def run(node: Node, params: SafetyParams) -> None:
-    stop_pub = node.publisher(keys.DRIVE_SAFETY, DriveCommand)
-    status_pub = node.publisher(keys.SAFETY_STATUS, SafetyStatus)
+class SafetyService:
+    def __init__(self, node: Node, config: SafetyConfig) -> None:
+        self.params = config.params
+        self.predictive = PredictiveSafety(config.params, config.car, config.scan_period)
+        self.odom: Odometry | None = None
+        self.requested_speed = 0.0
+        self.last_scan: float | None = None
+        self.stop_pub = node.publisher(keys.DRIVE_SAFETY, DriveCommand)
+        self.status_pub = node.publisher(keys.SAFETY_STATUS, SafetyStatus)
+        node.subscribe(keys.SCAN, LaserScan, self.on_scan)
+        node.subscribe(keys.ODOM, Odometry, self.on_odom)
+        node.subscribe(keys.DRIVE_NAV, DriveCommand, self.on_nav)
+        node.subscribe(keys.CLOCK, Clock, self.on_clock)
 
-    def on_scan(scan: LaserScan) -> None:
-        verdict = threshold_stop(scan.angles(), scan.ranges_array(), params)
-        if verdict.engaged:
-            stop_pub.put(DriveCommand(stamp=scan.stamp, speed=0.0, steering_angle=0.0, source="safety"))
-        status_pub.put(SafetyStatus(stamp=scan.stamp, engaged=verdict.engaged, reason=verdict.reason,
-                                    min_range=verdict.min_range, threshold=params.threshold))
+    def on_odom(self, odom: Odometry) -> None:
+        self.odom = odom
 
-    node.subscribe(keys.SCAN, LaserScan, on_scan)
+    def on_nav(self, command: DriveCommand) -> None:
+        self.requested_speed = command.speed
+
+    def stop(self, stamp: float) -> None:
+        self.stop_pub.put(DriveCommand(stamp=stamp, speed=0.0, steering_angle=0.0, source="safety"))
+
+    def on_scan(self, scan: LaserScan) -> None:
+        self.last_scan = scan.stamp
+        angles, ranges = scan.angles(), scan.ranges_array()
+        p = self.params
+        if p.controller == "seed":
+            verdict = threshold_stop(angles, ranges, p)
+            status = SafetyStatus(stamp=scan.stamp, controller="seed", engaged=verdict.engaged, reason=verdict.reason,
+                                  min_range=verdict.min_range, threshold=p.threshold)
+        else:
+            speed, steering = (self.odom.speed, self.odom.steering_angle) if self.odom else (self.requested_speed, 0.0)
+            a = self.predictive.assess(scan.stamp, angles, ranges, speed, steering, self.requested_speed)
+            status = SafetyStatus(stamp=scan.stamp, controller="predictive", engaged=a.engaged, reason=a.reason,
+                                  min_range=a.min_range, stop_distance=a.stop_distance, path_distance=a.path_distance,
+                                  ittc=a.ittc)
+        if status.engaged:
+            self.stop(scan.stamp)
+        self.status_pub.put(status)
+
+    def on_clock(self, clock: Clock) -> None:
+        if self.last_scan is None or clock.stamp - self.last_scan <= self.params.stale_timeout:
+            return
+        self.predictive.stale(clock.stamp)  # stays engaged until a scan shows the path clear
+        self.stop(clock.stamp)
+        self.status_pub.put(SafetyStatus(
+            stamp=clock.stamp, controller=self.params.controller, engaged=True,
+            reason=f"no scan for {clock.stamp - self.last_scan:.2f} s: stopping (fail-safe)"))
+
+
+def run(node: Node, config: SafetyConfig) -> None:
+    SafetyService(node, config)
     node.announce()
     node.spin()

@@ -16,6 +16,7 @@ from schemas import (
     DriveCommand,
     LaserScan,
     Obstacle,
+    Odometry,
     ObstacleId,
     PlacedObstacle,
     Pose2D,
@@ -112,6 +113,7 @@ class SimService:
         self.scan_pub = node.publisher(keys.SCAN, LaserScan)
         self.clock_pub = node.publisher(keys.CLOCK, Clock)
         self.state_pub = node.publisher(keys.SIM_STATE, VehicleState)
+        self.odom_pub = node.publisher(keys.ODOM, Odometry)
         self.status_pub = node.publisher(keys.SIM_STATUS, SimStatus)
         node.subscribe(keys.DRIVE_OUT, DriveCommand, self.on_drive, depth=4)
         node.queryable(keys.SIM_PAUSE, None, lambda: self.set_paused(True), self.refuse)
@@ -178,6 +180,8 @@ class SimService:
             if self.step_count % self.steps_per_scan == 0:
                 self.publish_scan()
                 self.publish_state()
+                t = self.sim.truth
+                self.odom_pub.put(Odometry(stamp=self.sim.time, speed=t.speed, steering_angle=t.steering))
             due = self.anchor_wall + (self.step_count - self.anchor_step) * dt / scale
             if time.monotonic() - due > self.config.sim.max_lag:
                 self.node.counters["overruns"] += 1

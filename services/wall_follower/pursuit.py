@@ -68,6 +68,19 @@ def intersect(p: Vec, d: Vec, q: Vec, e: Vec) -> Vec | None:
     return p + s * d
 
 
+def spans_path(front: LineFeature, point: Vec, direction: Vec, margin: float) -> bool:
+    """Whether the wall `front` (laser frame) reaches across the path line
+    point + s * direction (laser frame), within `margin` of its inlier extent."""
+    n = np.array(front.normal)
+    t = np.array([-n[1], n[0]])
+    den = direction @ n
+    if abs(den) < 1e-9:
+        return False
+    crossing = point + direction * ((front.distance - point @ n) / den)
+    along = crossing @ t
+    return front.along_min - margin <= along <= front.along_max + margin
+
+
 def circle_hit(p: Vec, d: Vec, radius: float) -> Vec | None:
     """The point of the ray p + s d (s >= 0, |d| = 1) at `radius` from the origin, farthest along; None if none."""
     b = p @ d
@@ -153,6 +166,8 @@ class Pursuit:
         end, the direction after it), in the rear-axle frame; None if the wall
         ahead does not cross the path ahead."""
         k = self.tuning
+        if not spans_path(front, point - np.array([self.car.lidar_x, 0.0]), direction, k.span_margin):
+            return None  # e.g. the far side of an alcove or a doorway: not across our path
         f_point, f_dir = offset_line(front, offset - k.apex_shift, self.car.lidar_x)
         if f_dir @ np.array([0.0, float(turn)]) < 0:
             f_dir = -f_dir
@@ -207,7 +222,7 @@ class Pursuit:
         for kappa in curvatures:
             if kappa > 1e-6:
                 speed = min(speed, math.sqrt(k.max_lateral_acceleration / kappa))
-        if estimate.free_ahead is not None:
+        if k.obstacle_braking and estimate.free_ahead is not None:
             room = estimate.free_ahead - (car.rear_axle_to_front - car.lidar_x) - k.stop_margin
             if room <= 0:
                 return 0.0  # a wall right ahead: stop rather than creep into the safety controller

@@ -205,7 +205,7 @@ def test_empty_file_means_the_packaged_values(tmp_path):
 def test_empty_file_with_overrides_loads(tmp_path):
     path = write(tmp_path, "empty.yaml", "")
     params = load(SafetyParams, path, overrides={"threshold": 0.7, "front_half_angle": 0.4})
-    assert params == SafetyParams(threshold=0.7, front_half_angle=0.4)
+    assert params == load(SafetyParams).model_copy(update={"threshold": 0.7, "front_half_angle": 0.4})
 
 
 def test_own_file_is_used(tmp_path):

@@ -1,0 +1,136 @@
+"""The predictive safety controller (the seed's future work: a velocity-
+dependent threshold and collision prediction).
+
+Each scan, it predicts how far the car needs to stop from its current speed:
+
+    d_stop = v * (command_delay + latency) + v^2 / (2 * max_deceleration) + margin
+
+with the delay and the braking limit from the car's parameter file, the same
+one the sim uses, so a changed car stays safe. It then sweeps the car's
+footprint along its current steering arc and finds the arc length at which
+the footprint would first touch a LiDAR return. It stops the car when that
+contact is closer than d_stop plus what the car covers before the next scan
+(so the stop is never one scan late). A wall beside a curved path is not in
+the swept footprint and does not stop the car; a cone in the path does, even
+when it is outside the seed's +-30 degree cone.
+
+The stop is held until the path is clear for the stopping distance at the
+speed the navigation asks for, plus a release margin, and for at least
+`min_hold` seconds: released, the car would not need to brake again at once,
+so it does not oscillate between stop and go at the edge.
+
+F1TENTH's instantaneous time to collision, iTTC = r / max(-r_dot, 0) with
+r_dot = -v cos(beam angle), is reported beside it for comparison.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from racecar.params import CarParams, SafetyParams
+
+FOOTPRINT_PAD_M = 0.0  # the footprint is the car's own: the margin is in d_stop
+
+
+@dataclass(frozen=True)
+class Assessment:
+    engaged: bool
+    reason: str
+    path_distance: float | None  # arc length to the first contact of the swept footprint (None: clear)
+    stop_distance: float  # d_stop at the current speed
+    ittc: float | None  # smallest iTTC over the beams (None: nothing closing)
+    min_range: float | None
+
+
+def stopping_distance(speed: float, car: CarParams, params: SafetyParams) -> float:
+    v = abs(speed)
+    return v * (car.command_delay + params.latency) + v * v / (2.0 * car.max_deceleration) + params.margin
+
+
+def ittc(angles: np.ndarray, ranges: np.ndarray, speed: float) -> float | None:
+    """min over beams of r / max(-r_dot, 0), with r_dot = -v cos(angle) for a static world."""
+    closing = speed * np.cos(angles)
+    valid = ~np.isnan(ranges) & (closing > 1e-6)
+    if not valid.any():
+        return None
+    return float((ranges[valid] / closing[valid]).min())
+
+
+def swept_contact(points: np.ndarray, curvature: float, car: CarParams, max_distance: float,
+                  step: float) -> float | None:
+    """Arc length (rear axle) at which the footprint, driven forward along the
+    arc of `curvature`, first touches one of `points` (rear-axle frame, x
+    forward); None if not within `max_distance`."""
+    if len(points) == 0:
+        return None
+    back, front, half = -car.rear_axle_to_back, car.rear_axle_to_front, car.width / 2 + FOOTPRINT_PAD_M
+    # Only points the sweep can reach: within max_distance plus the car's reach.
+    reach = max_distance + math.hypot(front, half)
+    near = points[np.hypot(points[:, 0], points[:, 1]) <= reach]
+    if len(near) == 0:
+        return None
+    s = np.arange(0.0, max_distance + step, step)
+    if abs(curvature) < 1e-9:
+        px, py, yaw = s, np.zeros_like(s), np.zeros_like(s)
+    else:
+        yaw = s * curvature
+        px, py = np.sin(yaw) / curvature, (1.0 - np.cos(yaw)) / curvature
+    c, sn = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    dx, dy = near[:, 0][None, :] - px[:, None], near[:, 1][None, :] - py[:, None]
+    bx, by = c * dx + sn * dy, -sn * dx + c * dy  # points in each swept pose's frame
+    inside = (bx >= back) & (bx <= front) & (np.abs(by) <= half)
+    hit = np.flatnonzero(inside.any(axis=1))
+    return float(s[hit[0]]) if len(hit) else None
+
+
+class PredictiveSafety:
+    def __init__(self, params: SafetyParams, car: CarParams, scan_period: float) -> None:
+        self.params = params
+        self.car = car
+        self.scan_period = scan_period
+        self.engaged_since: float | None = None
+
+    @property
+    def engaged(self) -> bool:
+        return self.engaged_since is not None
+
+    def assess(self, stamp: float, angles: np.ndarray, ranges: np.ndarray, speed: float, steering: float,
+               requested_speed: float) -> Assessment:
+        """`ranges` has NaN for invalid beams; `speed` and `steering` are the
+        car's (odometry), `requested_speed` what the navigation asks for."""
+        p, car = self.params, self.car
+        valid = ~np.isnan(ranges)
+        r, a = ranges[valid], angles[valid]
+        points = np.column_stack([r * np.cos(a) + car.lidar_x, r * np.sin(a)])
+        curvature = math.tan(steering) / car.wheelbase
+        v = max(speed, 0.0)  # forward motion; reversing is teleop's business
+        # Speed when a stop issued now takes effect: it may still be rising toward the request.
+        v_effect = v + max(0.0, min(requested_speed - v, car.max_acceleration * (car.command_delay + p.latency)))
+        needed = stopping_distance(v_effect, car, p) + v_effect * self.scan_period
+        release_needed = stopping_distance(max(requested_speed, v_effect), car, p) + p.release_margin
+        horizon = max(needed, release_needed) + p.sweep_step
+        distance = swept_contact(points, curvature, car, min(horizon, p.max_check_distance), p.sweep_step)
+        min_range = float(r.min()) if len(r) else None
+        closest = ittc(angles, ranges, v)
+        if self.engaged:
+            clear = (distance is None or distance > release_needed) and stamp - self.engaged_since >= p.min_hold
+            if clear:
+                self.engaged_since = None
+                return Assessment(False, "path clear: released", distance, needed, closest, min_range)
+            return Assessment(True, _why(distance, release_needed, "holding"), distance, needed, closest, min_range)
+        if distance is not None and distance <= needed:
+            self.engaged_since = stamp
+            return Assessment(True, _why(distance, needed, "stop"), distance, needed, closest, min_range)
+        return Assessment(False, "clear", distance, needed, closest, min_range)
+
+    def stale(self, stamp: float) -> None:
+        """No scans: engaged (fail-safe) from `stamp` until the path is seen clear again."""
+        if self.engaged_since is None:
+            self.engaged_since = stamp
+
+
+def _why(distance: float | None, needed: float, verb: str) -> str:
+    where = f"contact in {distance:.2f} m" if distance is not None else "path not yet clear"
+    return f"{verb}: {where}, need {needed:.2f} m to stop"
