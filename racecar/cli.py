@@ -176,16 +176,24 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     t1.add_argument("--car-params", type=Path, help="a car parameter file for every service (e.g. a longer "
                                                       "command_delay, to see how the controllers cope with latency)")
     t1.set_defaults(func=cmd_experiment)
+    t2 = which.add_parser("table2", help="a cone ahead: the seed's threshold stop over 0.4..1.2 m vs the predictive stop")
+    t2.add_argument("--json", action="store_true", help="print one JSON array, a row per run")
+    t2.add_argument("--out", type=Path, help="write table2.csv, table2.md and stopped_distance.png here")
+    t2.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
+    t2.add_argument("--seed-velocities", type=float, nargs="*", help="instead of 1.0 1.25 1.5 2.0 3.0 4.0")
+    t2.add_argument("--velocities", type=float, nargs="*",
+                    help="the predictive controller's speeds, instead of 0.5 1.0 ... 4.0")
+    t2.set_defaults(func=cmd_experiment)
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
     setup_logging()
     logging.getLogger().setLevel(logging.WARNING)  # the progress bar and the table, not every node's start-up
     Shutdown().install()
-    from racecar.experiments import table1
+    from racecar.experiments import table1, table2
 
     try:
-        return table1.main(args)
+        return (table1 if args.experiment == "table1" else table2).main(args)
     except RunFailed as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 1

@@ -5,6 +5,7 @@ from __future__ import annotations
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import yaml
 
@@ -60,12 +61,16 @@ def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path,
 
 
 def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_dir: Path | None = None,
-                 car_params: Path | None = None) -> RunRecord:
+                 car_params: Path | None = None, extra_args: dict[str, list[str]] | None = None,
+                 until: Callable[[Monitor], bool] | None = None) -> RunRecord:
     """Start the stack on the scenario, wait for its end (end zone reached,
-    collision, or time limit), stop everything, return the metrics."""
+    collision, time limit, or `until(monitor)`, which may also act on the run,
+    e.g. drop an obstacle in), stop everything, return the metrics."""
     s = loaded.scenario
     log_dir = log_dir or Path(tempfile.mkdtemp(prefix="racecar-scenario-"))
     spec = stack_spec(loaded, time_scale, log_dir, car_params)
+    for service, args in (extra_args or {}).items():
+        spec.args[service] = spec.args.get(service, []) + args
     end = (s.end.x, s.end.y, s.end.radius) if s.end else None
     wall_budget = ALIVE_TIMEOUT_S + WALL_MARGIN * s.time_limit / (time_scale or 1.0)
     stack = Stack(spec)
@@ -81,7 +86,8 @@ def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_di
                 raise RunFailed(f"processes exited during the run: {stack.dead()} (logs in {log_dir})")
             last = monitor.states[-1] if monitor.states else None
             return last is not None and (last.collided or last.stamp >= s.time_limit
-                                         or (end is not None and reached(last, end)))
+                                         or (end is not None and reached(last, end))
+                                         or (until is not None and until(monitor)))
 
         monitor.wait_for(finished, wall_budget, f"the end of {loaded.path.name}")
         monitor.sim_control(keys.SIM_PAUSE)

@@ -106,6 +106,7 @@ class PursuitParams(Params):
     parallel_tolerance: Positive
     span_margin: NonNegative
     obstacle_braking: bool
+    min_wall_length: Positive
 
 
 class WallFollowerParams(Params):

@@ -27,3 +27,4 @@ pursuit:
   parallel_tolerance: 0.26         # rad, 15 deg: two walls this parallel form a corridor (for centring)
   span_margin: 0.3                 # m, a wall ahead counts as a corner only if it reaches this close to the path line
   obstacle_braking: true           # slow down for what is in the lane ahead (off: hold the speed, leave it to the safety controller)
+  min_wall_length: 0.6             # m, a wall ahead shorter than this (a cone, a post) is not planned around

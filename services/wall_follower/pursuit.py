@@ -166,6 +166,8 @@ class Pursuit:
         end, the direction after it), in the rear-axle frame; None if the wall
         ahead does not cross the path ahead."""
         k = self.tuning
+        if front.along_max - front.along_min < k.min_wall_length:
+            return None  # a cone or a post, not a wall to turn along: the safety controller's business
         if not spans_path(front, point - np.array([self.car.lidar_x, 0.0]), direction, k.span_margin):
             return None  # e.g. the far side of an alcove or a doorway: not across our path
         f_point, f_dir = offset_line(front, offset - k.apex_shift, self.car.lidar_x)
