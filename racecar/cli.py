@@ -183,6 +183,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     t2.add_argument("--seed-velocities", type=float, nargs="*", help="instead of 1.0 1.25 1.5 2.0 3.0 4.0")
     t2.add_argument("--velocities", type=float, nargs="*",
                     help="the predictive controller's speeds, instead of 0.5 1.0 ... 4.0")
+    t2.add_argument("--thresholds", type=float, nargs="*", help="the seed controller's, instead of 0.4 0.5 ... 1.2")
     t2.set_defaults(func=cmd_experiment)
 
 

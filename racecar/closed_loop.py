@@ -38,7 +38,7 @@ def run_loop(world: World, start: Pose, follower: WallFollowerParams, duration: 
     while sim.time < duration and not sim.truth.collided:
         sim.step(dt)
         step += 1
-        if step % per_scan:
+        if step % per_scan and not sim.truth.collided:  # a crash is recorded at once
             continue
         ranges = sim.scan()
         ranges = np.where(np.isfinite(ranges), ranges, np.nan)

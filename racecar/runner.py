@@ -110,4 +110,11 @@ def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_di
         raise RunFailed(f"processes did not exit cleanly: {unclean} (logs in {log_dir})")
     f = loaded.follower
     metrics = scenario_metrics(states, f.side, f.desired_distance, end, status.realtime_factor, status.late_commands)
+    metrics["safety_stops"] = safety_stops(series[1])
     return RunRecord(metrics, states, *series)
+
+
+def safety_stops(statuses: list[SafetyStatus]) -> int:
+    """How many times the safety controller engaged (rising edges)."""
+    engaged = [s.engaged for s in statuses]
+    return sum(1 for before, now in zip([False] + engaged, engaged) if now and not before)

@@ -43,6 +43,8 @@ class Row:
     settle_time_s: float | None
     collided: bool
     reached_end: bool
+    safety_stops: int  # the safety controller should never need to act here: any stop is a false stop
+    late_commands: int | None  # scans whose command came late: a slow machine, not a bad controller
 
 
 def scenario(controller: str, velocity: float) -> LoadedScenario:
@@ -62,11 +64,11 @@ def row(controller: str, velocity: float, record: RunRecord, desired: float = 1.
     r = lambda v: round(float(v), 4)  # noqa: E731
     if errors.size == 0:
         return Row(controller, velocity, None, None, None, None, None, None, record.metrics["collided"],
-                   record.metrics["reached_end"])
+                   record.metrics["reached_end"], record.metrics["safety_stops"], record.metrics["late_commands"])
     return Row(controller, velocity, r(np.abs(errors).max()), r(np.abs(errors).min()), r(errors.mean()),
                r(np.abs(errors).mean()), r(np.sqrt(np.mean(errors**2))),
                settle_time(all_stamps, all_errors, SETTLE_BAND_M), record.metrics["collided"],
-               record.metrics["reached_end"])
+               record.metrics["reached_end"], record.metrics["safety_stops"], record.metrics["late_commands"])
 
 
 def run(out: Path | None, time_scale: float | None, velocities=VELOCITIES, controllers=CONTROLLERS,
@@ -98,14 +100,16 @@ def _fmt(v: object) -> str:
 
 def markdown(rows: list[Row]) -> str:
     head = ("| controller | velocity (m/s) | max error (m) | min error (m) | average error (m) | mean abs error (m) "
-            "| RMS error (m) | settle within 0.1 m (s) | collided | seed report: max / min / average (m) |")
-    lines = [head, "|" + "---|" * 10]
+            "| RMS error (m) | settle within 0.1 m (s) | collided | safety stops | late commands "
+            "| seed report: max / min / average (m) |")
+    lines = [head, "|" + "---|" * 12]
     for x in rows:
         seed = SEED_TABLE1.get(x.velocity) if x.controller == "seed" else None
         seed_text = f"{seed[0]:.2f} / {seed[1]:.0f} / {seed[2]:.3f}" if seed else ""
         lines.append(f"| {x.controller} | {x.velocity:g} | {_fmt(x.max_error_m)} | {_fmt(x.min_error_m)} "
                      f"| {_fmt(x.avg_error_m)} | {_fmt(x.mean_abs_error_m)} | {_fmt(x.rms_error_m)} "
-                     f"| {_fmt(x.settle_time_s)} | {_fmt(x.collided)} | {seed_text} |")
+                     f"| {_fmt(x.settle_time_s)} | {_fmt(x.collided)} | {x.safety_stops} | {_fmt(x.late_commands)} "
+                     f"| {seed_text} |")
     return "\n".join(lines) + ("\n\nErrors: true LiDAR-to-wall distance (sim ground truth) minus the desired 1.0 m, "
                                f"after the first {SKIP_S:g} s; max and min of |error|, average of the signed error, "
                                "as the seed's columns. The seed's figures are from the real car.\n")
@@ -164,7 +168,8 @@ def main(args) -> int:
     if args.out:
         write_outputs(rows, records, args.out)
     if args.json:
-        print(json.dumps([{k: v for k, v in asdict(x).items() if k != "reached_end"} for x in rows]))
+        hidden = ("reached_end", "late_commands", "safety_stops")  # in the CSV and Markdown; JSON keeps the spec's keys
+        print(json.dumps([{k: v for k, v in asdict(x).items() if k not in hidden} for x in rows]))
     else:
         print(markdown(rows))
         if args.out:

@@ -19,7 +19,6 @@ import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
 
 from racecar import keys
 from racecar.monitor import Monitor
@@ -52,6 +51,7 @@ class Row:
     crashed: bool
     stopped_distance_m: float | None
     seed_report_m: str  # the seed's own result for this velocity and threshold ("crashed", a distance, or "")
+    late_commands: int | None = None  # scans whose command came late: a slow machine, not a bad controller
 
 
 def cone_x(velocity: float) -> float:
@@ -108,12 +108,13 @@ def run_case(controller: str, velocity: float, threshold: float | None, obstacle
     if controller == "seed" and (velocity, threshold) in SEED_TABLE2:
         value = SEED_TABLE2[(velocity, threshold)]
         seed = "crashed" if value is None else f"{value:.2f}"
-    return Row(controller, velocity, threshold, obstacle, crashed, distance, seed), record
+    return Row(controller, velocity, threshold, obstacle, crashed, distance, seed,
+               record.metrics["late_commands"]), record
 
 
-def cases(seed_velocities=SEED_VELOCITIES, new_velocities=NEW_VELOCITIES):
+def cases(seed_velocities=SEED_VELOCITIES, new_velocities=NEW_VELOCITIES, thresholds=THRESHOLDS):
     for v in seed_velocities:
-        for t in THRESHOLDS:
+        for t in thresholds:
             yield "seed", v, t, "ahead"
     for v in new_velocities:
         yield "predictive", v, None, "ahead"
@@ -123,11 +124,12 @@ def cases(seed_velocities=SEED_VELOCITIES, new_velocities=NEW_VELOCITIES):
         yield "predictive", v, None, f"enters at {gap:g} m"
 
 
-def run(out: Path | None, time_scale: float | None, seed_velocities, new_velocities, progress: bool = True):
+def run(out: Path | None, time_scale: float | None, seed_velocities, new_velocities, thresholds=THRESHOLDS,
+        progress: bool = True):
     from tqdm import tqdm
 
     rows = []
-    jobs = list(cases(seed_velocities, new_velocities))
+    jobs = list(cases(seed_velocities, new_velocities, thresholds))
     bar = tqdm(jobs, desc="table2", unit="run", file=sys.stderr, disable=not progress)
     for controller, v, t, obstacle in bar:
         bar.set_postfix_str(f"{controller} {v:g} m/s {obstacle} T={t}")
@@ -149,11 +151,12 @@ def impossible(velocity: float, gap: float) -> str | None:
 
 def markdown(rows: list[Row]) -> str:
     lines = ["| controller | velocity (m/s) | threshold (m) | obstacle | crashed? | stopped distance (m) "
-             "| seed report |", "|" + "---|" * 7]
+             "| seed report | late commands |", "|" + "---|" * 8]
     for r in rows:
         lines.append(f"| {r.controller} | {r.velocity:g} | {'-' if r.threshold is None else f'{r.threshold:.1f}'} "
                      f"| {r.obstacle} | {'yes' if r.crashed else 'no'} "
-                     f"| {'-' if r.stopped_distance_m is None else f'{r.stopped_distance_m:.3f}'} | {r.seed_report_m} |")
+                     f"| {'-' if r.stopped_distance_m is None else f'{r.stopped_distance_m:.3f}'} | {r.seed_report_m} "
+                     f"| {r.late_commands} |")
     return "\n".join(lines) + ("\n\nStopped distance: front bumper to the cone's surface, sim ground truth, with the "
                                "car at rest. The seed's figures are from the real car.\n")
 
@@ -200,11 +203,13 @@ def write_outputs(rows: list[Row], out: Path) -> None:
 def main(args) -> int:
     seed_v = tuple(args.seed_velocities) if args.seed_velocities is not None else SEED_VELOCITIES
     new_v = tuple(args.velocities) if args.velocities is not None else NEW_VELOCITIES
-    rows = run(args.out, args.time_scale, seed_v, new_v, progress=not args.json)
+    thresholds = tuple(args.thresholds) if args.thresholds is not None else THRESHOLDS
+    rows = run(args.out, args.time_scale, seed_v, new_v, thresholds, progress=not args.json)
     if args.out:
         write_outputs(rows, args.out)
     if args.json:
-        print(json.dumps([{k: v for k, v in asdict(r).items() if k != "seed_report_m"} for r in rows]))
+        print(json.dumps([{k: v for k, v in asdict(r).items() if k not in ("seed_report_m", "late_commands")}
+                          for r in rows]))
     else:
         print(markdown(rows))
         for v in (1.0, 2.0, 3.0, 4.0):

@@ -101,6 +101,7 @@ class PursuitParams(Params):
     blind_speed: NonNegative
     fillet_radius: Positive
     apex_shift: NonNegative
+    apex_blend: Positive
     path_step: Positive
     path_length: Positive
     parallel_tolerance: Positive

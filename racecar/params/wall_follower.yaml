@@ -11,8 +11,8 @@ ki: 0.0                 # seed: K_i = 0, "found to hinder performance"
 # The pursuit controller's tuning (ours: a random search on the U-course in the in-process
 # closed loop, racecar/closed_loop.py, at 1, 1.5, 2, 3 and 4 m/s):
 pursuit:
-  lookahead_min: 0.53              # m, shortest look-ahead
-  lookahead_time: 0.33             # s, look-ahead grows with speed: L = max(lookahead_min, lookahead_time * v)
+  lookahead_min: 0.56              # m, shortest look-ahead
+  lookahead_time: 0.31             # s, look-ahead grows with speed: L = max(lookahead_min, lookahead_time * v)
   processing_latency: 0.01         # s, scan to command on the bus, added to the car's command_delay for the prediction
   corner_range: 6.0                # m, a wall ahead closer than this is planned around
   max_lateral_acceleration: 4.7    # m/s^2, speed cap on curves: v <= sqrt(a / curvature)
@@ -20,8 +20,9 @@ pursuit:
   stop_margin: 0.3                 # m, free distance kept ahead of the front bumper
   min_speed: 0.5                   # m/s, slowest the caps may make the car (unless a wall is right ahead)
   blind_speed: 1.0                 # m/s, speed when no wall is seen at all
-  fillet_radius: 1.02              # m, radius of the planned arc round a concave corner (>= the 0.92 m minimum turning radius, 0.325/tan(0.34))
-  apex_shift: 0.11                 # m, the arc is moved this far toward the corner, so it cuts in less (0.146 * radius evens the error)
+  fillet_radius: 1.0               # m, radius of the planned arc round a concave corner (>= the 0.92 m minimum turning radius, 0.325/tan(0.34))
+  apex_shift: 0.09                 # m, the arc is moved this far toward the corner, so it cuts in less (0.146 * radius evens the error)
+  apex_blend: 0.9                  # m, length of the ramp from the offset line onto the moved arc (no jump in the path)
   path_step: 0.05                  # m, spacing of the planned path's points
   path_length: 6.0                 # m, how far the path is planned past the car (and past a corner)
   parallel_tolerance: 0.26         # rad, 15 deg: two walls this parallel form a corridor (for centring)

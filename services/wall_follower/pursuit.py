@@ -197,8 +197,14 @@ class Pursuit:
             pts = foot + np.outer(np.arange(0.0, span, k.path_step), direction)
         else:
             start, centre, end, f_dir = corner
-            to_start = max(0.0, (start - foot) @ direction)
-            straight = foot + np.outer(np.arange(0.0, to_start, k.path_step), direction)
+            # Lead-in: along the offset line, then over the last apex_blend metres
+            # a straight ramp to the arc's start (apex_shift toward the followed
+            # wall), so the path has no jump.
+            along = float((start - foot) @ direction)
+            s = np.arange(0.0, max(along, 0.0), k.path_step)
+            ramp = np.clip(1.0 - (along - s) / k.apex_blend, 0.0, 1.0)
+            shift = (start - foot) - along * direction  # the lateral step to the shifted line
+            straight = foot + np.outer(s, direction) + np.outer(ramp, shift)
             a0 = math.atan2(*(start - centre)[::-1])
             a1 = math.atan2(*(end - centre)[::-1])
             sweep = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi

@@ -30,3 +30,25 @@ def test_table1_reproduces_the_protocol_and_the_new_controller_meets_its_targets
     for name in ("table1.csv", "table1.md", "fig4_v1.50.png", "fig5_v1.50.png"):
         assert (out / name).stat().st_size > 0, name
     assert "0.52 / 0 / -0.032" in (out / "table1.md").read_text()  # the seed's own row beside ours
+
+
+def test_table2_the_seed_threshold_crashes_where_the_report_did_and_the_predictive_stop_never_does(tmp_path):
+    out = tmp_path / "table2"
+    result = subprocess.run([sys.executable, "-m", "racecar.cli", "experiment", "table2", "--seed-velocities", "1.25",
+                             "--thresholds", "0.4", "0.7", "--velocities", "3.0", "--json", "--time-scale", "2",
+                             "--out", str(out)], capture_output=True, text=True, timeout=RUN_TIMEOUT_S, cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    rows = json.loads(result.stdout)
+    print(f"\n{rows}")
+    assert all(set(r) == {"controller", "velocity", "threshold", "obstacle", "crashed", "stopped_distance_m"}
+               for r in rows)
+    seed = {r["threshold"]: r for r in rows if r["controller"] == "seed"}
+    assert seed[0.4]["crashed"] and seed[0.4]["stopped_distance_m"] is None  # as on the real car (Table 2)
+    assert not seed[0.7]["crashed"] and seed[0.7]["stopped_distance_m"] > 0
+    new = [r for r in rows if r["controller"] == "predictive"]
+    assert {r["obstacle"] for r in new} == {"ahead", "offset", "enters at 1 m", "enters at 2 m"}
+    for r in new:
+        assert r["threshold"] is None and not r["crashed"], r
+        assert 0.2 <= r["stopped_distance_m"] <= 0.4, r  # the target: 0.3 +- 0.1 m from the bumper
+    for name in ("table2.csv", "table2.md", "stopped_distance.png"):
+        assert (out / name).stat().st_size > 0, name

@@ -31,11 +31,13 @@ def test_scenario_on_a_builtin_course_prints_its_metrics_as_json():
     metrics = json.loads(result.stdout)
     print(f"\n{metrics}")
     assert set(metrics) == {"reached_end", "collided", "time_s", "distance_m", "mean_abs_error_m", "max_abs_error_m",
-                            "mit_loss_m", "min_obstacle_clearance_m", "stopped", "realtime_factor", "late_commands"}
+                            "mit_loss_m", "min_obstacle_clearance_m", "stopped", "realtime_factor", "late_commands",
+                            "safety_stops"}
     assert metrics["reached_end"] and not metrics["collided"]
     assert metrics["mean_abs_error_m"] < 0.1 and metrics["mit_loss_m"] < 0.1
     assert metrics["min_obstacle_clearance_m"] is None
     assert metrics["realtime_factor"] > 0 and metrics["late_commands"] >= 0
+    assert metrics["safety_stops"] == 0  # no false stops on the U-course
 
 
 def write_corridor_map(folder: Path, resolution: float = 0.05) -> None:

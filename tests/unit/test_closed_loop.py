@@ -16,6 +16,7 @@ from racecar.closed_loop import LoopResult, run_loop
 from racecar.metrics import reached, wall_errors
 from racecar.params import WallFollowerParams, load
 from services.sim.courses import u_course
+from services.sim.geometry import Pose
 from services.sim.world import World
 
 WF = load(WallFollowerParams)

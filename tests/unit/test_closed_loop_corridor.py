@@ -1,29 +1,26 @@
 """Closed loop (racecar/closed_loop.py run_loop) on services.sim.courses.corridor
 at 2.0 m/s: the pursuit controller gets through the gap, the doorways and the
-narrowing to 1.6 m (the seed controller's run: test_closed_loop_corridor_seed.py)."""
+narrowing to 1.6 m; the seed controller fails at the narrowing."""
 from __future__ import annotations
 
 import pytest
 
-from racecar.closed_loop import run_loop
-from racecar.metrics import reached
-from racecar.params import WallFollowerParams, load
-from services.sim.courses import corridor
+from racecar.metrics import STOPPED_SPEED, reached
 
-WF = load(WallFollowerParams)
+
 END = (37.0, 1.25, 1.0)
 DURATION = 60.0
 NARROWING = (26.0, 31.0)  # x of the tapers and the 1.6 m section
 
 
 @pytest.fixture(scope="module")
-def pursuit_run():
-    course = corridor()
-    box = {}
-    result = run_loop(course.world(), course.starts["right"],
-                      WF.model_copy(update={"controller": "pursuit", "velocity": 2.0}), DURATION, end=END,
-                      on_scan=lambda sim, state: box.setdefault("sim", sim))
-    return result, box["sim"]
+def pursuit_run(closed_loop):
+    return closed_loop("corridor", "pursuit", 2.0)
+
+
+@pytest.fixture(scope="module")
+def seed_run(closed_loop):
+    return closed_loop("corridor", "seed", 2.0)
 
 
 def test_pursuit_reaches_the_end(pursuit_run):
@@ -39,3 +36,17 @@ def test_pursuit_centres_in_the_narrowing(pursuit_run):
     result, _ = pursuit_run
     modes = [m for s, m in zip(result.states, result.modes) if NARROWING[0] + 1 < s.x < NARROWING[1] - 1]
     assert modes and "centre" in modes
+
+
+def test_seed_does_not_reach_the_end(seed_run):
+    result, sim = seed_run
+    assert not any(reached(s, END) for s in result.states)
+    crashed, stopped = sim.truth.collided, abs(sim.truth.speed) < STOPPED_SPEED
+    assert crashed or stopped
+    assert NARROWING[0] - 1.0 <= sim.truth.pose.x <= NARROWING[1]  # it fails at the narrowing
+
+
+def test_seed_crash_is_recorded(seed_run):
+    result, sim = seed_run
+    assert sim.truth.collided
+    assert any(s.collided for s in result.states)

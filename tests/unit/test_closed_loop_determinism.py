@@ -61,11 +61,6 @@ def test_crash_stops_the_loop():
     assert result.states[-1].stamp <= sim.time
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG in racecar/closed_loop.py run_loop: the loop condition `not sim.truth.collided` ends the loop on "
-    "the physics step of a collision, before the state of that scan is appended, so unless the crash falls "
-    "on a scan step no recorded state has collided=True (here the car hits at t=3.615 s and the last state, "
-    "t=3.600 s, says collided=False); metrics see a crash-free run."))
 def test_crash_is_in_the_recorded_states():
     result, sim = _crash()
     assert sim.truth.collided

@@ -6,10 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from racecar.closed_loop import run_loop
 from racecar.metrics import reached, wall_errors
 from racecar.params import WallFollowerParams, load
-from services.sim.courses import u_course
 
 WF = load(WallFollowerParams)
 U_END = (2.5, 5.0, 1.0)
@@ -17,13 +15,8 @@ DURATION = 60.0
 
 
 @pytest.fixture(scope="module")
-def seed_u():
-    course = u_course()
-    box = {}
-    result = run_loop(course.world(), course.starts["right"],
-                      WF.model_copy(update={"controller": "seed", "velocity": 1.0}), DURATION, end=U_END,
-                      on_scan=lambda sim, state: box.setdefault("sim", sim))
-    return result, box["sim"]
+def seed_u(closed_loop):
+    return closed_loop("u_course", "seed", 1.0)
 
 
 def test_seed_completes_the_u_course(seed_u):

@@ -1,0 +1,30 @@
+"""Shared fixtures of the unit tests."""
+from __future__ import annotations
+
+import pytest
+
+from racecar.closed_loop import LoopResult, run_loop
+from racecar.params import WallFollowerParams, load
+from services.sim.courses import get_course
+
+ENDS = {"u_course": (2.5, 5.0, 1.0), "corridor": (37.0, 1.25, 1.0)}
+DURATION_S = 60.0
+
+
+@pytest.fixture(scope="session")
+def closed_loop():
+    """`closed_loop(course, controller, velocity)` -> (LoopResult, Simulator): one
+    in-process pass from the course's "right" start to its end, run once per session."""
+    cache: dict[tuple[str, str, float], tuple[LoopResult, object]] = {}
+
+    def run(course_name: str, controller: str, velocity: float) -> tuple[LoopResult, object]:
+        key = (course_name, controller, velocity)
+        if key not in cache:
+            course, box = get_course(course_name), {}
+            follower = load(WallFollowerParams).model_copy(update={"controller": controller, "velocity": velocity})
+            result = run_loop(course.world(), course.starts["right"], follower, DURATION_S, end=ENDS[course_name],
+                              on_scan=lambda sim, state: box.setdefault("sim", sim))
+            cache[key] = (result, box["sim"])
+        return cache[key]
+
+    return run
