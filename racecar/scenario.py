@@ -17,10 +17,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from racecar.params import ParamError, SafetyParams, WallFollowerParams, load
+from racecar.params import ParamError, SafetyParams, WallFollowerParams, load, read_mapping
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
@@ -85,13 +84,9 @@ def load_scenario(path: str | Path) -> LoadedScenario:
     path = Path(path)
     name = path.name
     try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{name}: not valid YAML: {exc}") from None
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{name}: a scenario is a mapping with keys map, start, time_limit, ...")
+        data = read_mapping(path)
+    except ParamError as exc:
+        raise ScenarioError(str(exc)) from None
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:

@@ -177,15 +177,16 @@ FILES: dict[type[Params], str] = {
 P = TypeVar("P", bound=Params)
 
 
-def _read(source: Path) -> dict[str, Any]:
+def read_mapping(source: Path) -> dict[str, Any]:
+    """A YAML file that must hold a mapping; ParamError naming the file otherwise."""
     try:
         data = yaml.safe_load(source.read_text()) or {}
     except OSError as exc:
         raise ParamError(f"{source}: cannot read: {exc.strerror}") from None
     except yaml.YAMLError as exc:
-        raise ParamError(f"{source}: not valid YAML: {exc}") from None
+        raise ParamError(f"{source.name}: not valid YAML: {exc}") from None
     if not isinstance(data, dict):
-        raise ParamError(f"{source}: expected a mapping of parameter names to values")
+        raise ParamError(f"{source.name}: expected a mapping of names to values")
     return data
 
 
@@ -201,11 +202,11 @@ def load(model: type[P], path: str | Path | None = None, overrides: dict[str, An
     `path` (which may give only some of them) and then `overrides` on top
     (None values are skipped, so argparse results can be passed straight in)."""
     packaged = PARAM_DIR / FILES[model]
-    data = _read(packaged)
+    data = read_mapping(packaged)
     source = packaged
     if path is not None:
         source = Path(path)
-        data = _merge(data, _read(source))
+        data = _merge(data, read_mapping(source))
     data = _merge(data, {k: v for k, v in (overrides or {}).items() if v is not None})
     try:
         return model.model_validate(data)

@@ -252,9 +252,13 @@ def test_unknown_builtin_course(tmp_path):
         assert name in message
 
 
-@pytest.mark.parametrize("text", ["- map: builtin:u_course\n- time_limit: 5\n", "just a string\n", "42\n", ""])
+@pytest.mark.parametrize("text", ["- map: builtin:u_course\n- time_limit: 5\n", "just a string\n", "42\n"])
 def test_file_that_is_not_a_mapping(tmp_path, text):
     expect_error(tmp_path, text, "mapping")
+
+
+def test_empty_file_names_the_first_missing_field(tmp_path):
+    expect_error(tmp_path, "", "map: Field required")
 
 
 def test_invalid_yaml(tmp_path):
