@@ -3,8 +3,8 @@ safety parameters, obstacles, end zone, time limit, seed).
 
     map: path/to/map.yaml          # relative to the scenario file, or builtin:NAME
     start: {x: -4.0, y: -5.4, yaw: 0.0}
-    follower: {side: -1, velocity: 2.0, desired_distance: 1.0}
-    safety: {}                     # optional parameters of the safety controller
+    follower: {side: -1, velocity: 2.0, desired_distance: 1.0}   # also controller: seed | pursuit
+    safety: {}                     # optional parameters of the safety controller (e.g. controller: seed)
     obstacles: [{x: 3.0, y: -5.0, radius: 0.15}]   # optional
     end: {x: 5.0, y: -5.0, radius: 1.0}             # optional
     time_limit: 120                # simulated seconds
@@ -40,6 +40,7 @@ class Start(_Strict):
 
 
 class Follower(_Strict):
+    controller: Optional[Literal["pursuit", "seed"]] = None  # beyond the format: which wall follower
     side: Optional[Literal[-1, 1]] = None
     velocity: Optional[Finite] = None
     desired_distance: Optional[Positive] = None
