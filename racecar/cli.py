@@ -20,6 +20,7 @@ from racecar.launch import SERVICES, Stack, StackSpec, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
 from racecar.params import WallFollowerParams, load
+from racecar import runner
 from racecar.runner import RunFailed, run_scenario
 from racecar.scenario import ScenarioError, load_scenario
 from schemas import MuxStatus, SafetyStatus, VehicleState
@@ -148,7 +149,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 2
-    Shutdown().install()  # Ctrl-C ends the wait; the runner still stops every process
+    runner.interrupted.install()  # Ctrl-C ends the wait; the runner still stops every process
     try:
         metrics = run_scenario(loaded, args.time_scale, args.log_dir).metrics
     except RunFailed as exc:
@@ -190,7 +191,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
 def cmd_experiment(args: argparse.Namespace) -> int:
     setup_logging()
     logging.getLogger().setLevel(logging.WARNING)  # the progress bar and the table, not every node's start-up
-    Shutdown().install()
+    runner.interrupted.install()
     from racecar.experiments import table1, table2
 
     try:

@@ -10,7 +10,7 @@ from typing import Callable
 import yaml
 
 from racecar import keys
-from racecar.bus import BusConfig
+from racecar.bus import BusConfig, Shutdown
 from racecar.launch import SERVICES, Stack, StackSpec
 from racecar.metrics import reached, scenario_metrics
 from racecar.monitor import Monitor
@@ -24,6 +24,11 @@ WALL_MARGIN = 3.0  # a run may take this many times its sim time limit (divided 
 
 class RunFailed(RuntimeError):
     pass
+
+
+# Set by SIGINT/SIGTERM once a command installs it: a run waiting for its end
+# gives up at once (and, as always, stops every process it started).
+interrupted = Shutdown()
 
 
 @dataclass
@@ -82,6 +87,8 @@ def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_di
         monitor.sim_control(keys.SIM_RESUME)
 
         def finished() -> bool:
+            if interrupted.requested:
+                raise RunFailed(f"interrupted ({interrupted.signal_name}); logs in {log_dir}")
             if stack.dead():
                 raise RunFailed(f"processes exited during the run: {stack.dead()} (logs in {log_dir})")
             last = monitor.states[-1] if monitor.states else None

@@ -44,6 +44,7 @@ class SafetyService:
         self.predictive = PredictiveSafety(config.params, config.car, config.scan_period)
         self.odom: Odometry | None = None
         self.requested_speed = 0.0
+        self.requested_steering: float | None = None
         self.last_scan: float | None = None
         self.stop_pub = node.publisher(keys.DRIVE_SAFETY, DriveCommand)
         self.status_pub = node.publisher(keys.SAFETY_STATUS, SafetyStatus)
@@ -56,7 +57,7 @@ class SafetyService:
         self.odom = odom
 
     def on_nav(self, command: DriveCommand) -> None:
-        self.requested_speed = command.speed
+        self.requested_speed, self.requested_steering = command.speed, command.steering_angle
 
     def stop(self, stamp: float) -> None:
         self.stop_pub.put(DriveCommand(stamp=stamp, speed=0.0, steering_angle=0.0, source="safety"))
@@ -71,7 +72,8 @@ class SafetyService:
                                   min_range=verdict.min_range, threshold=p.threshold)
         else:
             speed, steering = (self.odom.speed, self.odom.steering_angle) if self.odom else (self.requested_speed, 0.0)
-            a = self.predictive.assess(scan.stamp, angles, ranges, speed, steering, self.requested_speed)
+            a = self.predictive.assess(scan.stamp, angles, ranges, speed, steering, self.requested_speed,
+                                       self.requested_steering)
             status = SafetyStatus(stamp=scan.stamp, controller="predictive", engaged=a.engaged, reason=a.reason,
                                   min_range=a.min_range, stop_distance=a.stop_distance, path_distance=a.path_distance,
                                   ittc=a.ittc)

@@ -7,8 +7,9 @@ Each scan, it predicts how far the car needs to stop from its current speed:
 
 with the delay and the braking limit from the car's parameter file, the same
 one the sim uses, so a changed car stays safe. It then sweeps the car's
-footprint along its current steering arc and finds the arc length at which
-the footprint would first touch a LiDAR return. It stops the car when that
+footprint along its path (the current steering, turning toward the steering
+already commanded at the servo's rate) and finds the arc length at which the
+footprint would first touch a LiDAR return. It stops the car when that
 contact is closer than d_stop plus what the car covers before the next scan
 (so the stop is never one scan late). A wall beside a curved path is not in
 the swept footprint and does not stop the car; a cone in the path does, even
@@ -59,10 +60,12 @@ def ittc(angles: np.ndarray, ranges: np.ndarray, speed: float) -> float | None:
 
 
 def swept_contact(points: np.ndarray, curvature: float, car: CarParams, max_distance: float,
-                  step: float) -> float | None:
-    """Arc length (rear axle) at which the footprint, driven forward along the
-    arc of `curvature`, first touches one of `points` (rear-axle frame, x
-    forward); None if not within `max_distance`."""
+                  step: float, target_curvature: float | None = None, speed: float = 0.0) -> float | None:
+    """Arc length (rear axle) at which the footprint, driven forward, first
+    touches one of `points` (rear-axle frame, x forward); None if not within
+    `max_distance`. The path starts with `curvature` and, if
+    `target_curvature` is given, the steering turns toward it at the servo's
+    rate, as it will: the command is already on its way."""
     if len(points) == 0:
         return None
     back, front, half = -car.rear_axle_to_back, car.rear_axle_to_front, car.width / 2 + FOOTPRINT_PAD_M
@@ -72,11 +75,16 @@ def swept_contact(points: np.ndarray, curvature: float, car: CarParams, max_dist
     if len(near) == 0:
         return None
     s = np.arange(0.0, max_distance + step, step)
-    if abs(curvature) < 1e-9:
-        px, py, yaw = s, np.zeros_like(s), np.zeros_like(s)
+    if target_curvature is None or speed <= 0.0:
+        kappa = np.full_like(s, curvature)
     else:
-        yaw = s * curvature
-        px, py = np.sin(yaw) / curvature, (1.0 - np.cos(yaw)) / curvature
+        delta0, delta1 = math.atan(curvature * car.wheelbase), math.atan(target_curvature * car.wheelbase)
+        reach = car.max_steering_rate * (s / speed)  # how far the servo can have turned by then
+        delta = delta0 + np.clip(delta1 - delta0, -reach, reach)
+        kappa = np.tan(delta) / car.wheelbase
+    yaw = np.concatenate([[0.0], np.cumsum(kappa[:-1] * step)])
+    px = np.concatenate([[0.0], np.cumsum(np.cos(yaw[:-1] + kappa[:-1] * step / 2) * step)])
+    py = np.concatenate([[0.0], np.cumsum(np.sin(yaw[:-1] + kappa[:-1] * step / 2) * step)])
     c, sn = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
     dx, dy = near[:, 0][None, :] - px[:, None], near[:, 1][None, :] - py[:, None]
     bx, by = c * dx + sn * dy, -sn * dx + c * dy  # points in each swept pose's frame
@@ -97,9 +105,9 @@ class PredictiveSafety:
         return self.engaged_since is not None
 
     def assess(self, stamp: float, angles: np.ndarray, ranges: np.ndarray, speed: float, steering: float,
-               requested_speed: float) -> Assessment:
+               requested_speed: float, requested_steering: float | None = None) -> Assessment:
         """`ranges` has NaN for invalid beams; `speed` and `steering` are the
-        car's (odometry), `requested_speed` what the navigation asks for."""
+        car's (odometry), `requested_*` what the navigation asks for."""
         p, car = self.params, self.car
         valid = ~np.isnan(ranges)
         r, a = ranges[valid], angles[valid]
@@ -111,7 +119,9 @@ class PredictiveSafety:
         needed = stopping_distance(v_effect, car, p) + v_effect * self.scan_period
         release_needed = stopping_distance(max(requested_speed, v_effect), car, p) + p.release_margin
         horizon = max(needed, release_needed) + p.sweep_step
-        distance = swept_contact(points, curvature, car, min(horizon, p.max_check_distance), p.sweep_step)
+        target = math.tan(requested_steering) / car.wheelbase if requested_steering is not None else None
+        distance = swept_contact(points, curvature, car, min(horizon, p.max_check_distance), p.sweep_step,
+                                 target, v)
         min_range = float(r.min()) if len(r) else None
         closest = ittc(angles, ranges, v)
         if self.engaged:

@@ -167,3 +167,17 @@ def test_bad_beams_mixed_with_a_real_cone_still_stop_it():
         ranges[i] = -1.0 if i % 2 else 0.0
     r = laser_scan(ranges).ranges_array()
     assert make().assess(0.0, ANGLES, r, 1.0, 0.0, 1.0).engaged
+
+
+def test_the_sweep_follows_the_steering_already_commanded():
+    """Driving straight at a wall 0.8 m ahead of the bumper that reaches 0.2 m
+    right of the centreline: with a full right turn already commanded the
+    servo turns at 3.2 rad/s and the swept path clears the wall's end; with a
+    left turn it still hits; at 8 m/s the servo has too little time."""
+    wall = np.array([[1.2, y] for y in np.linspace(-0.2, 3.0, 80)])
+    full = math.tan(CAR.max_steering_angle) / CAR.wheelbase
+    assert swept_contact(wall, 0.0, CAR, 3.0, 0.02) == pytest.approx(0.76, abs=0.03)
+    assert swept_contact(wall, 0.0, CAR, 3.0, 0.02, target_curvature=-full, speed=1.0) is None
+    assert swept_contact(wall, 0.0, CAR, 3.0, 0.02, target_curvature=-full, speed=4.0) is None
+    assert swept_contact(wall, 0.0, CAR, 3.0, 0.02, target_curvature=full, speed=1.0) is not None
+    assert swept_contact(wall, 0.0, CAR, 3.0, 0.02, target_curvature=-full, speed=8.0) is not None
