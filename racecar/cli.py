@@ -3,6 +3,7 @@
     racecar up                      # router + five services, live status line, Ctrl-C stops all
     racecar up --duration 60        # headless: run 60 sim seconds, print a JSON summary
     racecar scenario FILE [--json]  # run a scenario file through the stack, print its metrics
+    racecar experiment table1|table2 [--json] [--out DIR]   # the seed report's Tables 1 and 2
 """
 from __future__ import annotations
 
