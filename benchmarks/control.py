@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from racecar.closed_loop import run_loop
-from racecar.params import CarParams, PerceptionParams, WallFollowerParams, load
+from runtime.params import CarParams, PerceptionParams, WallFollowerParams, load
 from schemas import WallEstimate
 from services.perception.robust_fit import fit_front, fit_side
 from services.perception.wall_fit import estimate, feature, fit_wall, free_ahead

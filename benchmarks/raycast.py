@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from racecar.params import LidarParams, load
+from runtime.params import LidarParams, load
 from services.sim.courses import building
 from services.sim.geometry import cast_segments
 from services.sim.grid import march, march_fixed_step, rasterize

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from racecar import keys
-from racecar.bus import BusConfig, Node
+from runtime import keys
+from runtime.bus import BusConfig, Node
 from racecar.launch import Stack, StackSpec
 from racecar.monitor import Monitor
-from racecar.params import LidarParams, load
+from runtime.params import LidarParams, load
 from schemas import DriveCommand, LaserScan, Odometry
 from services.sim.geometry import cast_circles, cast_segments
 

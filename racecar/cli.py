@@ -15,12 +15,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from racecar import keys
-from racecar.bus import BusConfig, Shutdown, setup_logging
+from runtime import keys
+from runtime.bus import BusConfig, Shutdown, setup_logging
 from racecar.launch import SERVICES, Stack, StackSpec, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
-from racecar.params import WallFollowerParams, load
+from runtime.params import WallFollowerParams, load
 from racecar import runner
 from racecar.runner import RunFailed, run_scenario
 from racecar.scenario import ScenarioError, load_scenario

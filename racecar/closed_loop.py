@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from racecar.params import CarParams, LidarParams, PerceptionParams, SimParams, WallFollowerParams, load, whole_steps
+from runtime.params import CarParams, LidarParams, PerceptionParams, SimParams, WallFollowerParams, load, whole_steps
 from schemas import VehicleState
 from services.perception.wall_fit import estimate
 from services.sim.geometry import Pose

@@ -7,8 +7,8 @@ import threading
 import time
 from typing import Callable, TypeVar
 
-from racecar import keys
-from racecar.bus import BusConfig, Node, Shutdown
+from runtime import keys
+from runtime.bus import BusConfig, Node, Shutdown
 from pydantic import BaseModel
 
 from schemas import (

@@ -10,7 +10,7 @@ import logging
 import os
 import time
 
-from racecar.bus import DEFAULT_ENDPOINT, Shutdown, setup_logging, zenoh_config
+from runtime.bus import DEFAULT_ENDPOINT, Shutdown, setup_logging, zenoh_config
 
 import zenoh
 

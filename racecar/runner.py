@@ -9,8 +9,8 @@ from typing import Callable
 
 import yaml
 
-from racecar import keys
-from racecar.bus import BusConfig, Shutdown
+from runtime import keys
+from runtime.bus import BusConfig, Shutdown
 from racecar.launch import SERVICES, Stack, StackSpec
 from racecar.metrics import reached, scenario_metrics
 from racecar.monitor import Monitor

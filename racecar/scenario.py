@@ -19,7 +19,7 @@ from typing import Annotated, Any, Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from racecar.params import ParamError, SafetyParams, WallFollowerParams, load, read_mapping
+from runtime.params import ParamError, SafetyParams, WallFollowerParams, load, read_mapping
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]

@@ -8,8 +8,8 @@ from typing import Iterator
 
 import pytest
 
-from racecar import keys
-from racecar.bus import BusConfig
+from runtime import keys
+from runtime.bus import BusConfig
 from racecar.launch import SERVICES, Stack, StackSpec
 from racecar.monitor import Monitor
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from racecar.metrics import settle_time, wall_error_series
-from racecar.params import SafetyParams, WallFollowerParams, load
+from runtime.params import SafetyParams, WallFollowerParams, load
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
 from services.sim.courses import u_course

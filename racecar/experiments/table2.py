@@ -20,9 +20,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 
-from racecar import keys
+from runtime import keys
 from racecar.monitor import Monitor
-from racecar.params import CarParams, SafetyParams, WallFollowerParams, load
+from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
 from schemas import Obstacle

@@ -1,4 +1,4 @@
-from racecar.bus import service_main
+from runtime.bus import service_main
 from services.mux.node import DESCRIPTION, add_arguments, configure, run
 
 raise SystemExit(service_main("mux", DESCRIPTION, add_arguments, configure, run))

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from racecar import keys
-from racecar.bus import Node
-from racecar.params import MuxParams, load
+from runtime import keys
+from runtime.bus import Node
+from runtime.params import MuxParams, load
 from schemas import Clock, DriveCommand, MuxStatus
 from services.mux.arbiter import Arbiter, Selection
 

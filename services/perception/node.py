@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import argparse
 
-from racecar import keys
-from racecar.bus import Node
-from racecar.params import PerceptionParams, load
+from runtime import keys
+from runtime.bus import Node
+from runtime.params import PerceptionParams, load
 from schemas import LaserScan, WallEstimate
 from services.perception.wall_fit import estimate
 

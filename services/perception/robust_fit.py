@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from racecar.params import PerceptionParams
+from runtime.params import PerceptionParams
 
 
 @dataclass(frozen=True)

@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from racecar.params import PerceptionParams
-from racecar.scan_math import sector_min
+from runtime.params import PerceptionParams
+from runtime.scan_geometry import sector_min
 from schemas import LineFeature, WallEstimate, WallLine
 from services.perception.robust_fit import Line, fit_front, fit_side
 

@@ -8,9 +8,9 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 
-from racecar import keys
-from racecar.bus import Node
-from racecar.params import CarParams, LidarParams, SafetyParams, load
+from runtime import keys
+from runtime.bus import Node
+from runtime.params import CarParams, LidarParams, SafetyParams, load
 from schemas import Clock, DriveCommand, LaserScan, Odometry, SafetyStatus
 from services.safety.policy import threshold_stop
 from services.safety.predictive import PredictiveSafety

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from racecar.params import SafetyParams
-from racecar.scan_math import sector_min
+from runtime.params import SafetyParams
+from runtime.scan_geometry import sector_min
 
 
 @dataclass(frozen=True)

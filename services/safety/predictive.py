@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from racecar.params import CarParams, SafetyParams
+from runtime.params import CarParams, SafetyParams
 
 FOOTPRINT_PAD_M = 0.0  # the footprint is the car's own: the margin is in d_stop
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from racecar.params import LidarParams
+from runtime.params import LidarParams
 from services.sim.geometry import Pose
 from services.sim.world import World
 

@@ -8,9 +8,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from racecar import keys
-from racecar.bus import Node
-from racecar.params import CarParams, LidarParams, SimParams, load, whole_steps
+from runtime import keys
+from runtime.bus import Node
+from runtime.params import CarParams, LidarParams, SimParams, load, whole_steps
 from schemas import (
     Clock,
     DriveCommand,

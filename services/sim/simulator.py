@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from racecar.params import CarParams, LidarParams
+from runtime.params import CarParams, LidarParams
 from services.sim.geometry import Footprint, Pose
 from services.sim.lidar import Lidar
 from services.sim.vehicle import Actuators, advance_arc

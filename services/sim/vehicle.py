@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from racecar.params import CarParams
+from runtime.params import CarParams
 from services.sim.geometry import Pose
 
 STRAIGHT_EPS = 1e-9  # |curvature| below this: drive straight (avoids R = inf)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from racecar.params import WallFollowerParams
+from runtime.params import WallFollowerParams
 from schemas import WallLine
 
 

@@ -6,11 +6,11 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 
-from racecar import keys
-from racecar.bus import Node
+from runtime import keys
+from runtime.bus import Node
 from pydantic import ValidationError
 
-from racecar.params import CarParams, WallFollowerParams, load
+from runtime.params import CarParams, WallFollowerParams, load
 from schemas import DriveCommand, FollowerParamsUpdate, FollowerStatus, ParamsReply, WallEstimate
 from services.wall_follower.controller import SeedPD, Steer
 from services.wall_follower.pursuit import Pursuit

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from racecar.params import CarParams, PursuitParams, WallFollowerParams
+from runtime.params import CarParams, PursuitParams, WallFollowerParams
 from schemas import LineFeature, WallEstimate
 from services.wall_follower.controller import Steer
 

@@ -9,7 +9,7 @@ import pytest
 
 from racecar.launch import SERVICES
 from racecar.metrics import summarize
-from racecar.params import CarParams, MuxParams, WallFollowerParams, load
+from runtime.params import CarParams, MuxParams, WallFollowerParams, load
 from services.sim.courses import u_course
 
 COURSE = u_course()

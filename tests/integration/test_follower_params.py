@@ -2,7 +2,7 @@
 effect on the next scan, as MIT's wall follower tests change them mid-run."""
 from __future__ import annotations
 
-from racecar import keys
+from runtime import keys
 from schemas import FollowerParamsUpdate, ParamsReply
 
 TIMEOUT_S = 30.0

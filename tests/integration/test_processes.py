@@ -11,11 +11,11 @@ import time
 import numpy as np
 import pytest
 
-from racecar import keys
-from racecar.bus import BusConfig
+from runtime import keys
+from runtime.bus import BusConfig
 from racecar.launch import SERVICES, Stack, StackSpec
 from racecar.monitor import Monitor
-from racecar.params import LidarParams, load
+from runtime.params import LidarParams, load
 from schemas import LaserScan, NodeHealth, WallEstimate, encode
 
 TIMEOUT_S = 30.0

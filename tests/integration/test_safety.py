@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import time
 
-from racecar import keys
-from racecar.bus import BusConfig
+from runtime import keys
+from runtime.bus import BusConfig
 from racecar.launch import Stack, StackSpec
 from racecar.monitor import Monitor
-from racecar.params import LidarParams, SafetyParams, load
+from runtime.params import LidarParams, SafetyParams, load
 from schemas import Clock, DriveCommand, LaserScan
 
 TIMEOUT_S = 30.0

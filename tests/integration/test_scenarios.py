@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from racecar import keys
-from racecar.bus import BusConfig
+from runtime import keys
+from runtime.bus import BusConfig
 from racecar.launch import Stack, StackSpec
 from racecar.monitor import Monitor
 from schemas import Obstacle, ObstacleId, Pose2D

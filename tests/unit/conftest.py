@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from racecar.closed_loop import LoopResult, run_loop
-from racecar.params import WallFollowerParams, load
+from runtime.params import WallFollowerParams, load
 from services.sim.courses import get_course
 
 ENDS = {"u_course": (2.5, 5.0, 1.0), "corridor": (37.0, 1.25, 1.0)}

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from racecar.params import MuxParams, load
+from runtime.params import MuxParams, load
 from services.mux.arbiter import STOP, Arbiter, Selection
 
 PARAMS = load(MuxParams)

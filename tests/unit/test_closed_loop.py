@@ -14,7 +14,7 @@ import pytest
 
 from racecar.closed_loop import LoopResult, run_loop
 from racecar.metrics import reached, wall_errors
-from racecar.params import WallFollowerParams, load
+from runtime.params import WallFollowerParams, load
 from services.sim.courses import u_course
 from services.sim.geometry import Pose
 from services.sim.world import World

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from racecar.metrics import reached, wall_errors
-from racecar.params import WallFollowerParams, load
+from runtime.params import WallFollowerParams, load
 
 WF = load(WallFollowerParams)
 U_END = (2.5, 5.0, 1.0)

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from racecar.keys import KEYS
+from runtime.keys import KEYS
 from racecar.launch import SERVICES
 from schemas.export import stale_files
 

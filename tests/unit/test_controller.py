@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from racecar.params import CarParams, WallFollowerParams, load
+from runtime.params import CarParams, WallFollowerParams, load
 from schemas import WallLine
 from services.wall_follower.controller import SeedPD, Steer
 

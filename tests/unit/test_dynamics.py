@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from racecar.params import CarParams, LidarParams, SimParams, load
+from runtime.params import CarParams, LidarParams, SimParams, load
 from services.sim.geometry import Pose
 from services.sim.grid import GridMap
 from services.sim.simulator import Simulator

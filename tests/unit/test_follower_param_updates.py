@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
-from racecar.params import WallFollowerParams, load
+from runtime.params import WallFollowerParams, load
 from schemas import FollowerParamsUpdate
 from services.wall_follower.node import updated
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from racecar.params import CarParams, load
+from runtime.params import CarParams, load
 from services.sim.geometry import Footprint, Pose, cast_circles, cast_segments
 from services.sim.grid import RASTER_THICKNESS_CELLS, GridMap, march, march_fixed_step, rasterize
 from services.sim.world import SegmentMap, World

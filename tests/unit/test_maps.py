@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from racecar.params import CarParams, load
+from runtime.params import CarParams, load
 from services.sim.courses import COURSES
 from services.sim.geometry import Footprint, Pose
 from services.sim.grid import GridMap, rasterize

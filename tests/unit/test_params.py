@@ -7,7 +7,7 @@ import pytest
 import yaml
 from pydantic import ValidationError
 
-from racecar.params import (
+from runtime.params import (
     FILES,
     PARAM_DIR,
     CarParams,

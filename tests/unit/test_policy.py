@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from racecar.params import LidarParams, SafetyParams, load
+from runtime.params import LidarParams, SafetyParams, load
 from services.safety.policy import Verdict, threshold_stop
 
 PARAMS = load(SafetyParams)

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from racecar.params import CarParams, LidarParams, SafetyParams, load
+from runtime.params import CarParams, LidarParams, SafetyParams, load
 from schemas import LaserScan
 from services.safety.policy import threshold_stop
 from services.safety.predictive import PredictiveSafety, ittc, stopping_distance, swept_contact

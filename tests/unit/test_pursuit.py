@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from racecar.params import CarParams, WallFollowerParams, load
+from runtime.params import CarParams, WallFollowerParams, load
 from schemas import LineFeature, WallEstimate
 from services.wall_follower.pursuit import Pursuit, circle_hit, intersect, offset_line, predict, spans_path, to_frame
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import services.perception.robust_fit as robust_fit
-from racecar.params import CarParams, LidarParams, PerceptionParams, load
+from runtime.params import CarParams, LidarParams, PerceptionParams, load
 from schemas import LineFeature, WallEstimate
 from services.perception.robust_fit import Line, fit_front, fit_side, largest_run, points, side_window
 from services.perception.wall_fit import estimate, feature, fit_wall

@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from racecar.metrics import STOPPED_SPEED, reached, scenario_metrics
-from racecar.params import CarParams, SafetyParams, WallFollowerParams, load
+from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from racecar.scenario import LoadedScenario, ScenarioError, load_scenario
 from schemas import VehicleState
 from services.sim.courses import COURSES

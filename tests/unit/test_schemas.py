@@ -241,7 +241,7 @@ def test_angles():
 
 
 def test_beam_count_for_the_packaged_lidar():
-    from racecar.params import LidarParams, load
+    from runtime.params import LidarParams, load
 
     lidar = load(LidarParams)
     angle_max = lidar.angle_min + lidar.angle_increment * (lidar.beams - 1)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from racecar.params import CarParams, load
+from runtime.params import CarParams, load
 from services.sim.geometry import Pose
 from services.sim.vehicle import advance
 

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from racecar.params import LidarParams, PerceptionParams, load
+from runtime.params import LidarParams, PerceptionParams, load
 from schemas import WallEstimate, WallLine
 from services.perception.wall_fit import estimate, fit_wall, window
 

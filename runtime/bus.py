@@ -22,8 +22,8 @@ from typing import Callable, Generic, TypeVar
 import zenoh
 from pydantic import BaseModel
 
-from racecar import keys
-from racecar.params import ParamError
+from runtime import keys
+from runtime.params import ParamError
 from schemas import NodeHealth, WireError, decode, encode
 
 M = TypeVar("M", bound=BaseModel)
@@ -33,7 +33,7 @@ HEALTH_PERIOD_S = 1.0  # wall seconds between NodeHealth messages
 WARN_EVERY_S = 5.0  # repeated warnings of one kind are folded into one line this often
 OPEN_RETRY_S = 0.2  # wait between attempts to reach the router
 
-log = logging.getLogger("racecar.bus")
+log = logging.getLogger("runtime.bus")
 
 
 # ----------------------------------------------------------------- config
