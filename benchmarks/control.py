@@ -20,9 +20,11 @@ import numpy as np
 
 from racecar.closed_loop import run_loop
 from runtime.params import CarParams, PerceptionParams, WallFollowerParams, load
+from runtime.scan_geometry import free_ahead
 from schemas import WallEstimate
+from services.perception.estimate import estimate, feature
 from services.perception.robust_fit import fit_front, fit_side
-from services.perception.wall_fit import estimate, feature, fit_wall, free_ahead
+from services.perception.wall_fit import fit_wall
 from services.sim.courses import u_course
 from services.wall_follower.controller import SeedPD
 from services.wall_follower.pursuit import Pursuit
@@ -44,7 +46,7 @@ def record_scans(count: int) -> tuple[np.ndarray, list[np.ndarray]]:
         angles = sim.lidar.beam_angles
         keep(sim, state)
 
-    run_loop(course.world(), course.starts["right"], follower, 60.0, end=(2.5, 5.0, 1.0), on_scan=grab)
+    run_loop(course.world(), course.starts["right"], follower, 60.0, end=course.ends["right"], on_scan=grab)
     return angles, scans
 
 
@@ -70,28 +72,29 @@ def main(argv: list[str] | None = None) -> int:
     perception, follower, car = load(PerceptionParams), load(WallFollowerParams), load(CarParams)
     angles, scans = record_scans(args.scans)
     print(f"{len(scans)} scans of {len(angles)} beams from one pass of the U-course; one core")
-    seed_pd = SeedPD(follower, car.max_steering_angle)
-    pursuit = Pursuit(follower, follower.pursuit, car)
+    seed_pd = SeedPD(follower, car)
+    pursuit = Pursuit(follower, car)
     t = [0.0]
 
     def seed_pipeline(r):
         t[0] += 0.025
-        seed_pd.update(t[0], fit_wall(angles, r, follower.side, perception))
+        wall = fit_wall(angles, r, follower.side, perception)
+        seed_pd.update(WallEstimate(stamp=t[0], **{"left" if follower.side > 0 else "right": wall}))
 
     def pursuit_pipeline(r):
         t[0] += 0.025
-        pursuit.update(t[0], WallEstimate(
+        pursuit.update(WallEstimate(
             stamp=t[0], left_robust=feature(fit_side(angles, r, 1, perception)),
             right_robust=feature(fit_side(angles, r, -1, perception)), front=feature(fit_front(angles, r, perception)),
             free_ahead=free_ahead(angles, r, perception.free_ahead_half_width)))
 
     def node_seed(r):
         t[0] += 0.025
-        seed_pd.update(t[0], estimate(t[0], angles, r, perception).wall(follower.side))
+        seed_pd.update(estimate(t[0], angles, r, perception))
 
     def node_pursuit(r):
         t[0] += 0.025
-        pursuit.update(t[0], estimate(t[0], angles, r, perception))
+        pursuit.update(estimate(t[0], angles, r, perception))
 
     base = timed("seed: least-squares fit + PD", seed_pipeline, scans)
     timed("pursuit: robust fits + free lane + pursuit", pursuit_pipeline, scans, base)

@@ -13,16 +13,38 @@ Prints scans/s and rays/s of each and the ratio to the baseline.
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
+import numba
 import numpy as np
 
 from runtime.params import LidarParams, load
 from services.sim.courses import building
 from services.sim.geometry import cast_segments
-from services.sim.grid import march, march_fixed_step, rasterize
+from services.sim.grid import march, rasterize
 
 MIN_CLEARANCE_M = 0.3  # sample poses at least this far from any wall
+MIN_STEP_CELLS = 0.5  # step of the fixed-step baseline, in cells
+
+
+@numba.njit(cache=True, nogil=True)
+def march_fixed_step(occupied, resolution, ox, oy, angles, max_range, out):  # pragma: no cover - compiled
+    """The simple per-beam baseline: fixed half-cell steps, no distance field."""
+    rows, cols = occupied.shape
+    step = resolution * MIN_STEP_CELLS
+    for k in range(angles.shape[0]):
+        dx, dy = math.cos(angles[k]), math.sin(angles[k])
+        t = 0.0
+        out[k] = math.inf
+        while t <= max_range:
+            j, i = int(math.floor((ox + t * dx) / resolution)), int(math.floor((oy + t * dy) / resolution))
+            if i < 0 or i >= rows or j < 0 or j >= cols:
+                break
+            if occupied[i, j]:
+                out[k] = t
+                break
+            t += step
 
 
 def poses(grid, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -56,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     grid = rasterize(course.walls, args.resolution, margin=0.0)
     rows, cols = grid.occupied.shape
     samples = poses(grid, args.scans, np.random.default_rng(0))
-    beams = lidar.angle_min + lidar.angle_increment * np.arange(lidar.beams)
+    beams = lidar.beam_angles
     out = np.empty(lidar.beams)
     print(f"map {grid.size_m[0]:.1f} m x {grid.size_m[1]:.1f} m, {cols} x {rows} cells of {args.resolution} m; "
           f"{lidar.beams} beams, range {lidar.range_max} m; {args.scans} random poses; one core")

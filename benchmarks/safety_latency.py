@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from runtime import keys
-from runtime.bus import BusConfig, Node
 from racecar.launch import Stack, StackSpec
 from racecar.monitor import Monitor
+from runtime import keys
+from runtime.bus import BusConfig, Node
 from runtime.params import LidarParams, load
 from schemas import DriveCommand, LaserScan, Odometry
 from services.sim.geometry import cast_circles, cast_segments
@@ -31,7 +31,7 @@ REPLY_TIMEOUT_S = 2.0
 
 def cone_scan(stamp: float) -> LaserScan:
     lidar = load(LidarParams)
-    angles = lidar.angle_min + lidar.angle_increment * np.arange(lidar.beams)
+    angles = lidar.beam_angles
     walls = np.array([[-5.0, -1.0, 20.0, -1.0]])  # the followed wall, 1 m to the right
     ranges = np.minimum(cast_segments((0.0, 0.0), angles, walls), cast_circles((0.0, 0.0), angles,
                                                                                 np.array([[0.65, 0.0, 0.15]])))

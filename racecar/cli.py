@@ -15,19 +15,18 @@ import tempfile
 import time
 from pathlib import Path
 
-from runtime import keys
-from runtime.bus import BusConfig, Shutdown, setup_logging
-from racecar.launch import SERVICES, Stack, StackSpec, free_port
+from racecar import runner
+from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
-from runtime.params import WallFollowerParams, load
-from racecar import runner
 from racecar.runner import RunFailed, run_scenario
 from racecar.scenario import ScenarioError, load_scenario
+from runtime import keys
+from runtime.bus import BusConfig, Shutdown, setup_logging
+from runtime.params import WallFollowerParams, load
 from schemas import MuxStatus, SafetyStatus, VehicleState
 
 STATUS_PERIOD_S = 0.25  # wall seconds between status line refreshes
-ALIVE_TIMEOUT_S = 30.0
 
 
 def _add_up(sub: argparse._SubParsersAction) -> None:
@@ -178,7 +177,8 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     t1.add_argument("--car-params", type=Path, help="a car parameter file for every service (e.g. a longer "
                                                       "command_delay, to see how the controllers cope with latency)")
     t1.set_defaults(func=cmd_experiment)
-    t2 = which.add_parser("table2", help="a cone ahead: the seed's threshold stop over 0.4..1.2 m vs the predictive stop")
+    t2 = which.add_parser("table2",
+                          help="a cone ahead: the seed's threshold stop over 0.4..1.2 m vs the predictive stop")
     t2.add_argument("--json", action="store_true", help="print one JSON array, a row per run")
     t2.add_argument("--out", type=Path, help="write table2.csv, table2.md and stopped_distance.png here")
     t2.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")

@@ -10,12 +10,11 @@ import numpy as np
 
 from runtime.params import CarParams, LidarParams, PerceptionParams, SimParams, WallFollowerParams, load, whole_steps
 from schemas import VehicleState
-from services.perception.wall_fit import estimate
+from services.perception.estimate import estimate
 from services.sim.geometry import Pose
 from services.sim.simulator import Simulator
 from services.sim.world import World
-from services.wall_follower.controller import SeedPD
-from services.wall_follower.pursuit import Pursuit
+from services.wall_follower.followers import make_follower
 
 
 @dataclass
@@ -30,7 +29,7 @@ def run_loop(world: World, start: Pose, follower: WallFollowerParams, duration: 
     car = car or load(CarParams)
     lidar, sim_params, perception = load(LidarParams), load(SimParams), load(PerceptionParams)
     sim = Simulator(world, car, lidar, start, seed)
-    seed_pd, pursuit = SeedPD(follower, car.max_steering_angle), Pursuit(follower, follower.pursuit, car)
+    controller = make_follower(follower, car)
     dt = sim_params.physics_dt
     per_scan = whole_steps(1.0 / lidar.rate_hz, dt, "LiDAR period")
     angles = sim.lidar.beam_angles
@@ -43,19 +42,15 @@ def run_loop(world: World, start: Pose, follower: WallFollowerParams, duration: 
         ranges = sim.scan()
         ranges = np.where(np.isfinite(ranges), ranges, np.nan)
         wall = estimate(sim.time, angles, ranges, perception)
-        if follower.controller == "seed":
-            steer, mode = seed_pd.update(sim.time, wall.wall(follower.side)), "seed"
-        else:
-            plan = pursuit.update(sim.time, wall)
-            steer, mode = plan.steer, plan.mode
-        sim.set_command(steer.speed, steer.steering_angle)
+        plan = controller.update(wall)
+        sim.set_command(plan.speed, plan.steering_angle)
         t = sim.truth
         left, right = sim.wall_distances(sim_params.truth_fan_beams)
         state = VehicleState(stamp=sim.time, x=t.pose.x, y=t.pose.y, yaw=t.pose.yaw, speed=t.speed,
                              steering_angle=t.steering, collided=t.collided, distance_driven=t.distance,
                              wall_distance_left=left, wall_distance_right=right)
         states.append(state)
-        modes.append(mode)
+        modes.append(plan.mode)
         if on_scan is not None:
             on_scan(sim, state)
         if end is not None and (t.pose.x - end[0]) ** 2 + (t.pose.y - end[1]) ** 2 <= end[2] ** 2:

@@ -20,6 +20,7 @@ from typing import IO
 SERVICES = ("sim", "perception", "wall_follower", "safety", "mux")
 STOP_TIMEOUT_S = 10.0  # SIGTERM grace before SIGKILL
 ROUTER_START_TIMEOUT_S = 15.0
+ALIVE_TIMEOUT_S = 30.0  # wall seconds for every service to declare its liveliness token (numba compiles at start)
 
 
 def free_port() -> int:

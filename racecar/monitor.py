@@ -7,10 +7,11 @@ import threading
 import time
 from typing import Callable, TypeVar
 
-from runtime import keys
-from runtime.bus import BusConfig, Node, Shutdown
 from pydantic import BaseModel
 
+from runtime import keys
+from runtime.bus import BusConfig, Node, Shutdown
+from runtime.params import MuxParams, load
 from schemas import (
     DriveCommand,
     FollowerStatus,
@@ -112,7 +113,7 @@ class Monitor:
 
     def driver(self, source: str) -> Callable[[float, float, float], None]:
         """A function publishing DriveCommand(stamp, speed, steering) on the mux input `source`."""
-        pub = self.node.publisher(keys.MUX_INPUTS[source], DriveCommand)
+        pub = self.node.publisher(load(MuxParams).input(source).key, DriveCommand)
         return lambda stamp, speed, steering: pub.put(
             DriveCommand(stamp=stamp, speed=speed, steering_angle=steering, source=source))
 

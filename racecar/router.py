@@ -10,9 +10,9 @@ import logging
 import os
 import time
 
-from runtime.bus import DEFAULT_ENDPOINT, Shutdown, setup_logging, zenoh_config
-
 import zenoh
+
+from runtime.bus import DEFAULT_ENDPOINT, Shutdown, setup_logging, zenoh_config
 
 
 def main(argv: list[str] | None = None) -> int:

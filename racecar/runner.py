@@ -9,15 +9,14 @@ from typing import Callable
 
 import yaml
 
-from runtime import keys
-from runtime.bus import BusConfig, Shutdown
-from racecar.launch import SERVICES, Stack, StackSpec
+from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec
 from racecar.metrics import reached, scenario_metrics
 from racecar.monitor import Monitor
 from racecar.scenario import LoadedScenario
+from runtime import keys
+from runtime.bus import BusConfig, Shutdown
 from schemas import FollowerStatus, MuxStatus, SafetyStatus, VehicleState
 
-ALIVE_TIMEOUT_S = 30.0
 STATUS_TIMEOUT_S = 5.0  # wall seconds to wait for the sim's closing status
 WALL_MARGIN = 3.0  # a run may take this many times its sim time limit (divided by the time scale) in wall time
 

@@ -20,6 +20,9 @@ from typing import Annotated, Any, Literal, Optional
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from runtime.params import ParamError, SafetyParams, WallFollowerParams, load, read_mapping
+from schemas.validation import first_error
+from services.sim.courses import COURSES
+from services.sim.maps import builtin_name
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
@@ -76,7 +79,7 @@ class LoadedScenario:
     def map_spec(self) -> str:
         """The map as the sim takes it: builtin:NAME, or an absolute path."""
         spec = self.scenario.map
-        if spec.startswith("builtin:"):
+        if builtin_name(spec) is not None:
             return spec
         return str((self.path.parent / spec).resolve())
 
@@ -91,17 +94,13 @@ def load_scenario(path: str | Path) -> LoadedScenario:
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        field = ".".join(str(p) for p in err["loc"]) or "<root>"
-        raise ScenarioError(f"{name}: {field}: {err['msg']}") from None
-    if not scenario.map.startswith("builtin:"):
+        raise ScenarioError(f"{name}: {first_error(exc)}") from None
+    course = builtin_name(scenario.map)
+    if course is None:
         map_path = path.parent / scenario.map
         if not map_path.is_file():
             raise ScenarioError(f"{name}: map: no map file at {map_path}")
     else:
-        from services.sim.courses import COURSES  # the course list lives with the sim
-
-        course = scenario.map[len("builtin:"):]
         if course not in COURSES:
             raise ScenarioError(f"{name}: map: unknown built-in course {course!r}; "
                                 f"built-in courses: {', '.join(sorted(COURSES))}")

@@ -10,6 +10,7 @@ handler cannot stall Zenoh, and a burst of input cannot grow memory.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
 import signal
@@ -74,19 +75,15 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
 def zenoh_config(mode: str, connect: tuple[str, ...] = (), listen: tuple[str, ...] = (),
                  base_file: str | None = None) -> zenoh.Config:
     config = zenoh.Config.from_file(base_file) if base_file else zenoh.Config()
-    config.insert_json5("mode", f'"{mode}"')
+    config.insert_json5("mode", json.dumps(mode))
     if connect:
-        config.insert_json5("connect/endpoints", _json_list(connect))
+        config.insert_json5("connect/endpoints", json.dumps(list(connect)))
     if listen:
-        config.insert_json5("listen/endpoints", _json_list(listen))
+        config.insert_json5("listen/endpoints", json.dumps(list(listen)))
     # Explicit endpoints only: no multicast chatter on the LAN, and tests on
     # loopback cannot find each other's routers by accident.
-    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("scouting/multicast/enabled", json.dumps(False))
     return config
-
-
-def _json_list(items: tuple[str, ...]) -> str:
-    return "[" + ",".join(f'"{item}"' for item in items) + "]"
 
 
 def setup_logging() -> None:
@@ -225,7 +222,8 @@ class Node:
         return f"{self.bus.namespace}/{relative}" if self.bus.namespace else relative
 
     # declarations
-    def publisher(self, key: str, model: type[M], *, priority: zenoh.Priority = zenoh.Priority.DATA) -> TypedPublisher[M]:
+    def publisher(self, key: str, model: type[M], *,
+                  priority: zenoh.Priority = zenoh.Priority.DATA) -> TypedPublisher[M]:
         full = self.key(key)
         zpub = self.session.declare_publisher(
             full, encoding=zenoh.Encoding(f"application/json;{model.__name__}"), priority=priority, express=True)

@@ -48,9 +48,6 @@ MUX_STATUS = "mux/status"
 HEALTH = "health/{service}"
 ALIVE = "alive/{service}"
 
-MUX_INPUTS = {"nav_0": DRIVE_NAV, "safety": DRIVE_SAFETY, "teleop": DRIVE_TELEOP}
-
-
 @dataclass(frozen=True)
 class KeyInfo:
     key: str
@@ -63,7 +60,8 @@ class KeyInfo:
 KEYS: tuple[KeyInfo, ...] = (
     KeyInfo(SCAN, LaserScan, "sim", "LiDAR scan, 40 Hz"),
     KeyInfo(CLOCK, Clock, "sim", "simulated time, every 10 ms of sim time; all services compute with it"),
-    KeyInfo(SIM_STATE, VehicleState, "sim", "ground truth: pose, speed, collision, true wall distances; with every scan"),
+    KeyInfo(SIM_STATE, VehicleState, "sim",
+            "ground truth: pose, speed, collision, true wall distances; with every scan"),
     KeyInfo(ODOM, Odometry, "sim (the car)", "measured speed and steering angle, with every scan (like VESC odometry)"),
     KeyInfo(SIM_STATUS, SimStatus, "sim", "real-time factor, late commands, obstacles; twice a second"),
     KeyInfo(SIM_PAUSE, None, "sim (queryable)", "pause the simulation", SimControlReply),

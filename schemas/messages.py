@@ -13,7 +13,15 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Stamp = Annotated[float, Field(ge=0.0, allow_inf_nan=False, description="simulated time, s")]
-DriveSource = Literal["nav_0", "safety", "teleop", "mux"]
+# Who may send a drive command: the mux inputs (runtime/params/mux.yaml gives each its key,
+# priority and timeout) and the mux itself, for the stop it commands with no valid input.
+DriveInput = Literal["teleop", "safety", "nav_0"]
+DriveSource = Literal[DriveInput, "mux"]
+
+
+def beam_angles(angle_min: float, angle_increment: float, count: int) -> np.ndarray:
+    """The angle of each beam of a scan, as sensor_msgs/LaserScan defines them."""
+    return angle_min + angle_increment * np.arange(count)
 
 
 class Message(BaseModel):
@@ -62,7 +70,7 @@ class LaserScan(Message):
         return int(round((angle_max - angle_min) / angle_increment)) + 1
 
     def angles(self) -> np.ndarray:
-        return self.angle_min + self.angle_increment * np.arange(len(self.ranges))
+        return beam_angles(self.angle_min, self.angle_increment, len(self.ranges))
 
     def ranges_array(self) -> np.ndarray:
         """Ranges as float64 with every invalid return (null, NaN, inf, out of
@@ -215,9 +223,11 @@ class SafetyStatus(Message):
 
 class MuxStatus(Message):
     stamp: Stamp
-    active: Optional[DriveSource] = Field(description="the input whose command is being forwarded; None = no valid input, stopping")
+    active: Optional[DriveSource] = Field(
+        description="the input whose command is being forwarded; None = no valid input, stopping")
     output: DriveCommand
-    input_age: dict[str, Optional[Finite]] = Field(description="seconds since each input's last message; None = never heard")
+    input_age: dict[str, Optional[Finite]] = Field(
+        description="seconds since each input's last message; None = never heard")
 
 
 class NodeHealth(Message):

@@ -8,6 +8,8 @@ from typing import TypeVar
 
 from pydantic import BaseModel, ValidationError
 
+from schemas.validation import error_summary
+
 M = TypeVar("M", bound=BaseModel)
 
 
@@ -23,9 +25,4 @@ def decode(model: type[M], payload: bytes) -> M:
     try:
         return model.model_validate_json(payload)
     except ValidationError as exc:
-        problems = "; ".join(
-            f"{'.'.join(str(p) for p in err['loc']) or '<root>'}: {err['msg']}"
-            for err in exc.errors()[:3]
-        )
-        more = f" (+{exc.error_count() - 3} more)" if exc.error_count() > 3 else ""
-        raise WireError(f"invalid {model.__name__}: {problems}{more}") from None
+        raise WireError(f"invalid {model.__name__}: {error_summary(exc)}") from None

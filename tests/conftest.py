@@ -8,12 +8,10 @@ from typing import Iterator
 
 import pytest
 
+from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec
+from racecar.monitor import Monitor
 from runtime import keys
 from runtime.bus import BusConfig
-from racecar.launch import SERVICES, Stack, StackSpec
-from racecar.monitor import Monitor
-
-ALIVE_TIMEOUT_S = 30.0
 
 
 @contextlib.contextmanager

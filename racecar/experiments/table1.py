@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from racecar.metrics import settle_time, wall_error_series
-from runtime.params import SafetyParams, WallFollowerParams, load
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
+from runtime.params import SafetyParams, WallFollowerParams, load
 from services.sim.courses import u_course
+from services.sim.maps import builtin
 
 # The seed's Table 1 (velocity: maximum, minimum, average error, m), real car, Stata basement.
 SEED_TABLE1 = {1.0: (0.54, 0.0, -0.1348875), 1.25: (0.52, 0.0, -0.0384424), 1.5: (0.52, 0.0, -0.0319718),
@@ -51,10 +52,13 @@ def scenario(controller: str, velocity: float) -> LoadedScenario:
     """One run of the protocol: a pass of the U-course on the right (outer) wall at `velocity`."""
     course = u_course()
     start = course.starts["right"]
-    s = Scenario(map="builtin:u_course", start={"x": start.x, "y": start.y, "yaw": start.yaw},
+    end_x, end_y, end_radius = course.ends["right"]
+    s = Scenario(map=builtin(course.name), start={"x": start.x, "y": start.y, "yaw": start.yaw},
                  follower={"side": -1, "velocity": velocity, "desired_distance": 1.0},
-                 end={"x": 2.5, "y": 5.0, "radius": 1.0}, time_limit=COURSE_LENGTH_M / velocity + 15.0, seed=0)
-    follower = load(WallFollowerParams, overrides={"controller": controller, **s.follower.model_dump(exclude_none=True)})
+                 end={"x": end_x, "y": end_y, "radius": end_radius},
+                 time_limit=COURSE_LENGTH_M / velocity + 15.0, seed=0)
+    follower = load(WallFollowerParams,
+                    overrides={"controller": controller, **s.follower.model_dump(exclude_none=True)})
     return LoadedScenario(Path("table1.yaml"), s, follower, load(SafetyParams))
 
 

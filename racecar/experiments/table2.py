@@ -19,13 +19,13 @@ import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-
-from runtime import keys
 from racecar.monitor import Monitor
-from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
+from runtime import keys
+from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from schemas import Obstacle
+from services.sim.maps import builtin
 
 # The seed's Table 2: (velocity, threshold) -> stopped distance (None: crashed). Real car, a cone.
 SEED_TABLE2 = {(1.0, 0.4): None, (1.0, 0.5): 0.26, (1.0, 0.6): 0.35, (1.25, 0.4): None, (1.25, 0.5): None,
@@ -62,7 +62,7 @@ def cone_x(velocity: float) -> float:
 def scenario(velocity: float, cone: tuple[float, float] | None, time_limit: float) -> LoadedScenario:
     follower = load(WallFollowerParams, overrides={"controller": "pursuit", "side": -1, "velocity": velocity,
                                                    "desired_distance": 1.0, "pursuit": {"obstacle_braking": False}})
-    s = Scenario(map="builtin:straight_wall", start={"x": 0.0, "y": LANE_Y, "yaw": 0.0},
+    s = Scenario(map=builtin("straight_wall"), start={"x": 0.0, "y": LANE_Y, "yaw": 0.0},
                  follower={"side": -1, "velocity": velocity, "desired_distance": 1.0},
                  obstacles=[{"x": cone[0], "y": cone[1], "radius": CONE_RADIUS}] if cone else [],
                  time_limit=time_limit, seed=0)
@@ -142,7 +142,7 @@ def run(out: Path | None, time_scale: float | None, seed_velocities, new_velocit
 def impossible(velocity: float, gap: float) -> str | None:
     """The arithmetic of a case no controller can stop in time, or None."""
     car, p = load(CarParams), load(SafetyParams)
-    needed = velocity * (car.command_delay + p.latency) + velocity**2 / (2 * car.max_deceleration)
+    needed = car.braking_distance(velocity, car.command_delay + p.latency)
     if needed < gap:
         return None
     return (f"{velocity:g} m/s needs {velocity:g} x ({car.command_delay:g} + {p.latency:g}) s + "

@@ -12,8 +12,13 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from schemas import DriveInput
+from schemas.messages import beam_angles
+from schemas.validation import first_error
 
 PARAM_DIR = Path(__file__).parent
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
@@ -69,6 +74,10 @@ class LidarParams(Params):
     @property
     def angle_increment(self) -> float:
         return self.field_of_view / (self.beams - 1)
+
+    @property
+    def beam_angles(self) -> np.ndarray:
+        return beam_angles(self.angle_min, self.angle_increment, self.beams)
 
 
 class PerceptionParams(Params):
@@ -134,17 +143,43 @@ class SafetyParams(Params):
     max_check_distance: Positive
 
 
+class MuxInputParams(Params):
+    """One mux input, as an ackermann_cmd_mux `subscribers` entry."""
+
+    name: DriveInput = Field(description="the `source` its commands carry")
+    key: str = Field(min_length=1, description="key expression it listens on, relative to the namespace")
+    priority: int = Field(description="higher wins")
+    timeout: Positive = Field(description="s of sim time a command stays valid")
+
+
 class MuxParams(Params):
-    priority: list[Literal["teleop", "safety", "nav_0"]] = Field(description="highest first")
-    timeout: Positive
+    inputs: list[MuxInputParams] = Field(min_length=1)
     heartbeat_period: Positive
 
-    @field_validator("priority")
+    @field_validator("inputs")
     @classmethod
-    def _unique(cls, value: list[str]) -> list[str]:
-        if len(set(value)) != len(value):
-            raise ValueError("each input may appear once")
-        return value
+    def _unique(cls, inputs: list[MuxInputParams]) -> list[MuxInputParams]:
+        for what in ("name", "key", "priority"):
+            values = [getattr(i, what) for i in inputs]
+            if len(set(values)) != len(values):
+                raise ValueError(f"each input's {what} must be unique, got {values}")
+        return inputs
+
+    def by_priority(self) -> list[MuxInputParams]:
+        """The inputs, highest priority first."""
+        return sorted(self.inputs, key=lambda i: -i.priority)
+
+    def input(self, name: str) -> MuxInputParams:
+        for i in self.inputs:
+            if i.name == name:
+                return i
+        raise KeyError(f"no mux input {name!r}; inputs: {[i.name for i in self.inputs]}")
+
+    def with_timeout(self, timeout: float | None) -> dict[str, Any]:
+        """Overrides that give every input `timeout` (None: none)."""
+        if timeout is None:
+            return {}
+        return {"inputs": [{**i.model_dump(), "timeout": timeout} for i in self.inputs]}
 
 
 class SimParams(Params):
@@ -211,6 +246,4 @@ def load(model: type[P], path: str | Path | None = None, overrides: dict[str, An
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        field = ".".join(str(p) for p in err["loc"]) or "<root>"
-        raise ParamError(f"{source.name}: {field}: {err['msg']}") from None
+        raise ParamError(f"{source.name}: {first_error(exc)}") from None

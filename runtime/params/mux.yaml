@@ -1,4 +1,17 @@
-# Priority mux, after the MIT racecar's ackermann_cmd_mux (racecar/config/*/mux.yaml).
-priority: [teleop, safety, nav_0]  # highest first: the real car's ordering
-timeout: 0.2                       # s of sim time an input stays valid after its last message (ackermann_cmd_mux `timeout: 0.2`)
-heartbeat_period: 0.05             # s, ours: the mux re-publishes its output at least this often, so a silent mux is detectable
+# Priority mux, after the MIT racecar's ackermann_cmd_mux (racecar/config/*/low_level_mux.yaml and
+# high_level_mux.yaml): each input by name, key, timeout and priority. The names are the `source`
+# values of schemas.DriveCommand; the mux's own output key is drive/out (runtime/keys.py).
+inputs:
+  - name: teleop
+    key: drive/teleop       # the operator's joystick or keyboard
+    priority: 100           # higher wins: the real car's ordering teleop > safety > nav
+    timeout: 0.2            # s of sim time valid after its last message (ackermann_cmd_mux `timeout: 0.2`)
+  - name: safety
+    key: drive/safety       # the safety controller's stop
+    priority: 50
+    timeout: 0.2            # ackermann_cmd_mux `timeout: 0.2`
+  - name: nav_0
+    key: drive/nav_0        # navigation: the wall follower
+    priority: 10
+    timeout: 0.2            # ackermann_cmd_mux `timeout: 0.2`
+heartbeat_period: 0.05      # s, ours: the mux re-publishes its output at least this often, so a silent mux is detectable

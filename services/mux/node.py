@@ -1,5 +1,6 @@
-"""The mux as a service: drive/{teleop,safety,nav_0} in, drive/out and
-mux/status out. Time is the sim's `clock`, so timeouts hold at any time scale."""
+"""The mux as a service: one subscription per configured input (mux.yaml),
+drive/out and mux/status out. Time is the sim's `clock`, so timeouts hold at
+any time scale."""
 from __future__ import annotations
 
 import argparse
@@ -11,29 +12,31 @@ from schemas import Clock, DriveCommand, MuxStatus
 from services.mux.arbiter import Arbiter, Selection
 
 DESCRIPTION = "Priority mux: forwards the highest-priority valid drive input to drive/out."
+INPUT_DEPTH = 4  # commands kept per input while the node is busy: all of a burst is seen, in order
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--timeout", type=float, help="seconds an input stays valid (default from mux.yaml)")
+    parser.add_argument("--timeout", type=float, help="seconds every input stays valid (default: each input's, "
+                                                      "from mux.yaml)")
     parser.add_argument("--params", help="mux parameter file (default: packaged mux.yaml)")
 
 
 def configure(args: argparse.Namespace) -> MuxParams:
-    return load(MuxParams, args.params, {"timeout": args.timeout})
+    return load(MuxParams, args.params, load(MuxParams, args.params).with_timeout(args.timeout))
 
 
 class MuxService:
     def __init__(self, node: Node, params: MuxParams) -> None:
         self.params = params
-        self.arbiter = Arbiter(params.priority, params.timeout)
+        self.arbiter = Arbiter.from_params(params)
         self.now: float | None = None
         self.last_output: tuple[Selection, float] | None = None  # (selection, stamp)
         self.out_pub = node.publisher(keys.DRIVE_OUT, DriveCommand)
         self.status_pub = node.publisher(keys.MUX_STATUS, MuxStatus)
         node.subscribe(keys.CLOCK, Clock, self.on_clock)
-        for source in params.priority:
-            node.subscribe(keys.MUX_INPUTS[source], DriveCommand,
-                           lambda command, source=source: self.on_input(source, command), depth=4)
+        for mux_input in self.arbiter.inputs:
+            node.subscribe(mux_input.key, DriveCommand,
+                           lambda command, name=mux_input.name: self.on_input(name, command), depth=INPUT_DEPTH)
 
     def on_clock(self, clock: Clock) -> None:
         self.now = clock.stamp

@@ -7,7 +7,7 @@ from runtime import keys
 from runtime.bus import Node
 from runtime.params import PerceptionParams, load
 from schemas import LaserScan, WallEstimate
-from services.perception.wall_fit import estimate
+from services.perception.estimate import estimate
 
 DESCRIPTION = "Perception: fits the left and right walls to each scan, publishes perception/wall."
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from runtime.params import PerceptionParams
+from runtime.scan_geometry import scan_points
 
 
 @dataclass(frozen=True)
@@ -47,8 +48,7 @@ class Line:
 
 def points(angles: np.ndarray, ranges: np.ndarray, lo: float, hi: float, max_range: float) -> np.ndarray:
     use = (angles >= lo) & (angles <= hi) & ~np.isnan(ranges) & (ranges <= max_range)
-    r, a = ranges[use], angles[use]
-    return np.column_stack([r * np.cos(a), r * np.sin(a)])
+    return np.column_stack(scan_points(angles[use], ranges[use]))
 
 
 def ransac_line(pts: np.ndarray, params: PerceptionParams, along: bool) -> Line | None:

@@ -7,14 +7,16 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+from typing import get_args
 
 from runtime import keys
 from runtime.bus import Node
 from runtime.params import CarParams, LidarParams, SafetyParams, load
 from schemas import Clock, DriveCommand, LaserScan, Odometry, SafetyStatus
-from services.safety.policy import threshold_stop
-from services.safety.predictive import PredictiveSafety
+from services.safety.assessment import Assessment, motion
+from services.safety.policies import make_policy
 
+CONTROLLERS = get_args(SafetyParams.model_fields["controller"].annotation)
 DESCRIPTION = "Safety controller: publishes a stop on drive/safety while the car could not stop in time."
 
 
@@ -26,7 +28,7 @@ class SafetyConfig:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--controller", choices=("predictive", "seed"), help="predictive (ours) or seed (threshold)")
+    parser.add_argument("--controller", choices=CONTROLLERS, help="predictive (ours) or seed (threshold)")
     parser.add_argument("--threshold", type=float, help="the seed controller's stop distance T from the LiDAR, m")
     parser.add_argument("--params", help="safety parameter file (default: packaged safety.yaml)")
     parser.add_argument("--car-params", help="car parameter file (default: packaged car.yaml)")
@@ -38,10 +40,16 @@ def configure(args: argparse.Namespace) -> SafetyConfig:
     return SafetyConfig(params, load(CarParams, args.car_params), 1.0 / load(LidarParams, args.lidar_params).rate_hz)
 
 
+def status(stamp: float, controller: str, verdict: Assessment) -> SafetyStatus:
+    return SafetyStatus(stamp=stamp, controller=controller, engaged=verdict.engaged, reason=verdict.reason,
+                        min_range=verdict.min_range, threshold=verdict.threshold,
+                        stop_distance=verdict.stop_distance, path_distance=verdict.path_distance, ittc=verdict.ittc)
+
+
 class SafetyService:
     def __init__(self, node: Node, config: SafetyConfig) -> None:
         self.params = config.params
-        self.predictive = PredictiveSafety(config.params, config.car, config.scan_period)
+        self.policy = make_policy(config.params, config.car, config.scan_period)
         self.odom: Odometry | None = None
         self.requested_speed = 0.0
         self.requested_steering: float | None = None
@@ -64,27 +72,16 @@ class SafetyService:
 
     def on_scan(self, scan: LaserScan) -> None:
         self.last_scan = scan.stamp
-        angles, ranges = scan.angles(), scan.ranges_array()
-        p = self.params
-        if p.controller == "seed":
-            verdict = threshold_stop(angles, ranges, p)
-            status = SafetyStatus(stamp=scan.stamp, controller="seed", engaged=verdict.engaged, reason=verdict.reason,
-                                  min_range=verdict.min_range, threshold=p.threshold)
-        else:
-            speed, steering = (self.odom.speed, self.odom.steering_angle) if self.odom else (self.requested_speed, 0.0)
-            a = self.predictive.assess(scan.stamp, angles, ranges, speed, steering, self.requested_speed,
-                                       self.requested_steering)
-            status = SafetyStatus(stamp=scan.stamp, controller="predictive", engaged=a.engaged, reason=a.reason,
-                                  min_range=a.min_range, stop_distance=a.stop_distance, path_distance=a.path_distance,
-                                  ittc=a.ittc)
-        if status.engaged:
+        moving = motion(self.odom, self.requested_speed, self.requested_steering)
+        verdict = self.policy.assess(scan.stamp, scan.angles(), scan.ranges_array(), moving)
+        if verdict.engaged:
             self.stop(scan.stamp)
-        self.status_pub.put(status)
+        self.status_pub.put(status(scan.stamp, self.params.controller, verdict))
 
     def on_clock(self, clock: Clock) -> None:
         if self.last_scan is None or clock.stamp - self.last_scan <= self.params.stale_timeout:
             return
-        self.predictive.stale(clock.stamp)  # stays engaged until a scan shows the path clear
+        self.policy.stale(clock.stamp)  # stays engaged until a scan shows the path clear
         self.stop(clock.stamp)
         self.status_pub.put(SafetyStatus(
             stamp=clock.stamp, controller=self.params.controller, engaged=True,

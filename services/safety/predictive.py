@@ -26,28 +26,19 @@ r_dot = -v cos(beam angle), is reported beside it for comparison.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+from runtime.frames import to_frame
 from runtime.params import CarParams, SafetyParams
+from runtime.scan_geometry import scan_points
+from services.safety.assessment import Assessment, Motion
 
 FOOTPRINT_PAD_M = 0.0  # the footprint is the car's own: the margin is in d_stop
 
 
-@dataclass(frozen=True)
-class Assessment:
-    engaged: bool
-    reason: str
-    path_distance: float | None  # arc length to the first contact of the swept footprint (None: clear)
-    stop_distance: float  # d_stop at the current speed
-    ittc: float | None  # smallest iTTC over the beams (None: nothing closing)
-    min_range: float | None
-
-
 def stopping_distance(speed: float, car: CarParams, params: SafetyParams) -> float:
-    v = abs(speed)
-    return v * (car.command_delay + params.latency) + v * v / (2.0 * car.max_deceleration) + params.margin
+    return car.braking_distance(speed, car.command_delay + params.latency) + params.margin
 
 
 def ittc(angles: np.ndarray, ranges: np.ndarray, speed: float) -> float | None:
@@ -85,9 +76,8 @@ def swept_contact(points: np.ndarray, curvature: float, car: CarParams, max_dist
     yaw = np.concatenate([[0.0], np.cumsum(kappa[:-1] * step)])
     px = np.concatenate([[0.0], np.cumsum(np.cos(yaw[:-1] + kappa[:-1] * step / 2) * step)])
     py = np.concatenate([[0.0], np.cumsum(np.sin(yaw[:-1] + kappa[:-1] * step / 2) * step)])
-    c, sn = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
-    dx, dy = near[:, 0][None, :] - px[:, None], near[:, 1][None, :] - py[:, None]
-    bx, by = c * dx + sn * dy, -sn * dx + c * dy  # points in each swept pose's frame
+    # The points in the frame of every swept pose: (poses, points).
+    bx, by = to_frame(near[:, 0][None, :], near[:, 1][None, :], px[:, None], py[:, None], yaw[:, None])
     inside = (bx >= back) & (bx <= front) & (np.abs(by) <= half)
     hit = np.flatnonzero(inside.any(axis=1))
     return float(s[hit[0]]) if len(hit) else None
@@ -104,14 +94,15 @@ class PredictiveSafety:
     def engaged(self) -> bool:
         return self.engaged_since is not None
 
-    def assess(self, stamp: float, angles: np.ndarray, ranges: np.ndarray, speed: float, steering: float,
-               requested_speed: float, requested_steering: float | None = None) -> Assessment:
-        """`ranges` has NaN for invalid beams; `speed` and `steering` are the
-        car's (odometry), `requested_*` what the navigation asks for."""
+    def assess(self, stamp: float, angles: np.ndarray, ranges: np.ndarray, moving: Motion) -> Assessment:
+        """`ranges` has NaN for invalid beams."""
         p, car = self.params, self.car
+        speed, steering = moving.speed, moving.steering
+        requested_speed, requested_steering = moving.requested_speed, moving.requested_steering
         valid = ~np.isnan(ranges)
-        r, a = ranges[valid], angles[valid]
-        points = np.column_stack([r * np.cos(a) + car.lidar_x, r * np.sin(a)])
+        r = ranges[valid]
+        x, y = scan_points(angles[valid], r)
+        points = np.column_stack([x + car.lidar_x, y])
         curvature = math.tan(steering) / car.wheelbase
         v = max(speed, 0.0)  # forward motion; reversing is teleop's business
         # Speed when a stop issued now takes effect: it may still be rising toward the request.
@@ -122,18 +113,18 @@ class PredictiveSafety:
         target = math.tan(requested_steering) / car.wheelbase if requested_steering is not None else None
         distance = swept_contact(points, curvature, car, min(horizon, p.max_check_distance), p.sweep_step,
                                  target, v)
-        min_range = float(r.min()) if len(r) else None
-        closest = ittc(angles, ranges, v)
+        measured = {"min_range": float(r.min()) if len(r) else None, "stop_distance": needed,
+                    "path_distance": distance, "ittc": ittc(angles, ranges, v)}
         if self.engaged:
             clear = (distance is None or distance > release_needed) and stamp - self.engaged_since >= p.min_hold
             if clear:
                 self.engaged_since = None
-                return Assessment(False, "path clear: released", distance, needed, closest, min_range)
-            return Assessment(True, _why(distance, release_needed, "holding"), distance, needed, closest, min_range)
+                return Assessment(False, "path clear: released", **measured)
+            return Assessment(True, _why(distance, release_needed, "holding"), **measured)
         if distance is not None and distance <= needed:
             self.engaged_since = stamp
-            return Assessment(True, _why(distance, needed, "stop"), distance, needed, closest, min_range)
-        return Assessment(False, "clear", distance, needed, closest, min_range)
+            return Assessment(True, _why(distance, needed, "stop"), **measured)
+        return Assessment(False, "clear", **measured)
 
     def stale(self, stamp: float) -> None:
         """No scans: engaged (fail-safe) from `stamp` until the path is seen clear again."""

@@ -17,6 +17,8 @@ class Course:
     starts: dict[str, Pose]
     description: str
     obstacles: tuple[tuple[float, float, float], ...] = field(default=())
+    # End zones (x, y, radius) of one pass from a named start, where the course has one.
+    ends: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
     def world(self) -> World:
         return World(self.walls.copy(), list(self.obstacles))
@@ -42,7 +44,9 @@ def u_course(length: float = 12.0, width: float = 2.5, divider: float = 1.0) -> 
     inner = _polyline((0, width), (length, width), (length, width + divider), (0, width + divider))
     return Course("u_course", np.array(outer + inner, dtype=float),
                   {"right": Pose(1.5, 1.0, 0.0), "left": Pose(1.5, top - 1.0, 0.0)},
-                  f"U-shaped corridor, {length:g} m long, {width:g} m wide, two 90-degree turns")
+                  f"U-shaped corridor, {length:g} m long, {width:g} m wide, two 90-degree turns",
+                  # the return corridor's end, in the lane 1 m off the outer wall
+                  ends={"right": (2.5, top - 1.0, 1.0)})
 
 
 def straight_wall(length: float = 40.0, cone_x: float = 10.0) -> Course:
@@ -67,7 +71,8 @@ def corridor(length: float = 40.0, width: float = 2.5) -> Course:
     ends = _polyline((0, 0), (0, w)) + _polyline((length, 0), (length, w))
     return Course("corridor", np.array(right + left + ends, dtype=float),
                   {"right": Pose(1.5, 1.0, 0.0), "left": Pose(1.5, w - 1.0, 0.0)},
-                  f"{length:g} m corridor, {w:g} m wide, with a gap, two doorways and a narrowing to 1.6 m")
+                  f"{length:g} m corridor, {w:g} m wide, with a gap, two doorways and a narrowing to 1.6 m",
+                  ends={"right": (length - 3.0, w / 2, 1.0)})
 
 
 def open_room(size: float = 10.0) -> Course:

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from runtime.frames import from_frame, to_frame
+
 PARALLEL_EPS = 1e-12  # |cross| below this: ray and segment are parallel, no hit
 
 
@@ -55,14 +57,11 @@ class Footprint:
 
 
 def _to_body(pose: Pose, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    c, s = np.cos(pose.yaw), np.sin(pose.yaw)
-    dx, dy = xs - pose.x, ys - pose.y
-    return c * dx + s * dy, -s * dx + c * dy
+    return to_frame(xs, ys, pose.x, pose.y, pose.yaw)
 
 
 def _to_world(pose: Pose, bx: float, by: float) -> tuple[float, float]:
-    c, s = np.cos(pose.yaw), np.sin(pose.yaw)
-    return pose.x + c * bx - s * by, pose.y + s * bx + c * by
+    return from_frame(bx, by, pose.x, pose.y, pose.yaw)
 
 
 def segments_contact(walls: np.ndarray, pose: Pose, fp: Footprint) -> tuple[float, float] | None:

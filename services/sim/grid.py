@@ -16,11 +16,12 @@ import numba
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
+from runtime.frames import from_frame, to_frame
 from services.sim.geometry import Footprint, Pose
 
-MIN_STEP_CELLS = 0.5  # step of the fixed-step baseline, in cells
 FOOTPRINT_SAMPLE_CELLS = 0.5  # spacing of the footprint's test points, in cells
-RASTER_THICKNESS_CELLS = 1.42  # > sqrt(2): a rasterized wall is 4-connected (side-adjacent cells), never joined only at corners
+# > sqrt(2): a rasterized wall is 4-connected (side-adjacent cells), never joined only at corners
+RASTER_THICKNESS_CELLS = 1.42
 
 
 @dataclass
@@ -39,7 +40,6 @@ class GridMap:
         # anywhere in a cell cannot reach an occupied cell.
         edt = distance_transform_edt(~self.occupied) if self.occupied.any() else np.full(self.occupied.shape, 1e9)
         self.field = np.ascontiguousarray(np.maximum(edt - 1.0, 0.0) * self.resolution, dtype=np.float64)
-        self._cos, self._sin = math.cos(self.origin.yaw), math.sin(self.origin.yaw)
 
     @property
     def size_m(self) -> tuple[float, float]:
@@ -47,11 +47,10 @@ class GridMap:
         return cols * self.resolution, rows * self.resolution
 
     def to_grid(self, x: np.ndarray | float, y: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-        dx, dy = np.subtract(x, self.origin.x), np.subtract(y, self.origin.y)
-        return self._cos * dx + self._sin * dy, -self._sin * dx + self._cos * dy
+        return to_frame(np.asarray(x), np.asarray(y), self.origin.x, self.origin.y, self.origin.yaw)
 
     def to_world(self, gx: float, gy: float) -> tuple[float, float]:
-        return (self.origin.x + self._cos * gx - self._sin * gy, self.origin.y + self._sin * gx + self._cos * gy)
+        return from_frame(gx, gy, self.origin.x, self.origin.y, self.origin.yaw)
 
     def cast(self, origin: tuple[float, float], angles: np.ndarray, max_range: float) -> np.ndarray:
         gx, gy = self.to_grid(origin[0], origin[1])
@@ -62,10 +61,10 @@ class GridMap:
 
     def contact(self, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
         step = self.resolution * FOOTPRINT_SAMPLE_CELLS
-        bx, by = np.meshgrid(np.linspace(fp.back, fp.front, max(2, int(math.ceil((fp.front - fp.back) / step)) + 1)),
-                             np.linspace(-fp.half_width, fp.half_width, max(2, int(math.ceil(2 * fp.half_width / step)) + 1)))
-        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        wx, wy = pose.x + c * bx - s * by, pose.y + s * bx + c * by
+        along = max(2, int(math.ceil((fp.front - fp.back) / step)) + 1)
+        across = max(2, int(math.ceil(2 * fp.half_width / step)) + 1)
+        bx, by = np.meshgrid(np.linspace(fp.back, fp.front, along), np.linspace(-fp.half_width, fp.half_width, across))
+        wx, wy = from_frame(bx, by, pose.x, pose.y, pose.yaw)
         gx, gy = self.to_grid(wx.ravel(), wy.ravel())
         cols, rows = np.floor(gx / self.resolution).astype(int), np.floor(gy / self.resolution).astype(int)
         n_rows, n_cols = self.occupied.shape
@@ -112,25 +111,6 @@ def march(occupied, field, resolution, ox, oy, angles, max_range, out):  # pragm
             t += min(tx, ty) + 1e-9
 
 
-@numba.njit(cache=True, nogil=True)
-def march_fixed_step(occupied, resolution, ox, oy, angles, max_range, out):  # pragma: no cover - compiled
-    """The simple per-beam baseline: fixed half-cell steps, no distance field."""
-    rows, cols = occupied.shape
-    step = resolution * MIN_STEP_CELLS
-    for k in range(angles.shape[0]):
-        dx, dy = math.cos(angles[k]), math.sin(angles[k])
-        t = 0.0
-        out[k] = math.inf
-        while t <= max_range:
-            j, i = int(math.floor((ox + t * dx) / resolution)), int(math.floor((oy + t * dy) / resolution))
-            if i < 0 or i >= rows or j < 0 or j >= cols:
-                break
-            if occupied[i, j]:
-                out[k] = t
-                break
-            t += step
-
-
 def rasterize(walls: np.ndarray, resolution: float, margin: float = 1.0, thickness: float | None = None) -> GridMap:
     """Draw wall segments into a grid (cells whose centre lies within
     `thickness`/2 of a segment), `margin` metres around them. The default
@@ -146,8 +126,10 @@ def rasterize(walls: np.ndarray, resolution: float, margin: float = 1.0, thickne
     occupied = np.zeros((rows, cols), dtype=bool)
     for x0, y0, x1, y1 in walls:
         # only the cells in the segment's bounding box (plus the half thickness) can be on it
-        j0, j1 = np.searchsorted(cx, min(x0, x1) - half - resolution), np.searchsorted(cx, max(x0, x1) + half + resolution)
-        i0, i1 = np.searchsorted(cy, min(y0, y1) - half - resolution), np.searchsorted(cy, max(y0, y1) + half + resolution)
+        j0 = np.searchsorted(cx, min(x0, x1) - half - resolution)
+        j1 = np.searchsorted(cx, max(x0, x1) + half + resolution)
+        i0 = np.searchsorted(cy, min(y0, y1) - half - resolution)
+        i1 = np.searchsorted(cy, max(y0, y1) + half + resolution)
         px, py = np.meshgrid(cx[j0:j1], cy[i0:i1])
         ex, ey = x1 - x0, y1 - y0
         length2 = ex * ex + ey * ey

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from runtime.params import LidarParams
+from runtime.scan_geometry import scan_points
 from services.sim.geometry import Pose
 from services.sim.world import World
 
@@ -17,7 +18,7 @@ class Lidar:
         self.params = params
         self.mount_x = mount_x
         self.rng = rng
-        self.beam_angles = params.angle_min + params.angle_increment * np.arange(params.beams)
+        self.beam_angles = params.beam_angles
 
     def origin(self, pose: Pose) -> tuple[float, float]:
         return pose.x + self.mount_x * np.cos(pose.yaw), pose.y + self.mount_x * np.sin(pose.yaw)
@@ -53,8 +54,8 @@ class Lidar:
         """Per side, the mean |y| of the noise-free beams with side*y > 0 and
         0 < x < 1.5 m in the laser frame: the MIT wall_follower test's measure."""
         finite = np.isfinite(true_ranges)
-        x = np.where(finite, true_ranges * np.cos(self.beam_angles), np.nan)
-        y = np.where(finite, true_ranges * np.sin(self.beam_angles), np.nan)
+        x, y = scan_points(self.beam_angles, true_ranges)
+        x, y = np.where(finite, x, np.nan), np.where(finite, y, np.nan)
         ahead = finite & (x > 0) & (x < MIT_BOX_AHEAD_M)
         out = []
         for side in (1, -1):

@@ -20,6 +20,7 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from schemas.validation import first_error
 from services.sim.courses import Course, get_course
 from services.sim.geometry import Pose
 from services.sim.grid import GridMap
@@ -86,8 +87,7 @@ def load_map_file(path: str | Path) -> GridMap:
     except yaml.YAMLError as exc:
         raise MapError(f"{path}: not valid YAML: {exc}") from None
     except ValidationError as exc:
-        err = exc.errors()[0]
-        raise MapError(f"{path.name}: {'.'.join(map(str, err['loc'])) or '<root>'}: {err['msg']}") from None
+        raise MapError(f"{path.name}: {first_error(exc)}") from None
     if meta.free_thresh >= meta.occupied_thresh:
         raise MapError(f"{path.name}: free_thresh ({meta.free_thresh}) must be below occupied_thresh "
                        f"({meta.occupied_thresh})")
@@ -127,10 +127,15 @@ def load_map(spec: str, base_dir: Path | None = None) -> LoadedMap:
     return LoadedMap(str(path), grid, {}, ())
 
 
+def builtin(name: str) -> str:
+    """The map spec of a built-in course."""
+    return BUILTIN + name
+
+
+def builtin_name(spec: str) -> str | None:
+    """The course a `builtin:NAME` spec names, or None for a map file."""
+    return spec[len(BUILTIN):] if spec.startswith(BUILTIN) else None
+
+
 def is_map_path(spec: str) -> bool:
     return Path(spec).suffix.lower() in MAP_SUFFIXES or "/" in spec
-
-
-def grid_to_image(grid: GridMap) -> np.ndarray:
-    """The grid as a map_server image (occupied black, free white, row 0 at the top)."""
-    return np.where(grid.occupied[::-1], 0, 254).astype(np.uint8)

@@ -46,11 +46,6 @@ class Simulator:
             raise ValueError(f"pose ({pose.x:g}, {pose.y:g}, {pose.yaw:g}) overlaps the map or an obstacle "
                              f"at ({contact[0]:.2f}, {contact[1]:.2f})")
 
-    @property
-    def command(self) -> tuple[float, float]:
-        """The latest drive command received, clamped to the car's limits."""
-        return self.actuators.last_command
-
     def set_command(self, speed: float, steering: float) -> None:
         if not (math.isfinite(speed) and math.isfinite(steering)):
             raise ValueError("drive command must be finite")

@@ -31,11 +31,6 @@ def advance_arc(pose: Pose, distance: float, curvature: float) -> Pose:
                 pose.y - radius * (math.cos(yaw) - math.cos(pose.yaw)), wrap_angle(yaw))
 
 
-def advance(pose: Pose, speed: float, steering: float, wheelbase: float, dt: float) -> Pose:
-    """Constant speed and steering for dt."""
-    return advance_arc(pose, speed * dt, math.tan(steering) / wheelbase)
-
-
 def _toward(value: float, target: float, max_change: float) -> float:
     return target if abs(target - value) <= max_change else value + math.copysign(max_change, target - value)
 

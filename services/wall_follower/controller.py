@@ -5,40 +5,35 @@
 
 `side` is +1 for the left wall, -1 for the right (MIT convention); steering is
 positive to the left. Too far from a left wall (e < 0) steers left, toward
-it; the slope term turns the car parallel to the wall on either side.
+it; the slope term turns the car parallel to the wall on either side. The
+wall is the seed's least-squares fit (`WallEstimate.left` / `right`).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from runtime.params import WallFollowerParams
-from schemas import WallLine
-
-
-@dataclass(frozen=True)
-class Steer:
-    speed: float
-    steering_angle: float
-    error: float | None  # None when no wall was seen
+from runtime.params import CarParams, WallFollowerParams
+from schemas import WallEstimate
+from services.wall_follower.plan import Plan
 
 
 class SeedPD:
-    def __init__(self, params: WallFollowerParams, max_steering_angle: float) -> None:
+    def __init__(self, params: WallFollowerParams, car: CarParams) -> None:
         self.params = params
-        self.max_steering_angle = max_steering_angle
+        self.max_steering_angle = car.max_steering_angle
         self.integral = 0.0
         self.last_stamp: float | None = None
 
-    def update(self, stamp: float, wall: WallLine | None) -> Steer:
-        p = self.params
+    def update(self, estimate: WallEstimate) -> Plan:
+        p, stamp = self.params, estimate.stamp
+        wall = estimate.wall(p.side)
         if wall is None:  # nothing to follow: hold the wheel straight, keep going
             self.last_stamp = stamp
-            return Steer(p.velocity, 0.0, None)
+            return Plan(p.velocity, 0.0, None, None, "seed")
         error = p.desired_distance - wall.distance
         if self.last_stamp is not None and stamp > self.last_stamp:
             self.integral += error * (stamp - self.last_stamp)
         self.last_stamp = stamp
         steering = -p.side * (p.kp * error + p.ki * self.integral) + p.kd * wall.slope
-        return Steer(p.velocity, float(np.clip(steering, -self.max_steering_angle, self.max_steering_angle)), error)
+        steering = float(np.clip(steering, -self.max_steering_angle, self.max_steering_angle))
+        return Plan(p.velocity, steering, error, wall.distance, "seed")

@@ -5,17 +5,18 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+from typing import get_args
 
 from runtime import keys
 from runtime.bus import Node
-from pydantic import ValidationError
-
 from runtime.params import CarParams, WallFollowerParams, load
 from schemas import DriveCommand, FollowerParamsUpdate, FollowerStatus, ParamsReply, WallEstimate
-from services.wall_follower.controller import SeedPD, Steer
-from services.wall_follower.pursuit import Pursuit
+from services.wall_follower.followers import make_follower
+from services.wall_follower.plan import Plan
+from services.wall_follower.updates import updated
 
 DESCRIPTION = "Wall follower: steers along a wall from perception/wall, publishes drive/nav_0."
+CONTROLLERS = get_args(WallFollowerParams.model_fields["controller"].annotation)
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,7 @@ class FollowerConfig:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--controller", choices=("pursuit", "seed"), help="pursuit (ours) or seed (the report's PD)")
+    parser.add_argument("--controller", choices=CONTROLLERS, help="pursuit (ours) or seed (the report's PD)")
     parser.add_argument("--side", type=int, choices=(-1, 1), help="+1 follow the left wall, -1 the right")
     parser.add_argument("--velocity", type=float, help="m/s")
     parser.add_argument("--desired-distance", type=float, help="m from the wall")
@@ -39,18 +40,10 @@ def configure(args: argparse.Namespace) -> FollowerConfig:
     return FollowerConfig(load(WallFollowerParams, args.params, overrides), load(CarParams, args.car_params))
 
 
-def updated(params: WallFollowerParams, update: FollowerParamsUpdate) -> WallFollowerParams:
-    """`params` with the fields of `update` applied; ValueError naming the field if the result is invalid."""
-    values = params.model_dump()
-    changes = update.model_dump(exclude_none=True)
-    if "pursuit" in changes:
-        values["pursuit"] = {**values["pursuit"], **changes.pop("pursuit")}
-    values.update(changes)
-    try:
-        return WallFollowerParams.model_validate(values)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        raise ValueError(f"{'.'.join(str(p) for p in err['loc'])}: {err['msg']}") from None
+def status(params: WallFollowerParams, stamp: float, plan: Plan) -> FollowerStatus:
+    return FollowerStatus(stamp=stamp, controller=params.controller, side=params.side,
+                          desired_distance=params.desired_distance, estimated_distance=plan.estimated_distance,
+                          speed=plan.speed, steering_angle=plan.steering_angle, mode=plan.mode)
 
 
 class FollowerService:
@@ -59,32 +52,16 @@ class FollowerService:
         self.car = config.car
         self.drive_pub = node.publisher(keys.DRIVE_NAV, DriveCommand)
         self.status_pub = node.publisher(keys.FOLLOWER_STATUS, FollowerStatus)
-        self.configure(config.params)
+        self.params = config.params
+        self.follower = make_follower(self.params, self.car)
         node.subscribe(keys.WALL, WallEstimate, self.on_wall)
         node.queryable(keys.FOLLOWER_PARAMS, FollowerParamsUpdate, self.on_params, self.refuse, optional=True)
-        node.announce()
-
-    def configure(self, params: WallFollowerParams) -> None:
-        self.params = params
-        self.seed = SeedPD(params, self.car.max_steering_angle)
-        self.pursuit = Pursuit(params, params.pursuit, self.car)
 
     def on_wall(self, estimate: WallEstimate) -> None:
-        p = self.params
-        if p.controller == "seed":
-            steer: Steer = self.seed.update(estimate.stamp, estimate.wall(p.side))
-            mode = "seed"
-            wall = estimate.wall(p.side)
-        else:
-            plan = self.pursuit.update(estimate.stamp, estimate)
-            steer, mode = plan.steer, plan.mode
-            wall = estimate.robust(p.side)
-        self.drive_pub.put(DriveCommand(stamp=estimate.stamp, speed=steer.speed, steering_angle=steer.steering_angle,
+        plan = self.follower.update(estimate)
+        self.drive_pub.put(DriveCommand(stamp=estimate.stamp, speed=plan.speed, steering_angle=plan.steering_angle,
                                         source="nav_0"))
-        self.status_pub.put(FollowerStatus(
-            stamp=estimate.stamp, controller=p.controller, side=p.side, desired_distance=p.desired_distance,
-            estimated_distance=wall.distance if wall is not None else None, speed=steer.speed,
-            steering_angle=steer.steering_angle, mode=mode))
+        self.status_pub.put(status(self.params, estimate.stamp, plan))
 
     def on_params(self, update: FollowerParamsUpdate | None) -> ParamsReply:
         """Read (empty payload) or change the parameters; a change takes effect on the next scan."""
@@ -92,9 +69,10 @@ class FollowerService:
             return ParamsReply(ok=True, message="current parameters", params=self.params.model_dump())
         params = updated(self.params, update)
         if params.controller != self.params.controller or params.pursuit != self.params.pursuit:
-            self.configure(params)  # a new controller starts from a clean state
+            self.follower = make_follower(params, self.car)  # a new controller starts from a clean state
         else:
-            self.params = self.seed.params = self.pursuit.params = params
+            self.follower.params = params  # same controller: it keeps its state (integral, last command)
+        self.params = params
         changed = ", ".join(f"{k}={v}" for k, v in update.model_dump(exclude_none=True).items())
         self.node.log.info("parameters changed: %s", changed)
         return ParamsReply(ok=True, message=f"changed {changed}", params=params.model_dump())
@@ -105,4 +83,5 @@ class FollowerService:
 
 def run(node: Node, config: FollowerConfig) -> None:
     FollowerService(node, config)
+    node.announce()
     node.spin()

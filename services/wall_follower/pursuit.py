@@ -23,25 +23,15 @@ Why it beats the seed's PD on slope:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+from runtime.frames import rotate
 from runtime.params import CarParams, PursuitParams, WallFollowerParams
 from schemas import LineFeature, WallEstimate
-from services.wall_follower.controller import Steer
+from services.wall_follower.plan import Plan
 
 Vec = np.ndarray
-
-
-@dataclass(frozen=True)
-class Plan:
-    """What the controller decided for one scan (for status and tests)."""
-
-    steer: Steer
-    target: tuple[float, float] | None  # look-ahead point in the predicted rear-axle frame
-    curvature: float
-    mode: str  # "follow", "corner", "centre", "other_wall", "blind"
 
 
 def _unit(v: Vec) -> Vec:
@@ -81,16 +71,6 @@ def spans_path(front: LineFeature, point: Vec, direction: Vec, margin: float) ->
     return front.along_min - margin <= along <= front.along_max + margin
 
 
-def circle_hit(p: Vec, d: Vec, radius: float) -> Vec | None:
-    """The point of the ray p + s d (s >= 0, |d| = 1) at `radius` from the origin, farthest along; None if none."""
-    b = p @ d
-    disc = b * b - (p @ p - radius * radius)
-    if disc < 0:
-        return None
-    s = -b + math.sqrt(disc)
-    return p + s * d if s >= 0 else None
-
-
 def predict(v: float, steering: float, wheelbase: float, horizon: float) -> tuple[Vec, float]:
     """Rear-axle position and heading after `horizon` s at constant speed and steering."""
     distance, curvature = v * horizon, math.tan(steering) / wheelbase
@@ -100,25 +80,18 @@ def predict(v: float, steering: float, wheelbase: float, horizon: float) -> tupl
     return np.array([math.sin(yaw), 1.0 - math.cos(yaw)]) / curvature, yaw
 
 
-def _rotate(v: Vec, angle: float) -> Vec:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
-
-
-def to_frame(point: Vec, origin: Vec, yaw: float) -> Vec:
-    """`point` in the frame at `origin` rotated by `yaw`."""
-    return _rotate(point - origin, -yaw)
-
-
 class Pursuit:
-    def __init__(self, params: WallFollowerParams, tuning: PursuitParams, car: CarParams) -> None:
+    def __init__(self, params: WallFollowerParams, car: CarParams) -> None:
         self.params = params
-        self.tuning = tuning
         self.car = car
         self.last = (0.0, 0.0)  # the last command (speed, steering), for the delay prediction
         self.lane_to_other: float | None = None  # distance kept to the other wall, when ours was last seen
 
-    def update(self, stamp: float, estimate: WallEstimate) -> Plan:
+    @property
+    def tuning(self) -> PursuitParams:
+        return self.params.pursuit
+
+    def update(self, estimate: WallEstimate) -> Plan:
         p, k, car = self.params, self.tuning, self.car
         side = p.side
         ours, other = estimate.robust(side), estimate.robust(-side)
@@ -132,9 +105,9 @@ class Pursuit:
         elif ours is None and other is not None and self.lane_to_other is not None:
             wall, offset, mode = other, self.lane_to_other, "other_wall"
         if wall is None:
-            steer = Steer(self._speed(0.0, estimate, blind=True), 0.0, None)
-            self.last = (steer.speed, 0.0)
-            return Plan(steer, None, 0.0, "blind")
+            speed = self._speed(0.0, estimate, blind=True)
+            self.last = (speed, 0.0)
+            return Plan(speed, 0.0, None, None, "blind")
 
         point, direction = offset_line(wall, offset, car.lidar_x)
         corner = None
@@ -156,10 +129,11 @@ class Pursuit:
         curvature = 2.0 * target[1] / float(target @ target)
         steering = float(np.clip(math.atan(curvature * car.wheelbase), -car.max_steering_angle,
                                  car.max_steering_angle))
-        speed = self._speed(curvature, estimate, corner, origin, yaw)
+        speed = self._speed(curvature, estimate, corner, origin)
         error = p.desired_distance - ours.distance if ours is not None else None
         self.last = (speed, steering)
-        return Plan(Steer(speed, steering, error), (float(target[0]), float(target[1])), curvature, mode)
+        return Plan(speed, steering, error, ours.distance if ours is not None else None, mode,
+                    (float(target[0]), float(target[1])), curvature)
 
     def _corner(self, point: Vec, direction: Vec, front: LineFeature, offset: float, turn: int):
         """The fillet of a concave corner: (start of the arc, its centre, its
@@ -213,12 +187,11 @@ class Pursuit:
                                                                np.sin(a0 + np.linspace(0, sweep, count))])
             after = end + np.outer(np.arange(0.0, span, k.path_step), f_dir)
             pts = np.vstack([straight, arc, after]) if len(straight) else np.vstack([arc, after])
-        c, s = math.cos(-yaw), math.sin(-yaw)
         rel = pts - origin
-        return np.column_stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]])
+        return np.column_stack(rotate(rel[:, 0], rel[:, 1], -yaw))
 
     def _speed(self, curvature: float, estimate: WallEstimate, corner=None, origin: Vec | None = None,
-               yaw: float = 0.0, blind: bool = False) -> float:
+               blind: bool = False) -> float:
         p, k, car = self.params, self.tuning, self.car
         speed = p.velocity if not blind else min(p.velocity, k.blind_speed)
         curvatures = [abs(curvature)]

@@ -126,7 +126,7 @@ def test_killing_the_wall_follower_stops_the_car_and_a_restart_resumes(stack_fac
               f"{stopped.stamp - killed_at:.3f} sim s after the kill")
         # The mux gives up on nav_0 0.2 s after its last message (plus one 10 ms clock tick);
         # then the car needs its command delay and v / a_brake to come to rest.
-        assert commanded.stamp - killed_at <= MUX.timeout + 0.05
+        assert commanded.stamp - killed_at <= MUX.input("nav_0").timeout + 0.05
         assert stopped.stamp - commanded.stamp <= CAR.command_delay + 1.0 / CAR.max_deceleration + 0.05
         assert mon.mux[-1].active is None
         stack.restart("wall_follower")

@@ -11,10 +11,10 @@ import time
 import numpy as np
 import pytest
 
-from runtime import keys
-from runtime.bus import BusConfig
 from racecar.launch import SERVICES, Stack, StackSpec
 from racecar.monitor import Monitor
+from runtime import keys
+from runtime.bus import BusConfig
 from runtime.params import LidarParams, load
 from schemas import LaserScan, NodeHealth, WallEstimate, encode
 
@@ -62,7 +62,7 @@ def test_services_started_before_the_router_connect_when_it_comes_up(tmp_path):
 
 def _valid_scan(stamp: float) -> LaserScan:
     lidar = load(LidarParams)
-    angles = lidar.angle_min + lidar.angle_increment * np.arange(lidar.beams)
+    angles = lidar.beam_angles
     with np.errstate(divide="ignore"):
         ranges = np.where(np.sin(angles) < -0.1, -1.0 / np.sin(angles), np.inf)  # a right wall 1 m away
     return LaserScan(stamp=stamp, angle_min=lidar.angle_min,
@@ -118,7 +118,7 @@ def test_malformed_scans_at_high_rate_are_counted_and_the_nodes_keep_working(tmp
     (["services.sim", "--map", "missing.yaml"], "missing.yaml: cannot read"),
     (["services.sim", "--start", "0,0,0"], "overlaps the map"),
     (["services.sim", "--obstacle", "3,1,-1"], "radius must be positive"),
-    (["services.mux", "--timeout", "-1"], "mux.yaml: timeout: Input should be greater than 0"),
+    (["services.mux", "--timeout", "-1"], "timeout: Input should be greater than 0"),
 ])
 def test_bad_configuration_exits_2_with_a_clear_message(argv, message):
     result = subprocess.run([sys.executable, "-m", *argv, "--open-timeout", "1"], capture_output=True,

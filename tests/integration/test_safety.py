@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import time
 
-from runtime import keys
-from runtime.bus import BusConfig
 from racecar.launch import Stack, StackSpec
 from racecar.monitor import Monitor
+from runtime import keys
+from runtime.bus import BusConfig
 from runtime.params import LidarParams, SafetyParams, load
 from schemas import Clock, DriveCommand, LaserScan
 

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from runtime import keys
-from runtime.bus import BusConfig
 from racecar.launch import Stack, StackSpec
 from racecar.monitor import Monitor
+from runtime import keys
+from runtime.bus import BusConfig
 from schemas import Obstacle, ObstacleId, Pose2D
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -7,7 +7,6 @@ from racecar.closed_loop import LoopResult, run_loop
 from runtime.params import WallFollowerParams, load
 from services.sim.courses import get_course
 
-ENDS = {"u_course": (2.5, 5.0, 1.0), "corridor": (37.0, 1.25, 1.0)}
 DURATION_S = 60.0
 
 
@@ -22,8 +21,8 @@ def closed_loop():
         if key not in cache:
             course, box = get_course(course_name), {}
             follower = load(WallFollowerParams).model_copy(update={"controller": controller, "velocity": velocity})
-            result = run_loop(course.world(), course.starts["right"], follower, DURATION_S, end=ENDS[course_name],
-                              on_scan=lambda sim, state: box.setdefault("sim", sim))
+            result = run_loop(course.world(), course.starts["right"], follower, DURATION_S, end=course.ends["right"],
+                              on_scan=lambda sim, _state: box.setdefault("sim", sim))
             cache[key] = (result, box["sim"])
         return cache[key]
 

@@ -4,19 +4,19 @@ from __future__ import annotations
 import pytest
 
 from runtime.params import MuxParams, load
-from services.mux.arbiter import STOP, Arbiter, Selection
+from services.mux.arbiter import STOP, Arbiter, MuxInput, Selection
 
 PARAMS = load(MuxParams)
 
 
 @pytest.fixture
 def mux() -> Arbiter:
-    return Arbiter(PARAMS.priority, PARAMS.timeout)
+    return Arbiter.from_params(PARAMS)
 
 
 def test_packaged_priority_and_timeout():
-    assert PARAMS.priority == ["teleop", "safety", "nav_0"]
-    assert PARAMS.timeout == 0.2
+    assert [i.name for i in PARAMS.by_priority()] == ["teleop", "safety", "nav_0"]
+    assert {i.timeout for i in PARAMS.inputs} == {0.2}
 
 
 def test_nothing_offered_is_stop(mux):
@@ -97,7 +97,7 @@ def test_higher_priority_regains_control_when_it_speaks_again(mux):
 
 
 def test_stop_when_all_inputs_timed_out(mux):
-    for source in PARAMS.priority:
+    for source in [i.name for i in PARAMS.inputs]:
         mux.offer(source, 1.0, 0.1, now=0.0)
     assert mux.select(1.0) == STOP
     assert mux.select(1.0).source is None and mux.select(1.0).speed == 0.0
@@ -122,7 +122,7 @@ def test_ages(mux):
 
 
 def test_custom_priority_and_timeout():
-    mux = Arbiter(["nav_0", "teleop"], 1.0)
+    mux = Arbiter([MuxInput("nav_0", "drive/nav_0", 2, 1.0), MuxInput("teleop", "drive/teleop", 1, 1.0)])
     mux.offer("teleop", 0.1, 0.0, now=0.0)
     mux.offer("nav_0", 2.0, 0.0, now=0.0)
     assert mux.select(0.9).source == "nav_0"
@@ -131,8 +131,16 @@ def test_custom_priority_and_timeout():
 
 
 def test_priority_list_is_copied():
-    prio = ["teleop", "nav_0"]
-    mux = Arbiter(prio, 0.2)
-    prio.append("safety")
+    prio = [MuxInput("teleop", "drive/teleop", 2, 0.2), MuxInput("nav_0", "drive/nav_0", 1, 0.2)]
+    mux = Arbiter(prio)
+    prio.append(MuxInput("safety", "drive/safety", 3, 0.2))
     with pytest.raises(ValueError):
         mux.offer("safety", 0.0, 0.0, now=0.0)
+
+
+def test_each_input_has_its_own_timeout():
+    mux = Arbiter([MuxInput("teleop", "drive/teleop", 2, 0.5), MuxInput("nav_0", "drive/nav_0", 1, 0.2)])
+    mux.offer("teleop", 0.3, 0.0, now=0.0)
+    mux.offer("nav_0", 1.0, 0.0, now=0.0)
+    assert mux.select(0.4).source == "teleop"  # past nav_0's 0.2 s, within teleop's 0.5 s
+    assert mux.select(0.55) == STOP

@@ -4,7 +4,7 @@ the U-course pass and its wall-distance error.
 
 Each full pass takes 1-2.5 s, so the other runs have files of their own to
 keep every file well under 5 s: test_closed_loop_seed.py (the seed controller
-on the U-course), test_closed_loop_corridor.py / test_closed_loop_corridor_seed.py
+on the U-course), test_closed_loop_corridor.py
 (the corridor), test_closed_loop_determinism.py (determinism, crash bookkeeping).
 """
 from __future__ import annotations
@@ -20,7 +20,7 @@ from services.sim.geometry import Pose
 from services.sim.world import World
 
 WF = load(WallFollowerParams)
-U_END = (2.5, 5.0, 1.0)  # the end of the return corridor
+U_END = u_course().ends["right"]  # the end of the return corridor
 DURATION = 60.0  # s, far more than a pass needs: the run ends at U_END
 
 
@@ -29,7 +29,7 @@ def drive(world: World, start: Pose, follower: WallFollowerParams, duration: flo
     """run_loop, also keeping the Simulator so the true final state can be checked."""
     box = {}
     result = run_loop(world, start, follower, duration, end=end, seed=seed,
-                      on_scan=lambda sim, state: box.setdefault("sim", sim))
+                      on_scan=lambda sim, _state: box.setdefault("sim", sim))
     return result, box["sim"]
 
 

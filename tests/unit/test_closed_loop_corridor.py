@@ -7,7 +7,6 @@ import pytest
 
 from racecar.metrics import STOPPED_SPEED, reached
 
-
 END = (37.0, 1.25, 1.0)
 DURATION = 60.0
 NARROWING = (26.0, 31.0)  # x of the tapers and the 1.6 m section

@@ -18,7 +18,7 @@ def drive(world: World, start: Pose, follower: WallFollowerParams, duration: flo
     """run_loop, also keeping the Simulator so the true final state can be checked."""
     box = {}
     result = run_loop(world, start, follower, duration, end=end, seed=seed,
-                      on_scan=lambda sim, state: box.setdefault("sim", sim))
+                      on_scan=lambda sim, _state: box.setdefault("sim", sim))
     return result, box["sim"]
 
 

@@ -8,9 +8,10 @@ import pytest
 
 from racecar.metrics import reached, wall_errors
 from runtime.params import WallFollowerParams, load
+from services.sim.courses import u_course
 
 WF = load(WallFollowerParams)
-U_END = (2.5, 5.0, 1.0)
+U_END = u_course().ends["right"]
 DURATION = 60.0
 
 

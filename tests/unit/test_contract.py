@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from runtime.keys import KEYS
 from racecar.launch import SERVICES
+from runtime.keys import KEYS
 from schemas.export import stale_files
 
 ROOT = Path(__file__).resolve().parents[2]

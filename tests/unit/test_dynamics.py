@@ -66,7 +66,7 @@ def test_no_effect_before_the_delay_full_effect_after():
         assert sim.truth.speed == 0.0 and sim.truth.steering == 0.0
         assert sim.truth.pose == Pose(0.0, 0.0, 0.0)
     assert sim.time == pytest.approx(DELAY)
-    assert sim.command == (2.0, 0.2)  # received, not yet in effect
+    assert sim.actuators.last_command == (2.0, 0.2)  # received, not yet in effect
     sim.step(DT)  # the first step starting at the delay
     assert sim.truth.speed == pytest.approx(A_MAX * DT)
     assert sim.truth.steering == pytest.approx(RATE * DT)
@@ -102,7 +102,7 @@ def test_commands_take_effect_in_order_each_after_its_delay():
 def test_commands_are_clamped_to_the_limits():
     sim = empty_sim()
     sim.set_command(100.0, -5.0)
-    assert sim.command == (CAR.max_speed, -CAR.max_steering_angle)
+    assert sim.actuators.last_command == (CAR.max_speed, -CAR.max_steering_angle)
     with pytest.raises(ValueError):
         sim.set_command(math.nan, 0.0)
     with pytest.raises(ValueError):
@@ -333,7 +333,7 @@ def test_reset_places_the_car_at_rest_and_clears_a_collision():
     t = sim.truth
     assert t.pose == Pose(2.0, 1.0, math.pi / 2)
     assert (t.speed, t.steering, t.collided, t.collision_point, t.distance) == (0.0, 0.0, False, None, 0.0)
-    assert sim.command == (0.0, 0.0)
+    assert sim.actuators.last_command == (0.0, 0.0)
     for _ in range(20):  # the pending command was dropped with the reset
         sim.step(DT)
     assert sim.truth.speed == 0.0 and sim.truth.pose == Pose(2.0, 1.0, math.pi / 2)

@@ -1,4 +1,4 @@
-"""Unit tests of `updated()` in services/wall_follower/node.py: run-time
+"""Unit tests of `updated()` in services/wall_follower/updates.py: run-time
 parameter changes of the wall follower (wall_follower/params)."""
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pydantic import ValidationError
 
 from runtime.params import WallFollowerParams, load
 from schemas import FollowerParamsUpdate
-from services.wall_follower.node import updated
+from services.wall_follower.updates import updated
 
 WF = load(WallFollowerParams)
 

@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from services.sim.world import World
 from services.sim.geometry import (
     Footprint,
     Pose,
     cast_circles,
     cast_segments,
 )
+from services.sim.world import World
 
 W, H = 4.0, 3.0  # box room [0, 4] x [0, 3]
 BOX = np.array([[0, 0, W, 0], [W, 0, W, H], [W, H, 0, H], [0, H, 0, 0]], dtype=float)
@@ -240,7 +240,8 @@ def test_footprint_contact_point_lies_on_wall_and_in_footprint():
     world = World(BOX)
     hits = 0
     for _ in range(300):
-        pose = Pose(float(rng.uniform(-0.2, W + 0.2)), float(rng.uniform(-0.2, H + 0.2)), float(rng.uniform(-math.pi, math.pi)))
+        pose = Pose(float(rng.uniform(-0.2, W + 0.2)), float(rng.uniform(-0.2, H + 0.2)),
+                    float(rng.uniform(-math.pi, math.pi)))
         point = world.contact(pose, FP)
         if point is None:
             continue

@@ -13,9 +13,10 @@ import math
 import numpy as np
 import pytest
 
+from benchmarks.raycast import march_fixed_step
 from runtime.params import CarParams, load
 from services.sim.geometry import Footprint, Pose, cast_circles, cast_segments
-from services.sim.grid import RASTER_THICKNESS_CELLS, GridMap, march, march_fixed_step, rasterize
+from services.sim.grid import RASTER_THICKNESS_CELLS, GridMap, march, rasterize
 from services.sim.world import SegmentMap, World
 
 RES = 0.05
@@ -271,7 +272,8 @@ def test_march_fixed_step_agrees_with_march(walls):
         np.testing.assert_array_equal(np.isfinite(a), np.isfinite(b))
         both = np.isfinite(a)
         diff = np.abs(a[both] - b[both])
-        assert diff.max() <= RES, f"origin {origin}: worst {diff.max():.4f} at beam {np.flatnonzero(both)[diff.argmax()]}"
+        worst = np.flatnonzero(both)[diff.argmax()]
+        assert diff.max() <= RES, f"origin {origin}: worst {diff.max():.4f} at beam {worst}"
 
 
 def test_march_fixed_step_max_range_and_miss():

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
+from sim_reference import grid_to_image
 
 from runtime.params import CarParams, load
 from services.sim.courses import COURSES
@@ -17,7 +18,6 @@ from services.sim.grid import GridMap, rasterize
 from services.sim.maps import (
     MapError,
     MapYaml,
-    grid_to_image,
     load_map,
     load_map_file,
     occupancy_from_image,

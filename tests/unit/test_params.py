@@ -59,7 +59,7 @@ def test_packaged_values_hang_together():
     assert whole_steps(1 / lidar.rate_hz, sim.physics_dt, "scan period") == 5
     assert whole_steps(sim.clock_period, sim.physics_dt, "clock period") == 2
     mux = load(MuxParams)
-    assert mux.timeout > mux.heartbeat_period
+    assert all(i.timeout > mux.heartbeat_period for i in mux.inputs)
     assert load(WallFollowerParams).side in (-1, 1)
     pp = load(PerceptionParams)
     assert pp.window_near < pp.window_far
@@ -112,8 +112,9 @@ def test_bad_override_names_file_and_field():
         (WallFollowerParams, "side", 0),
         (WallFollowerParams, "kp", float("nan")),
         (SafetyParams, "threshold", 0.0),
-        (MuxParams, "priority", ["teleop", "teleop"]),
-        (MuxParams, "priority", ["teleop", "autopilot"]),
+        (MuxParams, "inputs", [{"name": "teleop", "key": "a", "priority": 1, "timeout": 0.2},
+                               {"name": "teleop", "key": "b", "priority": 2, "timeout": 0.2}]),
+        (MuxParams, "inputs", [{"name": "autopilot", "key": "a", "priority": 1, "timeout": 0.2}]),
         (SimParams, "truth_fan_beams", 2),
         (SimParams, "course", ["not", "a", "string"]),
     ],
@@ -141,9 +142,20 @@ def test_nested_values_merge_over_the_packaged_ones(tmp_path):
     assert mine.pursuit.fillet_radius == load(WallFollowerParams).pursuit.fillet_radius
 
 
-def test_duplicate_priority_message():
-    with pytest.raises(ParamError, match="each input may appear once"):
-        load(MuxParams, overrides={"priority": ["nav_0", "safety", "nav_0"]})
+def test_duplicate_mux_input_message():
+    inputs = [{"name": name, "key": f"drive/{k}", "priority": k, "timeout": 0.2}
+              for k, name in enumerate(["nav_0", "safety", "nav_0"])]
+    with pytest.raises(ParamError, match="each input's name must be unique"):
+        load(MuxParams, overrides={"inputs": inputs})
+
+
+@pytest.mark.parametrize("what", ["key", "priority"])
+def test_mux_inputs_need_their_own_key_and_priority(what):
+    inputs = [{"name": "nav_0", "key": "drive/nav_0", "priority": 1, "timeout": 0.2},
+              {"name": "safety", "key": "drive/safety", "priority": 2, "timeout": 0.2}]
+    inputs[1][what] = inputs[0][what]
+    with pytest.raises(ParamError, match=f"each input's {what} must be unique"):
+        load(MuxParams, overrides={"inputs": inputs})
 
 
 def test_param_error_is_a_value_error():
@@ -217,7 +229,8 @@ def test_own_file_is_used(tmp_path):
 # -------------------------------------------------------------- whole_steps
 
 
-@pytest.mark.parametrize("period,dt,steps", [(0.025, 0.005, 5), (0.01, 0.005, 2), (0.005, 0.005, 1), (1.0, 0.001, 1000), (0.1, 0.01, 10)])
+@pytest.mark.parametrize("period,dt,steps", [(0.025, 0.005, 5), (0.01, 0.005, 2), (0.005, 0.005, 1),
+                                             (1.0, 0.001, 1000), (0.1, 0.01, 10)])
 def test_whole_steps(period, dt, steps):
     assert whole_steps(period, dt, "x") == steps
 

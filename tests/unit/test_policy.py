@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 
 from runtime.params import LidarParams, SafetyParams, load
-from services.safety.policy import Verdict, threshold_stop
+from services.safety.assessment import Assessment
+from services.safety.policy import threshold_stop
 
 PARAMS = load(SafetyParams)
 LIDAR = load(LidarParams)
-ANGLES = LIDAR.angle_min + LIDAR.angle_increment * np.arange(LIDAR.beams)
+ANGLES = LIDAR.beam_angles
 CLEAR = 5.0
 
 
@@ -30,7 +31,7 @@ def test_packaged_params_are_the_seed_values():
 
 def test_clear_scan_is_not_engaged():
     v = threshold_stop(ANGLES, scan_with(), PARAMS)
-    assert isinstance(v, Verdict)
+    assert isinstance(v, Assessment)
     assert v.engaged is False
     assert v.min_range == pytest.approx(CLEAR)
     assert v.reason == "clear"

@@ -8,6 +8,7 @@ import pytest
 
 from runtime.params import CarParams, LidarParams, SafetyParams, load
 from schemas import LaserScan
+from services.safety.assessment import Motion
 from services.safety.policy import threshold_stop
 from services.safety.predictive import PredictiveSafety, ittc, stopping_distance, swept_contact
 from services.sim.geometry import cast_circles, cast_segments
@@ -15,7 +16,7 @@ from services.sim.geometry import cast_circles, cast_segments
 CAR = load(CarParams)
 LIDAR = load(LidarParams)
 PARAMS = load(SafetyParams)
-ANGLES = LIDAR.angle_min + LIDAR.angle_increment * np.arange(LIDAR.beams)
+ANGLES = LIDAR.beam_angles
 PERIOD = 1.0 / LIDAR.rate_hz
 
 
@@ -87,15 +88,15 @@ def make() -> PredictiveSafety:
 @pytest.mark.parametrize("v", [1.0, 2.0, 4.0])
 def test_stops_in_time_for_a_cone_ahead_and_not_earlier_than_needed(v):
     need = stopping_distance(v, CAR, PARAMS) + v * PERIOD
-    just_inside = make().assess(0.0, ANGLES, scan(cones=cone_ahead_of_bumper(need - 0.05)), v, 0.0, v)
+    just_inside = make().assess(0.0, ANGLES, scan(cones=cone_ahead_of_bumper(need - 0.05)), Motion(v, 0.0, v))
     assert just_inside.engaged and just_inside.path_distance <= need
-    just_outside = make().assess(0.0, ANGLES, scan(cones=cone_ahead_of_bumper(need + 0.1)), v, 0.0, v)
+    just_outside = make().assess(0.0, ANGLES, scan(cones=cone_ahead_of_bumper(need + 0.1)), Motion(v, 0.0, v))
     assert not just_outside.engaged
 
 
 def test_a_wall_beside_the_path_never_stops_it():
     corridor = [[-2.0, -0.5, 20.0, -0.5], [-2.0, 0.5, 20.0, 0.5]]  # 1 m corridor, 0.35 m each side of the car
-    assert not make().assess(0.0, ANGLES, scan(walls=corridor), 4.0, 0.0, 4.0).engaged
+    assert not make().assess(0.0, ANGLES, scan(walls=corridor), Motion(4.0, 0.0, 4.0)).engaged
     # while the seed's +-30 degree rule at its 0.5 m threshold sees the walls and would not
     # (and at 1.0 m it would stop needlessly)
     assert threshold_stop(ANGLES, scan(walls=corridor), PARAMS.model_copy(update={"threshold": 1.1})).engaged
@@ -103,47 +104,47 @@ def test_a_wall_beside_the_path_never_stops_it():
 
 def test_cone_just_inside_the_path_off_axis_is_caught():
     cone = cone_ahead_of_bumper(0.4, lateral=CAR.width / 2 + 0.15 - 0.05)  # 5 cm overlap with the footprint
-    assert make().assess(0.0, ANGLES, scan(cones=cone), 1.0, 0.0, 1.0).engaged
+    assert make().assess(0.0, ANGLES, scan(cones=cone), Motion(1.0, 0.0, 1.0)).engaged
 
 
 def test_hold_until_clear_then_release_without_chatter():
     safety = make()
     cone = scan(cones=cone_ahead_of_bumper(0.3))
-    assert safety.assess(0.0, ANGLES, cone, 1.0, 0.0, 1.0).engaged
+    assert safety.assess(0.0, ANGLES, cone, Motion(1.0, 0.0, 1.0)).engaged
     # stopped in front of the cone: held, however long
     for k in range(1, 100):
-        assert safety.assess(k * PERIOD, ANGLES, cone, 0.0, 0.0, 1.0).engaged
+        assert safety.assess(k * PERIOD, ANGLES, cone, Motion(0.0, 0.0, 1.0)).engaged
     # the cone is taken away: released only after min_hold, and only once
     empty = scan()
     t0 = 100 * PERIOD
-    states = [safety.assess(t0 + k * PERIOD, ANGLES, empty, 0.0, 0.0, 1.0).engaged for k in range(40)]
+    states = [safety.assess(t0 + k * PERIOD, ANGLES, empty, Motion(0.0, 0.0, 1.0)).engaged for k in range(40)]
     assert states[0] is False  # held long enough already
     assert not any(states)
 
 
 def test_release_needs_room_for_the_requested_speed_plus_hysteresis():
     safety = make()
-    assert safety.assess(0.0, ANGLES, scan(cones=cone_ahead_of_bumper(0.2)), 1.0, 0.0, 1.0).engaged
+    assert safety.assess(0.0, ANGLES, scan(cones=cone_ahead_of_bumper(0.2)), Motion(1.0, 0.0, 1.0)).engaged
     # At rest, a cone further than the margin but closer than what 2 m/s would need: still held.
     edge = stopping_distance(2.0, CAR, PARAMS) + PARAMS.release_margin - 0.1
-    held = safety.assess(1.0, ANGLES, scan(cones=cone_ahead_of_bumper(edge)), 0.0, 0.0, 2.0)
+    held = safety.assess(1.0, ANGLES, scan(cones=cone_ahead_of_bumper(edge)), Motion(0.0, 0.0, 2.0))
     assert held.engaged
-    released = safety.assess(1.1, ANGLES, scan(cones=cone_ahead_of_bumper(edge + 0.3)), 0.0, 0.0, 2.0)
+    released = safety.assess(1.1, ANGLES, scan(cones=cone_ahead_of_bumper(edge + 0.3)), Motion(0.0, 0.0, 2.0))
     assert not released.engaged
 
 
 def test_min_hold_is_respected():
     safety = make()
-    safety.assess(0.0, ANGLES, scan(cones=cone_ahead_of_bumper(0.2)), 1.0, 0.0, 1.0)
-    assert safety.assess(PARAMS.min_hold / 2, ANGLES, scan(), 0.0, 0.0, 1.0).engaged
-    assert not safety.assess(PARAMS.min_hold + 0.01, ANGLES, scan(), 0.0, 0.0, 1.0).engaged
+    safety.assess(0.0, ANGLES, scan(cones=cone_ahead_of_bumper(0.2)), Motion(1.0, 0.0, 1.0))
+    assert safety.assess(PARAMS.min_hold / 2, ANGLES, scan(), Motion(0.0, 0.0, 1.0)).engaged
+    assert not safety.assess(PARAMS.min_hold + 0.01, ANGLES, scan(), Motion(0.0, 0.0, 1.0)).engaged
 
 
 def test_stale_engages_until_a_clear_scan():
     safety = make()
     safety.stale(3.0)
     assert safety.engaged
-    assert not safety.assess(3.0 + PARAMS.min_hold, ANGLES, scan(), 0.0, 0.0, 1.0).engaged
+    assert not safety.assess(3.0 + PARAMS.min_hold, ANGLES, scan(), Motion(0.0, 0.0, 1.0)).engaged
 
 
 def laser_scan(ranges: list) -> LaserScan:
@@ -157,7 +158,7 @@ def test_bad_beams_mean_no_return_and_do_not_stop_the_car(bad):
     ranges = [bad] * LIDAR.beams
     r = laser_scan(ranges).ranges_array()
     assert np.isnan(r).all()
-    assert not make().assess(0.0, ANGLES, r, 2.0, 0.0, 2.0).engaged
+    assert not make().assess(0.0, ANGLES, r, Motion(2.0, 0.0, 2.0)).engaged
 
 
 def test_bad_beams_mixed_with_a_real_cone_still_stop_it():
@@ -166,7 +167,7 @@ def test_bad_beams_mixed_with_a_real_cone_still_stop_it():
     for i in range(0, LIDAR.beams, 3):
         ranges[i] = -1.0 if i % 2 else 0.0
     r = laser_scan(ranges).ranges_array()
-    assert make().assess(0.0, ANGLES, r, 1.0, 0.0, 1.0).engaged
+    assert make().assess(0.0, ANGLES, r, Motion(1.0, 0.0, 1.0)).engaged
 
 
 def test_the_sweep_follows_the_steering_already_commanded():

@@ -15,7 +15,7 @@ import pytest
 
 from runtime.params import CarParams, WallFollowerParams, load
 from schemas import LineFeature, WallEstimate
-from services.wall_follower.pursuit import Pursuit, circle_hit, intersect, offset_line, predict, spans_path, to_frame
+from services.wall_follower.pursuit import Pursuit, intersect, offset_line, predict, spans_path
 
 WF = load(WallFollowerParams)
 CAR = load(CarParams)
@@ -61,10 +61,10 @@ def params(**changes) -> WallFollowerParams:
 
 
 def plan(est: WallEstimate, follower: WallFollowerParams = WF, last=None):
-    pursuit = Pursuit(follower, follower.pursuit, CAR)
+    pursuit = Pursuit(follower, CAR)
     if last is not None:
         pursuit.last = last
-    return pursuit.update(0.0, est)
+    return pursuit.update(est)
 
 
 def followed(side: int, distance: float = D, angle: float = 0.0, **kw) -> WallEstimate:
@@ -91,9 +91,9 @@ def test_packaged_defaults_are_what_these_tests_assume():
 def test_parallel_at_the_desired_distance_goes_straight(side):
     p = plan(followed(side), follower_for(side))
     assert p.mode == "follow"
-    assert p.steer.steering_angle == pytest.approx(0.0, abs=1e-9)
-    assert p.steer.speed == pytest.approx(WF.velocity)
-    assert p.steer.error == pytest.approx(0.0, abs=1e-12)
+    assert p.steering_angle == pytest.approx(0.0, abs=1e-9)
+    assert p.speed == pytest.approx(WF.velocity)
+    assert p.error == pytest.approx(0.0, abs=1e-12)
     assert p.curvature == pytest.approx(0.0, abs=1e-9)
     assert p.target[1] == pytest.approx(0.0, abs=1e-9)
     assert p.target[0] >= K.lookahead_min
@@ -102,15 +102,15 @@ def test_parallel_at_the_desired_distance_goes_straight(side):
 @pytest.mark.parametrize("distance", [1.05, 1.2, 1.5])
 def test_too_far_from_the_right_wall_steers_right(distance):
     p = plan(followed(-1, distance))
-    assert p.steer.steering_angle < 0
-    assert p.steer.error == pytest.approx(D - distance)
+    assert p.steering_angle < 0
+    assert p.error == pytest.approx(D - distance)
     assert p.target[1] < 0
 
 
 @pytest.mark.parametrize("distance", [0.95, 0.8, 0.5])
 def test_too_close_to_the_right_wall_steers_left(distance):
     p = plan(followed(-1, distance))
-    assert p.steer.steering_angle > 0
+    assert p.steering_angle > 0
     assert p.target[1] > 0
 
 
@@ -118,23 +118,23 @@ def test_too_close_to_the_right_wall_steers_left(distance):
 def test_left_wall_is_the_mirror_of_the_right(distance):
     r = plan(followed(-1, distance))
     lft = plan(followed(1, distance), LEFT)
-    assert lft.steer.steering_angle == pytest.approx(-r.steer.steering_angle, abs=1e-12)
-    assert lft.steer.speed == pytest.approx(r.steer.speed)
+    assert lft.steering_angle == pytest.approx(-r.steering_angle, abs=1e-12)
+    assert lft.speed == pytest.approx(r.speed)
     assert lft.target == pytest.approx((r.target[0], -r.target[1]), abs=1e-12)
     # Too far from a left wall steers left (toward it), too close steers right.
-    assert math.copysign(1.0, lft.steer.steering_angle) == (1.0 if distance > D else -1.0)
+    assert math.copysign(1.0, lft.steering_angle) == (1.0 if distance > D else -1.0)
 
 
 def test_steering_grows_with_the_error_and_saturates():
-    small = plan(followed(-1, 1.03)).steer.steering_angle
-    larger = plan(followed(-1, 1.08)).steer.steering_angle
-    saturated = plan(followed(-1, 1.2)).steer.steering_angle
+    small = plan(followed(-1, 1.03)).steering_angle
+    larger = plan(followed(-1, 1.08)).steering_angle
+    saturated = plan(followed(-1, 1.2)).steering_angle
     assert saturated < larger < small < 0
     assert saturated == pytest.approx(-CAR.max_steering_angle)
     # Farther off than the look-ahead the target is nearly abeam: the arc of
     # radius error/2 that reaches the path, still a firm turn toward it.
     far = plan(followed(-1, 3.0))
-    assert far.steer.steering_angle < -0.25
+    assert far.steering_angle < -0.25
     assert far.curvature == pytest.approx(-1.0, abs=0.01)
 
 
@@ -147,14 +147,14 @@ def test_heading_toward_the_wall_steers_away(side, heading):
     wall_angle = -side * heading
     p = plan(followed(side, D, wall_angle), follower_for(side))
     assert p.mode == "follow"
-    assert -side * p.steer.steering_angle > 0  # away from the wall
+    assert -side * p.steering_angle > 0  # away from the wall
     away = plan(followed(side, D, -wall_angle), follower_for(side))  # heading away: steer back toward it
-    assert side * away.steer.steering_angle > 0
+    assert side * away.steering_angle > 0
 
 
 def test_heading_error_steers_more_when_larger():
-    a = plan(followed(-1, D, 0.1)).steer.steering_angle
-    b = plan(followed(-1, D, 0.3)).steer.steering_angle
+    a = plan(followed(-1, D, 0.1)).steering_angle
+    b = plan(followed(-1, D, 0.3)).steering_angle
     assert b > a > 0
 
 
@@ -170,14 +170,14 @@ def corner_plan(side: int, distance: float, follower=None):
 def test_front_wall_across_the_path_is_a_corner(side):
     p = corner_plan(side, 1.5)
     assert p.mode == "corner"
-    assert -side * p.steer.steering_angle > 0.1  # turns away from the followed wall
+    assert -side * p.steering_angle > 0.1  # turns away from the followed wall
     assert -side * p.target[1] > 0
 
 
 @pytest.mark.parametrize("side", [-1, 1])
 def test_corner_steers_more_the_closer_the_wall(side):
     distances = [1.0, 1.2, 1.4, 1.5, 1.6, 1.7]
-    steering = [-side * corner_plan(side, c).steer.steering_angle for c in distances]
+    steering = [-side * corner_plan(side, c).steering_angle for c in distances]
     assert all(s > 0 for s in steering)
     assert all(a >= b - 1e-12 for a, b in zip(steering, steering[1:]))  # non-increasing with the distance
     assert steering[0] == pytest.approx(CAR.max_steering_angle)
@@ -187,7 +187,7 @@ def test_corner_steers_more_the_closer_the_wall(side):
 def test_far_corner_is_planned_but_not_yet_steered():
     p = corner_plan(-1, 4.0)
     assert p.mode == "corner"
-    assert p.steer.steering_angle == pytest.approx(0.0, abs=1e-9)
+    assert p.steering_angle == pytest.approx(0.0, abs=1e-9)
 
 
 def test_front_wall_beyond_corner_range_is_ignored():
@@ -204,12 +204,12 @@ def test_corner_entry_swings_wide_only_gently(side):
     for c in np.arange(1.5, 2.35, 0.05):
         p = corner_plan(side, float(c))
         assert p.mode == "corner"
-        assert -side * p.steer.steering_angle >= -0.2, f"front wall at {c:.2f} m"
+        assert -side * p.steering_angle >= -0.2, f"front wall at {c:.2f} m"
 
 
 @pytest.mark.parametrize("side", [-1, 1])
 def test_corner_path_is_continuous(side):
-    pursuit = Pursuit(follower_for(side), K, CAR)
+    pursuit = Pursuit(follower_for(side), CAR)
     span = (-1.5, 3.0) if side < 0 else (-3.0, 1.5)
     point, direction = offset_line(side_line(side, D), D, CAR.lidar_x)
     corner = pursuit._corner(point, direction, ahead(2.0, *span), D, -side)
@@ -223,7 +223,7 @@ def test_corner_slows_for_the_arc_at_high_speed():
     """At 3 m/s the corner caps the speed (v^2 <= v_arc^2 + 2 a d), tighter the closer the wall."""
     fast = params(velocity=3.0)
     v_arc = math.sqrt(K.max_lateral_acceleration * K.fillet_radius)
-    speeds = {c: corner_plan(-1, c, fast).steer.speed for c in (1.6, 2.0, 5.0)}
+    speeds = {c: corner_plan(-1, c, fast).speed for c in (1.6, 2.0, 5.0)}
     assert speeds[5.0] == pytest.approx(3.0)
     assert speeds[1.6] < speeds[2.0] < 3.0
     assert speeds[1.6] >= min(v_arc, K.min_speed) - 1e-9
@@ -240,7 +240,7 @@ def test_front_wall_not_spanning_the_path_is_ignored(side):
     beyond = (-3.0, -1.5) if side < 0 else (1.5, 3.0)
     p = plan(followed(side, front=ahead(2.5, *beyond)), follower_for(side))
     assert p.mode == "follow"
-    assert p.steer.steering_angle == pytest.approx(0.0, abs=1e-9)
+    assert p.steering_angle == pytest.approx(0.0, abs=1e-9)
     spanning = plan(followed(side, front=ahead(2.5, *((-1.5, 3.0) if side < 0 else (-3.0, 1.5)))),
                     follower_for(side))
     assert spanning.mode == "corner"  # the same wall reaching across the path is a corner
@@ -287,13 +287,6 @@ def test_offset_line_and_intersect():
     assert intersect(point, direction, point + 1.0, direction) is None
 
 
-def test_circle_hit():
-    hit = circle_hit(np.array([0.0, 0.0]), np.array([1.0, 0.0]), 2.0)
-    assert hit == pytest.approx([2.0, 0.0])
-    assert circle_hit(np.array([0.0, 5.0]), np.array([1.0, 0.0]), 2.0) is None
-    assert circle_hit(np.array([5.0, 0.0]), np.array([1.0, 0.0]), 2.0) is None  # behind the ray's start
-
-
 # ----------------------------------------------------------------- predict
 
 
@@ -334,13 +327,6 @@ def test_predict_straight_and_at_rest():
     assert position == pytest.approx([0.0, 0.0]) and yaw == 0.0
 
 
-def test_to_frame_inverts_the_pose():
-    origin, yaw = np.array([0.3, -0.1]), 0.4
-    local = to_frame(np.array([1.0, 1.0]), origin, yaw)
-    back = origin + np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]]) @ local
-    assert back == pytest.approx([1.0, 1.0])
-
-
 # ------------------------------------------------------ delay compensation
 
 
@@ -348,9 +334,9 @@ def test_to_frame_inverts_the_pose():
 def test_a_turning_previous_command_changes_the_plan(steering0):
     straight = plan(followed(-1), last=(1.0, 0.0))
     turning = plan(followed(-1), last=(1.0, steering0))
-    assert straight.steer.steering_angle == pytest.approx(0.0, abs=1e-9)
+    assert straight.steering_angle == pytest.approx(0.0, abs=1e-9)
     # The car will have turned by the time the command lands: steer back against it.
-    assert turning.steer.steering_angle * steering0 < 0
+    assert turning.steering_angle * steering0 < 0
     assert turning.target != pytest.approx(straight.target)
 
 
@@ -377,25 +363,25 @@ def test_target_is_on_the_path_seen_from_the_predicted_pose(v0, steering0, dista
 def test_the_prediction_horizon_is_delay_plus_latency():
     """Only the horizon's sum matters: moving time from the car's delay to the processing latency changes nothing;
     a longer horizon steers back harder."""
-    base = plan(followed(-1), last=(1.0, 0.3)).steer.steering_angle
+    base = plan(followed(-1), last=(1.0, 0.3)).steering_angle
     car2 = CAR.model_copy(update={"command_delay": 0.0})
     tuning2 = K.model_copy(update={"processing_latency": HORIZON})
-    pursuit = Pursuit(WF, tuning2, car2)
+    pursuit = Pursuit(WF.model_copy(update={"pursuit": tuning2}), car2)
     pursuit.last = (1.0, 0.3)
-    assert pursuit.update(0.0, followed(-1)).steer.steering_angle == pytest.approx(base, abs=1e-12)
-    longer = Pursuit(WF, K.model_copy(update={"processing_latency": 0.2}), CAR)
+    assert pursuit.update(followed(-1)).steering_angle == pytest.approx(base, abs=1e-12)
+    longer = Pursuit(WF.model_copy(update={"pursuit": K.model_copy(update={"processing_latency": 0.2})}), CAR)
     longer.last = (1.0, 0.3)
-    assert longer.update(0.0, followed(-1)).steer.steering_angle < base < 0
+    assert longer.update(followed(-1)).steering_angle < base < 0
 
 
 def test_update_remembers_the_command():
-    pursuit = Pursuit(WF, K, CAR)
-    p = pursuit.update(0.0, followed(-1, 1.2))
-    assert pursuit.last == (p.steer.speed, p.steer.steering_angle)
+    pursuit = Pursuit(WF, CAR)
+    p = pursuit.update(followed(-1, 1.2))
+    assert pursuit.last == (p.speed, p.steering_angle)
 
 
 def test_stationary_previous_command_needs_no_compensation():
-    assert plan(followed(-1), last=(0.0, 0.3)).steer.steering_angle == pytest.approx(0.0, abs=1e-9)
+    assert plan(followed(-1), last=(0.0, 0.3)).steering_angle == pytest.approx(0.0, abs=1e-9)
 
 
 # --------------------------------------------------------------- speed cap
@@ -409,7 +395,7 @@ def room(free_ahead: float) -> float:
 def test_wall_right_ahead_stops(free_ahead):
     assert room(free_ahead) <= 0
     p = plan(followed(-1, free_ahead=free_ahead), params(velocity=2.0))
-    assert p.steer.speed == 0.0
+    assert p.speed == 0.0
 
 
 @pytest.mark.parametrize("free_ahead", [0.7, 0.8, 1.0])
@@ -417,27 +403,27 @@ def test_moderate_free_distance_caps_the_speed(free_ahead):
     p = plan(followed(-1, free_ahead=free_ahead), params(velocity=2.0))
     expected = math.sqrt(2 * K.planning_deceleration * room(free_ahead))
     assert expected < 2.0
-    assert p.steer.speed < 2.0
-    assert p.steer.speed == pytest.approx(max(expected, K.min_speed), rel=1e-9)
+    assert p.speed < 2.0
+    assert p.speed == pytest.approx(max(expected, K.min_speed), rel=1e-9)
 
 
 def test_small_room_is_floored_at_min_speed():
     free_ahead = room(0.0) * -1 + 0.01  # 1 cm of room
     p = plan(followed(-1, free_ahead=free_ahead), params(velocity=2.0))
-    assert p.steer.speed == pytest.approx(K.min_speed)
+    assert p.speed == pytest.approx(K.min_speed)
 
 
 def test_ample_free_distance_does_not_cap():
-    assert plan(followed(-1, free_ahead=5.0), params(velocity=2.0)).steer.speed == pytest.approx(2.0)
-    assert plan(followed(-1, free_ahead=None), params(velocity=2.0)).steer.speed == pytest.approx(2.0)
+    assert plan(followed(-1, free_ahead=5.0), params(velocity=2.0)).speed == pytest.approx(2.0)
+    assert plan(followed(-1, free_ahead=None), params(velocity=2.0)).speed == pytest.approx(2.0)
 
 
 def test_curvature_caps_the_speed():
     """A hard correction at 4 m/s: v <= sqrt(a_lat / |curvature|)."""
     p = plan(followed(-1, 0.7), params(velocity=4.0))
     assert abs(p.curvature) > 0
-    assert p.steer.speed == pytest.approx(min(4.0, math.sqrt(K.max_lateral_acceleration / abs(p.curvature))))
-    assert p.steer.speed < 4.0
+    assert p.speed == pytest.approx(min(4.0, math.sqrt(K.max_lateral_acceleration / abs(p.curvature))))
+    assert p.speed < 4.0
 
 
 # ------------------------------------------------------------- two walls
@@ -446,24 +432,24 @@ def test_curvature_caps_the_speed():
 def test_narrow_corridor_centres():
     p = plan(estimate(right(0.7), left(0.7)))
     assert p.mode == "centre"
-    assert p.steer.steering_angle == pytest.approx(0.0, abs=1e-9)
-    assert p.steer.error == pytest.approx(D - 0.7)
+    assert p.steering_angle == pytest.approx(0.0, abs=1e-9)
+    assert p.error == pytest.approx(D - 0.7)
 
 
 def test_narrow_corridor_off_centre_steers_to_the_middle():
     toward_left = plan(estimate(right(0.5), left(0.9)))
     assert toward_left.mode == "centre"
-    assert toward_left.steer.steering_angle > 0
+    assert toward_left.steering_angle > 0
     toward_right = plan(estimate(right(0.9), left(0.5)))
-    assert toward_right.mode == "centre" and toward_right.steer.steering_angle < 0
+    assert toward_right.mode == "centre" and toward_right.steering_angle < 0
     # A left follower centres the same way.
-    assert plan(estimate(right(0.5), left(0.9)), LEFT).steer.steering_angle > 0
+    assert plan(estimate(right(0.5), left(0.9)), LEFT).steering_angle > 0
 
 
 def test_wide_corridor_follows_the_wall():
     p = plan(estimate(right(1.0), left(1.5)))
     assert p.mode == "follow"
-    assert p.steer.steering_angle == pytest.approx(0.0, abs=1e-9)
+    assert p.steering_angle == pytest.approx(0.0, abs=1e-9)
 
 
 def test_narrow_but_not_parallel_walls_are_not_a_corridor():
@@ -472,23 +458,23 @@ def test_narrow_but_not_parallel_walls_are_not_a_corridor():
 
 
 def test_lost_wall_holds_the_lane_against_the_other_wall():
-    pursuit = Pursuit(WF, K, CAR)
-    assert pursuit.update(0.0, estimate(right(1.0), left(1.5))).mode == "follow"
-    held = pursuit.update(0.025, estimate(left_wall=left(1.5)))
+    pursuit = Pursuit(WF, CAR)
+    assert pursuit.update(estimate(right(1.0), left(1.5))).mode == "follow"
+    held = pursuit.update(estimate(left_wall=left(1.5)))
     assert held.mode == "other_wall"
-    assert held.steer.error is None
-    assert held.steer.steering_angle == pytest.approx(0.0, abs=1e-9)
-    drifted = pursuit.update(0.05, estimate(left_wall=left(1.3)))  # 0.2 m too close to the other wall
+    assert held.error is None
+    assert held.steering_angle == pytest.approx(0.0, abs=1e-9)
+    drifted = pursuit.update(estimate(left_wall=left(1.3)))  # 0.2 m too close to the other wall
     assert drifted.mode == "other_wall"
-    assert drifted.steer.steering_angle < 0
-    back = pursuit.update(0.075, estimate(right(1.0), left(1.5)))
+    assert drifted.steering_angle < 0
+    back = pursuit.update(estimate(right(1.0), left(1.5)))
     assert back.mode == "follow"
 
 
 def test_lost_wall_without_history_is_blind():
     p = plan(estimate(left_wall=left(1.5)))
     assert p.mode == "blind"
-    assert p.steer.steering_angle == 0.0
+    assert p.steering_angle == 0.0
 
 
 @pytest.mark.parametrize("velocity", [0.5, 1.0, 2.0, 3.0])
@@ -496,11 +482,11 @@ def test_no_walls_is_blind(velocity):
     p = plan(estimate(), params(velocity=velocity))
     assert p.mode == "blind"
     assert p.target is None
-    assert p.steer.steering_angle == 0.0
-    assert p.steer.error is None
-    assert p.steer.speed <= K.blind_speed + 1e-12
-    assert p.steer.speed == pytest.approx(min(velocity, K.blind_speed))
+    assert p.steering_angle == 0.0
+    assert p.error is None
+    assert p.speed <= K.blind_speed + 1e-12
+    assert p.speed == pytest.approx(min(velocity, K.blind_speed))
 
 
 def test_blind_with_a_wall_right_ahead_stops():
-    assert plan(estimate(free_ahead=0.3), params(velocity=2.0)).steer.speed == 0.0
+    assert plan(estimate(free_ahead=0.3), params(velocity=2.0)).speed == 0.0

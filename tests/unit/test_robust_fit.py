@@ -1,5 +1,5 @@
 """Unit tests of services/perception/robust_fit.py (and the robust part of
-wall_fit.estimate) on LiDAR scans synthesised by exact ray casting.
+estimate.estimate) on LiDAR scans synthesised by exact ray casting.
 
 Laser frame: x forward, y left; side +1 = left wall, -1 = right wall. A scan
 is cast from the LiDAR at `origin` against wall segments (and round cones),
@@ -16,15 +16,16 @@ import pytest
 import services.perception.robust_fit as robust_fit
 from runtime.params import CarParams, LidarParams, PerceptionParams, load
 from schemas import LineFeature, WallEstimate
+from services.perception.estimate import estimate, feature
 from services.perception.robust_fit import Line, fit_front, fit_side, largest_run, points, side_window
-from services.perception.wall_fit import estimate, feature, fit_wall
+from services.perception.wall_fit import fit_wall
 from services.sim.courses import corridor, u_course
 from services.sim.geometry import cast_circles, cast_segments
 from services.sim.simulator import Simulator
 
 PARAMS = load(PerceptionParams)
 LIDAR = load(LidarParams)
-ANGLES = LIDAR.angle_min + LIDAR.angle_increment * np.arange(LIDAR.beams)
+ANGLES = LIDAR.beam_angles
 NOISE = 0.01  # m, the Hokuyo's (and the sim's) range noise
 DIST_TOL = 0.01  # m
 ANGLE_TOL = 0.01  # rad
@@ -271,7 +272,7 @@ def test_alcove_far_wall_does_not_include_the_side_walls_crossing_its_line(lidar
 def test_without_largest_run_the_alcove_line_would_reach_the_left_wall(monkeypatch):
     """The check above is meaningful: all inliers of the same line include the left wall's crossing."""
     ranges = cast(corridor().walls, origin=(7.5, 1.0), seed=13)
-    monkeypatch.setattr(robust_fit, "largest_run", lambda inliers, normal, gap: inliers)
+    monkeypatch.setattr(robust_fit, "largest_run", lambda inliers, *_: inliers)
     front = fit_front(ANGLES, ranges, PARAMS)
     assert front is not None
     assert front.along_max > 1.3

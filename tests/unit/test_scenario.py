@@ -9,8 +9,8 @@ import pytest
 from PIL import Image
 
 from racecar.metrics import STOPPED_SPEED, reached, scenario_metrics
-from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from racecar.scenario import LoadedScenario, ScenarioError, load_scenario
+from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from schemas import VehicleState
 from services.sim.courses import COURSES
 from services.sim.geometry import Footprint, Pose

@@ -150,7 +150,8 @@ def test_laser_scan_range_max_not_above_range_min():
     assert "range_max" in str(exc.value)
 
 
-@pytest.mark.parametrize("field", ["stamp", "angle_min", "angle_max", "angle_increment", "scan_time", "range_min", "range_max", "ranges"])
+@pytest.mark.parametrize("field", ["stamp", "angle_min", "angle_max", "angle_increment", "scan_time", "range_min",
+                                   "range_max", "ranges"])
 def test_laser_scan_missing_field(field):
     with pytest.raises(WireError, match="invalid LaserScan") as exc:
         decode(LaserScan, payload(scan(), **{field: ...}))

@@ -5,13 +5,13 @@ import math
 
 import numpy as np
 import pytest
+from sim_reference import advance
 
 from runtime.params import CarParams, LidarParams, SimParams, load
 from services.sim.geometry import Pose
-from services.sim.world import World
 from services.sim.lidar import Lidar
 from services.sim.simulator import Simulator
-from services.sim.vehicle import advance
+from services.sim.world import World
 
 # An ideal car (no delay, instant speed and steering) isolates geometry and
 # integration; tests/unit/test_dynamics.py covers the real actuation limits.
@@ -40,7 +40,7 @@ def sim_in_box(start=Pose(1.0, 1.5, 0.0), w=4.0, h=3.0, lidar=EXACT, seed=0) -> 
     return Simulator(World(box(w, h)), CAR, lidar, start, seed=seed)
 
 
-FORWARD = int(np.argmin(np.abs(LIDAR.angle_min + LIDAR.angle_increment * np.arange(LIDAR.beams))))
+FORWARD = int(np.argmin(np.abs(LIDAR.beam_angles)))
 
 
 # ------------------------------------------------------------------- lidar
@@ -188,7 +188,7 @@ def test_initial_truth():
     t = sim.truth
     assert t.pose == Pose(1.0, 1.5, 0.0)
     assert (t.speed, t.steering, t.collided, t.collision_point, t.distance) == (0.0, 0.0, False, None, 0.0)
-    assert sim.time == 0.0 and sim.command == (0.0, 0.0)
+    assert sim.time == 0.0 and sim.actuators.last_command == (0.0, 0.0)
 
 
 def test_no_command_stays_put():
@@ -294,11 +294,11 @@ def test_hitting_an_obstacle_collides():
 def test_set_command_clamps_speed_and_steering():
     sim = sim_in_box()
     sim.set_command(10.0, 1.0)
-    assert sim.command == (CAR.max_speed, CAR.max_steering_angle)
+    assert sim.actuators.last_command == (CAR.max_speed, CAR.max_steering_angle)
     sim.set_command(-10.0, -1.0)
-    assert sim.command == (-CAR.max_speed, -CAR.max_steering_angle)
+    assert sim.actuators.last_command == (-CAR.max_speed, -CAR.max_steering_angle)
     sim.set_command(1.25, -0.1)
-    assert sim.command == (1.25, -0.1)
+    assert sim.actuators.last_command == (1.25, -0.1)
 
 
 def test_clamped_command_is_what_the_car_does():
@@ -315,13 +315,14 @@ def test_set_command_rejects_non_finite(speed, steer):
     sim.set_command(1.0, 0.1)
     with pytest.raises(ValueError):
         sim.set_command(speed, steer)
-    assert sim.command == (1.0, 0.1)
+    assert sim.actuators.last_command == (1.0, 0.1)
 
 
 # ------------------------------------------------------------ start poses
 
 
-@pytest.mark.parametrize("start", [Pose(3.8, 1.5, 0.0), Pose(1.0, 0.05, 0.0), Pose(2.0, 2.9, math.pi / 2), Pose(0.05, 1.5, 0.0)])
+@pytest.mark.parametrize("start", [Pose(3.8, 1.5, 0.0), Pose(1.0, 0.05, 0.0), Pose(2.0, 2.9, math.pi / 2),
+                                   Pose(0.05, 1.5, 0.0)])
 def test_start_pose_overlapping_a_wall_raises(start):
     with pytest.raises(ValueError, match="overlaps"):
         sim_in_box(start)

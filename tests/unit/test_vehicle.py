@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from sim_reference import advance
 
 from runtime.params import CarParams, load
 from services.sim.geometry import Pose
-from services.sim.vehicle import advance
 
 CAR = load(CarParams)
 L = CAR.wheelbase

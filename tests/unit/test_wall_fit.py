@@ -12,11 +12,12 @@ import pytest
 
 from runtime.params import LidarParams, PerceptionParams, load
 from schemas import WallEstimate, WallLine
-from services.perception.wall_fit import estimate, fit_wall, window
+from services.perception.estimate import estimate
+from services.perception.wall_fit import fit_wall, window
 
 PARAMS = load(PerceptionParams)
 LIDAR = load(LidarParams)
-ANGLES = LIDAR.angle_min + LIDAR.angle_increment * np.arange(LIDAR.beams)
+ANGLES = LIDAR.beam_angles
 
 
 def line_ranges(angles: np.ndarray, slope: float, intercept: float) -> np.ndarray:

@@ -1,0 +1,48 @@
+"""The one interface every safety policy implements: each scan, given the
+car's motion, it returns an `Assessment` (stop or not, and why). The policy is
+chosen once, by `controller` in safety.yaml (`services.safety.policies`)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from schemas import Odometry
+
+
+@dataclass(frozen=True)
+class Motion:
+    """How the car moves and what navigation asks of it."""
+
+    speed: float  # m/s, the car's (odometry)
+    steering: float  # rad, the car's
+    requested_speed: float  # what drive/nav_0 asks for
+    requested_steering: float | None = None  # None: nothing asked yet
+
+
+def motion(odom: Odometry | None, requested_speed: float, requested_steering: float | None) -> Motion:
+    """The motion to judge: odometry once it has arrived; before that, the
+    speed navigation asks for, wheels straight (the car cannot be faster)."""
+    if odom is None:
+        return Motion(requested_speed, 0.0, requested_speed, requested_steering)
+    return Motion(odom.speed, odom.steering_angle, requested_speed, requested_steering)
+
+
+@dataclass(frozen=True)
+class Assessment:
+    engaged: bool
+    reason: str
+    min_range: float | None  # nearest valid return, m (the seed: in its front cone)
+    threshold: float | None = None  # the seed's fixed threshold, m
+    stop_distance: float | None = None  # predictive: distance needed to stop now, m
+    path_distance: float | None = None  # predictive: arc length to the first contact (None: clear)
+    ittc: float | None = None  # smallest iTTC over the beams (None: nothing closing)
+
+
+class SafetyPolicy(Protocol):
+    def assess(self, stamp: float, angles: np.ndarray, ranges: np.ndarray, moving: Motion) -> Assessment:
+        """`ranges` has NaN for invalid beams."""
+
+    def stale(self, stamp: float) -> None:
+        """No scans since a while: the node is stopping the car (fail-safe)."""

@@ -1,0 +1,30 @@
+"""The one interface every wall follower implements: it takes perception's
+wall estimate and returns a `Plan`. The controller is chosen once, by
+`controller` in wall_follower.yaml (`make_follower`), for the node and the
+in-process closed loop alike."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+from runtime.params import WallFollowerParams
+from schemas import WallEstimate
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a wall follower decided for one scan."""
+
+    speed: float
+    steering_angle: float
+    error: float | None  # desired minus estimated distance to the followed wall; None when it is not seen
+    estimated_distance: float | None  # the controller's own estimate of that distance, m
+    mode: str  # "seed"; or pursuit's "follow", "corner", "centre", "other_wall", "blind"
+    target: tuple[float, float] | None = None  # pursuit: look-ahead point in the predicted rear-axle frame
+    curvature: float = 0.0  # of the arc steered, 1/m
+
+
+class WallFollower(Protocol):
+    params: WallFollowerParams  # may be replaced between scans (same controller and tuning)
+
+    def update(self, estimate: WallEstimate) -> Plan: ...
