@@ -2,9 +2,11 @@
 FROM python:3.11-slim
 WORKDIR /app
 COPY pyproject.toml README.md ./
-COPY racecar ./racecar
 COPY schemas ./schemas
+COPY runtime ./runtime
 COPY services ./services
+COPY racecar ./racecar
+# The services' dependencies only: no plots, progress bars or test tools in the image.
 RUN pip install --no-cache-dir .
 # Services find the router by this endpoint (compose sets it too).
 ENV RACECAR_CONNECT=tcp/router:7447 PYTHONUNBUFFERED=1

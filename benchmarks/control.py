@@ -13,11 +13,11 @@ scan in microseconds, on one core:
 """
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
+from benchmarks import cli
 from racecar.closed_loop import run_loop
 from runtime.params import CarParams, PerceptionParams, WallFollowerParams, load
 from runtime.scan_geometry import free_ahead
@@ -65,9 +65,7 @@ def timed(label: str, fn, scans: list[np.ndarray], baseline: float | None = None
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.control", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scans", type=int, default=1000, help="scans replayed (default %(default)s)")
+    parser = cli.parser("control", __doc__, 1000, "scans replayed")
     args = parser.parse_args(argv)
     perception, follower, car = load(PerceptionParams), load(WallFollowerParams), load(CarParams)
     angles, scans = record_scans(args.scans)

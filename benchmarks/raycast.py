@@ -12,13 +12,13 @@ Prints scans/s and rays/s of each and the ratio to the baseline.
 """
 from __future__ import annotations
 
-import argparse
 import math
 import time
 
 import numba
 import numpy as np
 
+from benchmarks import cli
 from runtime.params import LidarParams, load
 from services.sim.courses import building
 from services.sim.geometry import cast_segments
@@ -68,9 +68,7 @@ def rate(label: str, cast_one, samples: np.ndarray, beams: int) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.raycast", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scans", type=int, default=2000, help="scans per caster and repeat (default %(default)s)")
+    parser = cli.parser("raycast", __doc__, 2000, "scans per caster and repeat")
     parser.add_argument("--resolution", type=float, default=0.05, help="grid cell size, m (default %(default)s)")
     args = parser.parse_args(argv)
     lidar = load(LidarParams)

@@ -10,7 +10,6 @@ Prints median and p99 in milliseconds (bus transport both ways included).
 """
 from __future__ import annotations
 
-import argparse
 import tempfile
 import threading
 import time
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks import cli
 from racecar.launch import Stack, StackSpec
 from racecar.monitor import Monitor
 from runtime import keys
@@ -79,9 +79,7 @@ def measure(controller: str, scans: int, log_dir: Path) -> list[float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.safety_latency", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scans", type=int, default=300, help="scans per controller (default %(default)s)")
+    parser = cli.parser("safety_latency", __doc__, 300, "scans per controller")
     args = parser.parse_args(argv)
     log_dir = Path(tempfile.mkdtemp(prefix="racecar-bench-"))
     print(f"scan published -> stop received on drive/safety, through a router on loopback; {args.scans} scans")

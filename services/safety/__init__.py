@@ -1,2 +1,7 @@
-"""Safety controller: the seed's fixed-threshold emergency stop (`policy`,
-pure), reading `scan` directly and publishing stops on drive/safety (`node`)."""
+"""Safety controller: reads `scan` itself, the car's `odom` and the
+navigation's request, and publishes stops on drive/safety with a status on
+safety/status (`node`). Two policies behind one interface (`assessment`): the
+seed's fixed threshold in the front cone (`policy`) and the predictive stop
+along the swept footprint (`predictive`, the default), chosen by
+`controller` in safety.yaml (`policies`). With no scan for `stale_timeout`
+it stops the car."""

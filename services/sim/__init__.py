@@ -1,2 +1,5 @@
-"""Simulator: replaces the car. Pure modules (geometry, courses, vehicle,
-lidar, simulator) hold the physics; `node` wires them to the bus."""
+"""Simulator: replaces the car. Publishes clock, scan, odom, ground truth and
+its status, obeys drive/out and answers pause/resume/reset/obstacle queries
+(`node`). Pure modules hold the physics: exact geometry and built-in courses,
+occupancy grids and map_server maps, the actuated bicycle model, the LiDAR,
+the world with its obstacles, and the simulator that steps them."""

@@ -1,2 +1,6 @@
-"""Wall follower: the seed's PD steering law (`controller`, pure) publishing
-drive/nav_0 for every wall estimate (`node`)."""
+"""Wall follower: turns each wall estimate into a drive command on
+drive/nav_0 and a status on wall_follower/status (`node`). Two controllers
+behind one interface (`plan`): the seed's PD law (`controller`) and pure
+pursuit of the offset path with corner planning and speed caps (`pursuit`,
+the default), chosen by `controller` in wall_follower.yaml (`followers`);
+parameters change at run time on wall_follower/params (`updates`)."""

@@ -6,13 +6,21 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import get_args
 
 import pytest
 import yaml
 
 from racecar.launch import SERVICES
+from runtime import keys
 from runtime.keys import KEYS
+from runtime.params import CarParams, MuxParams, SafetyParams, WallFollowerParams, load
+from schemas import DriveInput
 from schemas.export import stale_files
+from services.safety.policies import make_policy
+from services.safety.policy import ThresholdSafety
+from services.safety.predictive import PredictiveSafety
+from services.wall_follower.followers import FOLLOWERS
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -59,3 +67,17 @@ def test_compose_command_is_a_real_entry_point(compose, name):
                             timeout=60, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     assert "--connect" in result.stdout
+
+
+def test_mux_inputs_listen_where_the_services_publish():
+    inputs = {i.name: i.key for i in load(MuxParams).inputs}
+    assert inputs == {"nav_0": keys.DRIVE_NAV, "safety": keys.DRIVE_SAFETY, "teleop": keys.DRIVE_TELEOP}
+    assert set(inputs) == set(get_args(DriveInput))  # every sender the wire allows has an input
+
+
+def test_every_controller_a_parameter_file_may_name_exists():
+    assert set(FOLLOWERS) == set(get_args(WallFollowerParams.model_fields["controller"].annotation))
+    policies = {name: type(make_policy(load(SafetyParams).model_copy(update={"controller": name}), load(CarParams),
+                                       0.025))
+                for name in get_args(SafetyParams.model_fields["controller"].annotation)}
+    assert policies == {"seed": ThresholdSafety, "predictive": PredictiveSafety}

@@ -1,0 +1,12 @@
+"""The command line every benchmark shares."""
+from __future__ import annotations
+
+import argparse
+
+
+def parser(module: str, doc: str | None, scans: int, scans_help: str) -> argparse.ArgumentParser:
+    """`python -m benchmarks.<module>` with its docstring as help and a `--scans N` option."""
+    out = argparse.ArgumentParser(prog=f"python -m benchmarks.{module}", description=doc,
+                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    out.add_argument("--scans", type=int, default=scans, help=f"{scans_help} (default %(default)s)")
+    return out
