@@ -1,11 +1,14 @@
 """The one place that talks to Zenoh: opening sessions, typed publishers and
-subscribers, queryables, liveliness, health counters and clean shutdown.
+subscribers, queryables, liveliness, health counters, losing and regaining
+the router, and clean shutdown.
 
-A node's handlers never run on Zenoh's threads. Zenoh callbacks only copy the
-payload into a bounded per-subscription inbox (newest kept, oldest dropped and
-counted); the node's own thread drains the inbox in `spin()`/`spin_once()`,
-decodes, and calls the handler. So a node's logic is single-threaded, a slow
-handler cannot stall Zenoh, and a burst of input cannot grow memory.
+A node's handlers never run on Zenoh's threads. A Zenoh callback decodes and
+validates the payload (pure, no node state), counts and drops it if invalid,
+and puts a valid message into a bounded per-subscription inbox (newest kept,
+oldest dropped and counted); the node's own thread drains the inbox in
+`spin()`/`spin_once()` and calls the handler. So a node's logic is
+single-threaded, a slow handler cannot stall Zenoh, a burst of input cannot
+grow memory, and a flood of garbage cannot push valid messages out of an inbox.
 """
 from __future__ import annotations
 
@@ -30,9 +33,13 @@ from schemas import NodeHealth, WireError, decode, encode
 M = TypeVar("M", bound=BaseModel)
 C = TypeVar("C")
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-HEALTH_PERIOD_S = 1.0  # wall seconds between NodeHealth messages
+QUERY_DEPTH = 16  # queries kept per queryable while the node is busy
+HEALTH_PERIOD_S = 1.0  # wall seconds between NodeHealth messages (and checks of the router link)
 WARN_EVERY_S = 5.0  # repeated warnings of one kind are folded into one line this often
 OPEN_RETRY_S = 0.2  # wait between attempts to reach the router
+# A lost router is retried from 0.1 s on, backing off to 0.5 s (Zenoh's default starts at 1 s and
+# backs off to 4 s): a restarted router is back in use within half a second.
+RECONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 1.5}
 
 log = logging.getLogger("runtime.bus")
 
@@ -78,6 +85,7 @@ def zenoh_config(mode: str, connect: tuple[str, ...] = (), listen: tuple[str, ..
     config.insert_json5("mode", json.dumps(mode))
     if connect:
         config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+        config.insert_json5("connect/retry", json.dumps(RECONNECT_RETRY))
     if listen:
         config.insert_json5("listen/endpoints", json.dumps(list(listen)))
     # Explicit endpoints only: no multicast chatter on the LAN, and tests on
@@ -132,6 +140,28 @@ def open_session(config: zenoh.Config, timeout_s: float, shutdown: Shutdown | No
             time.sleep(OPEN_RETRY_S)
 
 
+# --------------------------------------------------------------- counters
+class Counters:
+    """Message, error and drop counters, safe to bump from Zenoh's threads and the node's."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._counts: Counter = Counter()
+
+    def add(self, name: str, count: int = 1) -> int:
+        with self._lock:
+            self._counts[name] += count
+            return self._counts[name]
+
+    def __getitem__(self, name: str) -> int:
+        with self._lock:
+            return self._counts[name]
+
+    def snapshot(self) -> dict[str, int]:
+        with self._lock:
+            return dict(self._counts)
+
+
 # ------------------------------------------------------------------ inbox
 class _Source:
     """One subscription's or queryable's bounded queue of pending items."""
@@ -144,7 +174,7 @@ class _Source:
 
 
 class _Inbox:
-    def __init__(self, counters: Counter) -> None:
+    def __init__(self, counters: Counters) -> None:
         self._cond = threading.Condition()
         self._ready: deque[_Source] = deque()
         self._counters = counters
@@ -153,7 +183,7 @@ class _Inbox:
         # Runs on a Zenoh thread: constant time, never blocks for long.
         with self._cond:
             if len(source.pending) == source.pending.maxlen:
-                self._counters[f"{source.label}.dropped"] += 1
+                self._counters.add(f"{source.label}.dropped")
             source.pending.append(item)
             if not source.scheduled:
                 source.scheduled = True
@@ -187,7 +217,7 @@ class TypedPublisher(Generic[M]):
         if not isinstance(message, self.model):
             raise TypeError(f"{self.key} carries {self.model.__name__}, not {type(message).__name__}")
         self._publisher.put(encode(message))
-        self._node.counters[f"{self.key}.sent"] += 1
+        self._node.counters.add(f"{self.key}.sent")
 
 
 class Node:
@@ -200,14 +230,16 @@ class Node:
         self.bus = bus
         self.log = logging.getLogger(name)
         self.shutdown = shutdown or Shutdown()
-        self.counters: Counter = Counter()
+        self.counters = Counters()
         self._inbox = _Inbox(self.counters)
         self._warned: dict[str, float] = {}
+        self._warn_lock = threading.Lock()
         self._declared: list = []
         config = zenoh_config(bus.mode, connect=bus.connect, base_file=bus.zenoh_config)
         self.session = open_session(config, bus.open_timeout_s, self.shutdown)
         self._health = self.publisher(keys.HEALTH.format(service=name), NodeHealth)
         self._next_health = 0.0
+        self.router_connected = True  # open_session succeeded, so a router (or peer) answered
         self._token: zenoh.LivelinessToken | None = None
         self._closed = False
 
@@ -235,19 +267,17 @@ class Node:
         `depth` is how many unprocessed messages are kept (1: only the newest,
         right for sensor data). Invalid payloads are logged and counted."""
 
-        def dispatch(payload: object) -> None:
+        def on_sample(sample: zenoh.Sample) -> None:  # a Zenoh thread: decode, count, queue
             try:
-                message = decode(model, payload)  # type: ignore[arg-type]
+                message = decode(model, sample.payload.to_bytes())
             except WireError as exc:
-                self.counters[f"{key}.invalid"] += 1
-                self.warn(f"{key}.invalid", f"dropped payload on {self.key(key)}: {exc}")
+                self.invalid(key, f"dropped payload on {self.key(key)}: {exc}")
                 return
-            self.counters[f"{key}.received"] += 1
-            handler(message)
+            self.counters.add(f"{key}.received")
+            self._inbox.push(source, message)
 
-        source = _Source(key, depth, dispatch)
-        sub = self.session.declare_subscriber(
-            self.key(key), lambda sample: self._inbox.push(source, sample.payload.to_bytes()))
+        source = _Source(key, depth, handler)
+        sub = self.session.declare_subscriber(self.key(key), on_sample)
         self._declared.append(sub)
 
     def queryable(self, key: str, request: type[M] | None, handler: Callable[..., BaseModel],
@@ -262,19 +292,20 @@ class Node:
             payload = query.payload.to_bytes() if query.payload is not None else b""  # type: ignore[attr-defined]
             try:
                 if request is None:
+                    if payload:
+                        raise WireError(f"{self.key(key)} takes no payload, got {len(payload)} bytes")
                     reply = handler()
                 elif optional and not payload:
                     reply = handler(None)
                 else:
                     reply = handler(decode(request, payload))
             except (WireError, ValueError, KeyError) as exc:
-                self.counters[f"{key}.invalid"] += 1
-                self.warn(f"{key}.invalid", f"refused query on {self.key(key)}: {exc}")
+                self.invalid(key, f"refused query on {self.key(key)}: {exc}")
                 reply = on_error(str(exc).strip("'\""))
             query.reply(query.key_expr, encode(reply))  # type: ignore[attr-defined]
-            self.counters[f"{key}.queries"] += 1
+            self.counters.add(f"{key}.queries")
 
-        source = _Source(key, 16, dispatch)
+        source = _Source(key, QUERY_DEPTH, dispatch)
         queryable = self.session.declare_queryable(self.key(key), lambda query: self._inbox.push(source, query))
         self._declared.append(queryable)
 
@@ -298,7 +329,7 @@ class Node:
         try:
             source.dispatch(item)
         except Exception:  # a bug in a handler must not take the car's node down
-            self.counters[f"{source.label}.handler_errors"] += 1
+            self.counters.add(f"{source.label}.handler_errors")
             self.log.exception("handler for %s failed", self.key(source.label))
         return True
 
@@ -315,18 +346,42 @@ class Node:
         while self.running:
             self.spin_once(0.05)
 
+    def invalid(self, key: str, text: str) -> None:
+        """Count and log (rate-limited) a rejected payload or query on `key`; any thread."""
+        self.counters.add(f"{key}.invalid")
+        self.warn(f"{key}.invalid", text)
+
     def warn(self, kind: str, text: str) -> None:
-        """Log a warning, at most once per WARN_EVERY_S per kind, with a count."""
+        """Log a warning, at most once per WARN_EVERY_S per kind, with a count; any thread."""
         now = time.monotonic()
-        if now - self._warned.get(kind, -WARN_EVERY_S) >= WARN_EVERY_S:
-            self._warned[kind] = now
+        with self._warn_lock:
+            due = now - self._warned.get(kind, -WARN_EVERY_S) >= WARN_EVERY_S
+            if due:
+                self._warned[kind] = now
+        if due:
             self.log.warning("%s (seen %d times)", text, self.counters[kind] or 1)
 
     def _publish_health(self) -> None:
         now = time.monotonic()
         if now >= self._next_health:
             self._next_health = now + HEALTH_PERIOD_S
-            self._health.put(NodeHealth(service=self.name, wall_time=time.time(), counters=dict(self.counters)))
+            self._check_router()
+            self._health.put(NodeHealth(service=self.name, wall_time=time.time(),
+                                        counters=self.counters.snapshot()))
+
+    def _check_router(self) -> None:
+        """Log losing and regaining the router once each; Zenoh reconnects by itself
+        (RECONNECT_RETRY) and restores this node's declarations."""
+        if self.bus.mode != "client":
+            return
+        connected = bool(self.session.info.routers_zid())
+        if connected != self.router_connected:
+            self.router_connected = connected
+            if connected:
+                self.log.info("router back: reconnected")
+            else:
+                self.counters.add("router.lost")
+                self.log.warning("lost the router; reconnecting in the background")
 
     def close(self) -> None:
         if self._closed:

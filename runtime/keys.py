@@ -48,6 +48,14 @@ MUX_STATUS = "mux/status"
 HEALTH = "health/{service}"
 ALIVE = "alive/{service}"
 
+def message_type(key: str) -> type:
+    """The schema of what is published on `key` (a relative key of this table)."""
+    for info in KEYS:
+        if info.key == key and info.message is not None:
+            return info.message
+    raise KeyError(f"{key!r} is not a published key of the stack (runtime/keys.py)")
+
+
 @dataclass(frozen=True)
 class KeyInfo:
     key: str

@@ -111,6 +111,7 @@ class VehicleState(Message):
         None, description="MIT wall_follower test measure: mean |y| of noise-free beams with y > 0, 0 < x < 1.5 m")
     mit_mean_abs_y_right: Optional[Finite] = Field(None, description="the same for y < 0")
     paused: bool = False
+    watchdog: bool = Field(False, description="the car-side watchdog is braking: no fresh drive command")
 
     def wall_distance(self, side: int) -> Optional[float]:
         return self.wall_distance_left if side > 0 else self.wall_distance_right
@@ -228,6 +229,9 @@ class MuxStatus(Message):
     output: DriveCommand
     input_age: dict[str, Optional[Finite]] = Field(
         description="seconds since each input's last message; None = never heard")
+    locked: list[str] = Field(default_factory=list, description="the mux locks engaged now (mux.yaml `locks`)")
+    lock_reason: Optional[str] = Field(None, description="why inputs are masked; None: no lock engaged")
+    limited: bool = Field(False, description="the output's speed is held to the crawl speed by a lock")
 
 
 class NodeHealth(Message):
@@ -284,6 +288,8 @@ class SimStatus(Message):
     scans: int
     late_commands: int = Field(description="scans whose drive command had not arrived by the next scan")
     overruns: int = Field(description="times the sim fell too far behind its schedule to catch up")
+    watchdog_stops: int = Field(0, description="times the car-side watchdog braked the car: drive commands stopped")
+    watchdog_engaged: bool = Field(False, description="braking, or at rest, for want of a fresh drive command")
     obstacles: list[PlacedObstacle]
 
 

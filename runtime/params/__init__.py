@@ -46,6 +46,7 @@ class CarParams(Params):
     max_deceleration: Positive
     max_steering_rate: Positive
     command_delay: NonNegative
+    command_timeout: Positive
 
     @property
     def rear_axle_to_front(self) -> float:
@@ -152,18 +153,29 @@ class MuxInputParams(Params):
     timeout: Positive = Field(description="s of sim time a command stays valid")
 
 
+class MuxLockParams(Params):
+    """A heartbeat lock, as twist_mux's locks: engaged while its key is silent."""
+
+    name: str = Field(min_length=1)
+    key: str = Field(min_length=1, description="key whose messages are the heartbeat (its schema from keys.py)")
+    priority: int = Field(description="while engaged, inputs of lower priority are masked")
+    timeout: Positive = Field(description="s of sim time without a message before it engages")
+
+
 class MuxParams(Params):
     inputs: list[MuxInputParams] = Field(min_length=1)
+    locks: list[MuxLockParams] = Field(default_factory=list)
+    crawl_speed: NonNegative = Field(description="m/s: while a lock is engaged, what it does not mask is held to this")
     heartbeat_period: Positive
 
-    @field_validator("inputs")
+    @field_validator("inputs", "locks")
     @classmethod
-    def _unique(cls, inputs: list[MuxInputParams]) -> list[MuxInputParams]:
+    def _unique(cls, items: list) -> list:
         for what in ("name", "key", "priority"):
-            values = [getattr(i, what) for i in inputs]
+            values = [getattr(i, what) for i in items]
             if len(set(values)) != len(values):
-                raise ValueError(f"each input's {what} must be unique, got {values}")
-        return inputs
+                raise ValueError(f"each {what} must be unique, got {values}")
+        return items
 
     def by_priority(self) -> list[MuxInputParams]:
         """The inputs, highest priority first."""

@@ -10,3 +10,6 @@ max_acceleration: 3.5     # m/s^2, speeding up: the MIT racecar VESC `max_accele
 max_deceleration: 3.5     # m/s^2, braking: same limit, the VESC smoother applies it both ways
 max_steering_rate: 3.2    # rad/s, VESC servo smoother `max_servo_speed` (mit-racecar vesc.yaml)
 command_delay: 0.02       # s from a drive command reaching the car to it taking effect: ours, one 75 Hz smoother period plus transport
+command_timeout: 0.2       # s of sim time without a drive command before the car brakes to rest at max_deceleration:
+                           #   the VESC firmware's app timeout (`timeout_msec`, 1000 ms by default, with a brake current);
+                           #   ours is 4 periods of the mux's 0.05 s re-send, so it never fires while the mux is healthy

@@ -1,12 +1,18 @@
-"""Priority arbitration with per-input timeouts, on an injected clock (pure).
+"""Priority arbitration with per-input timeouts and heartbeat locks, on an
+injected clock (pure).
 
 Each input is a `MuxInput` configured like an ackermann_cmd_mux subscriber
 (name, key, priority, timeout). An input is valid for its `timeout` after its
 last command; the valid input of highest priority wins; with none valid the
 output is a stop.
+
+Each lock is a `MuxLock`, like a twist_mux lock but engaged by silence: while
+its key has not been heard for `timeout`, every input of lower priority is
+masked, and what it leaves unmasked is held to `crawl_speed`.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Iterable
 
@@ -40,12 +46,30 @@ class MuxInput:
         return now - self.last.at if self.last is not None else None
 
 
+@dataclass
+class MuxLock:
+    name: str
+    key: str
+    priority: int  # inputs below it are masked while the lock is engaged
+    timeout: float  # s of silence before it engages
+    last_heard: float | None = None
+
+    def engaged(self, now: float) -> bool:
+        return self.last_heard is None or now - self.last_heard > self.timeout + TIME_EPS
+
+    def reason(self, now: float) -> str:
+        if self.last_heard is None:
+            return f"{self.name}: nothing heard on {self.key} yet"
+        return f"{self.name}: nothing heard on {self.key} for {now - self.last_heard:.2f} s"
+
+
 @dataclass(frozen=True)
 class Selection:
     source: str | None  # None: no valid input
     speed: float
     steering_angle: float
     stamp: float | None = None  # the forwarded command's own stamp (None for the stop)
+    limited: bool = False  # the speed was held to the crawl speed by an engaged lock
 
 
 STOP = Selection(None, 0.0, 0.0)
@@ -55,14 +79,22 @@ def mux_inputs(params: MuxParams) -> list[MuxInput]:
     return [MuxInput(i.name, i.key, i.priority, i.timeout) for i in params.inputs]
 
 
+def mux_locks(params: MuxParams) -> list[MuxLock]:
+    return [MuxLock(lock.name, lock.key, lock.priority, lock.timeout) for lock in params.locks]
+
+
 class Arbiter:
-    def __init__(self, inputs: Iterable[MuxInput]) -> None:
+    def __init__(self, inputs: Iterable[MuxInput], locks: Iterable[MuxLock] = (),
+                 crawl_speed: float = math.inf) -> None:
         self.inputs = sorted(inputs, key=lambda i: -i.priority)  # highest first; a copy of the caller's list
         self._by_name = {i.name: i for i in self.inputs}
+        self.locks = list(locks)
+        self._locks_by_name = {lock.name: lock for lock in self.locks}
+        self.crawl_speed = crawl_speed
 
     @classmethod
     def from_params(cls, params: MuxParams) -> "Arbiter":
-        return cls(mux_inputs(params))
+        return cls(mux_inputs(params), mux_locks(params), params.crawl_speed)
 
     @property
     def priority(self) -> list[str]:
@@ -75,12 +107,37 @@ class Arbiter:
             raise ValueError(f"unknown mux input {source!r}; inputs: {self.priority}")
         mux_input.last = Received(now, speed, steering_angle, stamp)
 
+    def heard(self, lock: str, now: float) -> None:
+        """A heartbeat of `lock` arrived at `now`."""
+        self._locks_by_name[lock].last_heard = now
+
+    def engaged_locks(self, now: float) -> list[MuxLock]:
+        return [lock for lock in self.locks if lock.engaged(now)]
+
     def select(self, now: float) -> Selection:
+        engaged = self.engaged_locks(now)
+        mask = max((lock.priority for lock in engaged), default=None)
         for mux_input in self.inputs:
+            if mask is not None and mux_input.priority < mask:
+                break  # this input and every one below it are masked
             if mux_input.valid(now):
                 last = mux_input.last
-                return Selection(mux_input.name, last.speed, last.steering_angle, last.stamp)
+                speed = last.speed
+                limited = mask is not None and abs(speed) > self.crawl_speed
+                if limited:
+                    speed = math.copysign(self.crawl_speed, speed)
+                return Selection(mux_input.name, speed, last.steering_angle, last.stamp, limited)
         return STOP
 
     def ages(self, now: float) -> dict[str, float | None]:
         return {i.name: i.age(now) for i in self.inputs}
+
+    def lock_reason(self, now: float) -> str | None:
+        """Why inputs are masked now (None: no lock engaged)."""
+        engaged = self.engaged_locks(now)
+        if not engaged:
+            return None
+        mask = max(lock.priority for lock in engaged)
+        masked = [i.name for i in self.inputs if i.priority < mask]
+        return (f"{'; '.join(lock.reason(now) for lock in engaged)}: {', '.join(masked) or 'nothing'} masked, "
+                f"the rest held to {self.crawl_speed:g} m/s")

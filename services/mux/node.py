@@ -9,7 +9,7 @@ from runtime import keys
 from runtime.bus import Node
 from runtime.params import MuxParams, load
 from schemas import Clock, DriveCommand, MuxStatus
-from services.mux.arbiter import Arbiter, Selection
+from services.mux.arbiter import Arbiter, MuxInput, Selection
 
 DESCRIPTION = "Priority mux: forwards the highest-priority valid drive input to drive/out."
 INPUT_DEPTH = 4  # commands kept per input while the node is busy: all of a burst is seen, in order
@@ -33,23 +33,37 @@ class MuxService:
         self.last_output: tuple[Selection, float] | None = None  # (selection, stamp)
         self.out_pub = node.publisher(keys.DRIVE_OUT, DriveCommand)
         self.status_pub = node.publisher(keys.MUX_STATUS, MuxStatus)
+        self.node = node
         node.subscribe(keys.CLOCK, Clock, self.on_clock)
         for mux_input in self.arbiter.inputs:
             node.subscribe(mux_input.key, DriveCommand,
-                           lambda command, name=mux_input.name: self.on_input(name, command), depth=INPUT_DEPTH)
+                           lambda command, i=mux_input: self.on_input(i, command), depth=INPUT_DEPTH)
+        for lock in self.arbiter.locks:
+            node.subscribe(lock.key, keys.message_type(lock.key),
+                           lambda _message, name=lock.name: self.on_heartbeat(name))
 
     def on_clock(self, clock: Clock) -> None:
         self.now = clock.stamp
         selection = self.arbiter.select(self.now)
-        if (self.last_output is None or selection.source != self.last_output[0].source
+        if (self.last_output is None or (selection.source, selection.limited) != (self.last_output[0].source,
+                                                                                 self.last_output[0].limited)
                 or self.now - self.last_output[1] >= self.params.heartbeat_period):
             self.publish(selection)
 
-    def on_input(self, source: str, command: DriveCommand) -> None:
+    def on_heartbeat(self, lock: str) -> None:
+        if self.now is not None:  # the locks count sim time; before the first tick they stay engaged
+            self.arbiter.heard(lock, self.now)
+
+    def on_input(self, mux_input: MuxInput, command: DriveCommand) -> None:
         now = self.now if self.now is not None else command.stamp  # before the first clock tick
-        self.arbiter.offer(source, command.speed, command.steering_angle, now, command.stamp)
+        if now - command.stamp > mux_input.timeout:  # e.g. held up across an outage: never act on it
+            kind = f"{mux_input.key}.stale"
+            self.node.counters.add(kind)
+            self.node.warn(kind, f"ignored a command on {mux_input.key} {now - command.stamp:.3f} s old")
+            return
+        self.arbiter.offer(mux_input.name, command.speed, command.steering_angle, now, command.stamp)
         selection = self.arbiter.select(now)
-        if selection.source == source:  # forward at once: no waiting for the next tick
+        if selection.source == mux_input.name:  # forward at once: no waiting for the next tick
             self.publish(selection)
 
     def publish(self, selection: Selection) -> None:
@@ -61,7 +75,9 @@ class MuxService:
                               source=selection.source or "mux")
         self.out_pub.put(output)
         self.status_pub.put(MuxStatus(stamp=now, active=selection.source, output=output,
-                                      input_age=self.arbiter.ages(now)))
+                                      input_age=self.arbiter.ages(now),
+                                      locked=[lock.name for lock in self.arbiter.engaged_locks(now)],
+                                      lock_reason=self.arbiter.lock_reason(now), limited=selection.limited))
         self.last_output = (selection, now)
 
 

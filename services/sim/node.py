@@ -124,7 +124,13 @@ class SimService:
 
     # ---------------------------------------------------------- inputs
     def on_drive(self, command: DriveCommand) -> None:
-        self.sim.set_command(command.speed, command.steering_angle)
+        if not self.sim.set_command(command.speed, command.steering_angle, command.stamp):
+            age = self.sim.time - command.stamp
+            kind = f"{keys.DRIVE_OUT}.stale"
+            self.node.counters.add(kind)
+            self.node.warn(kind, f"ignored a drive command {age:.3f} s old (the watchdog's timeout is "
+                                 f"{self.config.car.command_timeout:g} s)")
+            return
         if self.awaiting is not None and command.stamp >= self.awaiting:
             self.answered = True
 
@@ -184,7 +190,7 @@ class SimService:
                 self.odom_pub.put(Odometry(stamp=self.sim.time, speed=t.speed, steering_angle=t.steering))
             due = self.anchor_wall + (self.step_count - self.anchor_step) * dt / scale
             if time.monotonic() - due > self.config.sim.max_lag:
-                self.node.counters["overruns"] += 1
+                self.node.counters.add("overruns")
                 self._anchor()
             self.node.spin_until(due)
             self.run_sim_s += dt
@@ -213,7 +219,8 @@ class SimService:
             stamp=self.sim.time, x=t.pose.x, y=t.pose.y, yaw=t.pose.yaw, speed=t.speed, steering_angle=t.steering,
             collided=t.collided, collision_point=t.collision_point, distance_driven=t.distance,
             wall_distance_left=left, wall_distance_right=right, obstacle_clearance=self.sim.take_min_clearance(),
-            mit_mean_abs_y_left=mit_left, mit_mean_abs_y_right=mit_right, paused=self.paused))
+            mit_mean_abs_y_left=mit_left, mit_mean_abs_y_right=mit_right, paused=self.paused,
+            watchdog=self.sim.watchdog.engaged))
 
     def publish_status(self) -> None:
         now = time.monotonic()
@@ -225,6 +232,7 @@ class SimService:
             time_scale=self.config.sim.time_scale,
             realtime_factor=(self.run_sim_s / self.run_wall_s) if self.run_wall_s > 0 else None,
             scans=self.scans, late_commands=self.late_commands, overruns=self.node.counters["overruns"],
+            watchdog_stops=self.sim.watchdog.trips, watchdog_engaged=self.sim.watchdog.engaged,
             obstacles=[PlacedObstacle(id=i, x=x, y=y, radius=r) for i, x, y, r in self.sim.world.obstacle_items()]))
 
 

@@ -11,6 +11,7 @@ from runtime.params import CarParams, LidarParams
 from services.sim.geometry import Footprint, Pose
 from services.sim.lidar import Lidar
 from services.sim.vehicle import Actuators, advance_arc
+from services.sim.watchdog import CommandWatchdog
 from services.sim.world import World
 
 TIME_DECIMALS = 9  # sim time is kept to the nanosecond, so 4000 steps of 5 ms are exactly 20 s
@@ -34,6 +35,7 @@ class Simulator:
         self.lidar = Lidar(lidar, car.lidar_x, np.random.default_rng(seed))
         self.footprint = Footprint(-car.rear_axle_to_back, car.rear_axle_to_front, car.width / 2)
         self.actuators = Actuators(car)
+        self.watchdog = CommandWatchdog(car.command_timeout)
         self.time = 0.0
         self.truth = Truth(start)
         self.check_pose(start)
@@ -46,10 +48,16 @@ class Simulator:
             raise ValueError(f"pose ({pose.x:g}, {pose.y:g}, {pose.yaw:g}) overlaps the map or an obstacle "
                              f"at ({contact[0]:.2f}, {contact[1]:.2f})")
 
-    def set_command(self, speed: float, steering: float) -> None:
+    def set_command(self, speed: float, steering: float, stamp: float | None = None) -> bool:
+        """Obey a drive command (stamped `stamp`, default now); False, and ignored,
+        when it is older than the watchdog's timeout."""
         if not (math.isfinite(speed) and math.isfinite(steering)):
             raise ValueError("drive command must be finite")
+        if stamp is not None and not self.watchdog.fresh(self.time, stamp):
+            return False
+        self.watchdog.feed(self.time)
         self.actuators.command(self.time, speed, steering)
+        return True
 
     def reset(self, pose: Pose) -> None:
         """Place the car at rest at `pose` (like ROS /initialpose); clears a collision."""
@@ -63,6 +71,8 @@ class Simulator:
         self.time = round(now + dt, TIME_DECIMALS)
         if t.collided:  # a crashed car stays where it hit, stopped
             return
+        if self.watchdog.expired(now):
+            self.actuators.brake()
         distance, steering, speed = self.actuators.step(now, dt)
         pose = advance_arc(t.pose, distance, math.tan(steering) / self.car.wheelbase)
         t.steering = steering

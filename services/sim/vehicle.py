@@ -54,6 +54,13 @@ class Actuators:
         self.last_command = (speed, steering)
         self._pending.append((now + c.command_delay, speed, steering))
 
+    def brake(self) -> None:
+        """Brake to rest at the braking limit from now on, steering held (the
+        watchdog's stop: no pending command is obeyed)."""
+        self._pending.clear()
+        self.target = (0.0, self.target[1])
+        self.last_command = (0.0, self.target[1])
+
     def stop_now(self) -> None:
         self.speed, self.steering, self.target, self.last_command = 0.0, 0.0, (0.0, 0.0), (0.0, 0.0)
         self._pending.clear()

@@ -4,14 +4,14 @@ from __future__ import annotations
 import pytest
 
 from runtime.params import MuxParams, load
-from services.mux.arbiter import STOP, Arbiter, MuxInput, Selection
+from services.mux.arbiter import STOP, Arbiter, MuxInput, MuxLock, Selection, mux_inputs
 
 PARAMS = load(MuxParams)
 
 
 @pytest.fixture
 def mux() -> Arbiter:
-    return Arbiter.from_params(PARAMS)
+    return Arbiter(mux_inputs(PARAMS))  # no locks: these tests are about priorities and timeouts
 
 
 def test_packaged_priority_and_timeout():
@@ -144,3 +144,62 @@ def test_each_input_has_its_own_timeout():
     mux.offer("nav_0", 1.0, 0.0, now=0.0)
     assert mux.select(0.4).source == "teleop"  # past nav_0's 0.2 s, within teleop's 0.5 s
     assert mux.select(0.55) == STOP
+
+
+# -------------------------------------------------------------------- locks
+
+
+@pytest.fixture
+def locked() -> Arbiter:
+    """The packaged mux: inputs and the safety heartbeat lock."""
+    return Arbiter.from_params(PARAMS)
+
+
+def test_packaged_lock_masks_navigation_below_safety():
+    (lock,) = PARAMS.locks
+    assert lock.key == "safety/status"
+    priorities = {i.name: i.priority for i in PARAMS.inputs}
+    assert priorities["nav_0"] < lock.priority <= priorities["safety"] < priorities["teleop"]
+
+
+def test_navigation_is_masked_until_the_safety_heartbeat_is_heard(locked):
+    locked.offer("nav_0", 1.5, 0.1, now=1.0)
+    assert locked.select(1.0) == STOP  # safety never heard: navigation locked out
+    locked.heard("safety_alive", 1.0)
+    assert locked.select(1.0) == Selection("nav_0", 1.5, 0.1)
+    assert locked.lock_reason(1.0) is None
+
+
+def test_a_silent_safety_locks_navigation_out_after_the_lock_timeout(locked):
+    timeout = PARAMS.locks[0].timeout
+    locked.heard("safety_alive", 1.0)
+    locked.offer("nav_0", 1.5, 0.1, now=1.0 + timeout)
+    assert locked.select(1.0 + timeout).source == "nav_0"  # exactly the timeout: still running
+    assert locked.select(1.0 + timeout + 0.001) == STOP
+    reason = locked.lock_reason(1.0 + timeout + 0.001)
+    assert "safety/status" in reason and "nav_0 masked" in reason
+    locked.heard("safety_alive", 1.2)  # it runs again
+    assert locked.select(1.2).source == "nav_0"
+
+
+def test_teleop_crawls_while_safety_is_out(locked):
+    locked.offer("teleop", 2.0, 0.3, now=1.0)
+    slow = locked.select(1.0)
+    assert (slow.source, slow.speed, slow.steering_angle, slow.limited) == ("teleop", PARAMS.crawl_speed, 0.3, True)
+    locked.offer("teleop", -2.0, 0.0, now=1.05)
+    assert locked.select(1.05).speed == -PARAMS.crawl_speed  # reversing too
+    locked.offer("teleop", 0.2, 0.0, now=1.1)
+    assert locked.select(1.1) == Selection("teleop", 0.2, 0.0, None, False)  # already slow: untouched
+    locked.heard("safety_alive", 1.1)
+    locked.offer("teleop", 2.0, 0.0, now=1.1)
+    assert locked.select(1.1) == Selection("teleop", 2.0, 0.0)  # safety back: full speed
+
+
+def test_a_lock_masks_only_inputs_below_it():
+    mux = Arbiter([MuxInput("a", "a", 3, 0.2), MuxInput("b", "b", 2, 0.2), MuxInput("c", "c", 1, 0.2)],
+                  [MuxLock("l", "l", 2, 0.1)], crawl_speed=1.0)
+    mux.offer("b", 0.5, 0.0, now=0.0)
+    mux.offer("c", 0.5, 0.0, now=0.0)
+    assert mux.select(0.0).source == "b"  # at the lock's priority: not masked
+    mux.offer("b", 0.5, 0.0, now=-1.0)  # b timed out: c would win, but it is masked
+    assert mux.select(0.0) == STOP

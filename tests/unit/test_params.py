@@ -145,7 +145,7 @@ def test_nested_values_merge_over_the_packaged_ones(tmp_path):
 def test_duplicate_mux_input_message():
     inputs = [{"name": name, "key": f"drive/{k}", "priority": k, "timeout": 0.2}
               for k, name in enumerate(["nav_0", "safety", "nav_0"])]
-    with pytest.raises(ParamError, match="each input's name must be unique"):
+    with pytest.raises(ParamError, match="each name must be unique"):
         load(MuxParams, overrides={"inputs": inputs})
 
 
@@ -154,7 +154,7 @@ def test_mux_inputs_need_their_own_key_and_priority(what):
     inputs = [{"name": "nav_0", "key": "drive/nav_0", "priority": 1, "timeout": 0.2},
               {"name": "safety", "key": "drive/safety", "priority": 2, "timeout": 0.2}]
     inputs[1][what] = inputs[0][what]
-    with pytest.raises(ParamError, match=f"each input's {what} must be unique"):
+    with pytest.raises(ParamError, match=f"each {what} must be unique"):
         load(MuxParams, overrides={"inputs": inputs})
 
 

@@ -1,0 +1,34 @@
+"""The car-side command watchdog, as the VESC's: with no drive command for
+`command_timeout` the motor controller brakes to rest at its braking limit,
+whatever happened upstream (a dead mux, a lost router, a frozen process).
+Pure: time is whatever the caller passes (the sim's)."""
+from __future__ import annotations
+
+TIME_EPS = 1e-9  # sim time is kept to the nanosecond: the boundary must not flip on float noise
+
+
+class CommandWatchdog:
+    def __init__(self, timeout: float) -> None:
+        self.timeout = timeout
+        self.last_command_at: float | None = None  # None: no command yet, the car stays at rest
+        self.engaged = True
+        self.trips = 0  # times it went from fed to braking
+
+    def fresh(self, now: float, stamp: float) -> bool:
+        """Whether a command stamped `stamp` is recent enough to obey at `now`: an
+        older one (queued across an outage, say) must not move the car."""
+        return now - stamp <= self.timeout + TIME_EPS
+
+    def feed(self, now: float) -> None:
+        self.last_command_at = now
+        self.engaged = False
+
+    def expired(self, now: float) -> bool:
+        """True once, at the moment the last command becomes too old."""
+        if self.engaged or self.last_command_at is None:
+            return False
+        if now - self.last_command_at > self.timeout + TIME_EPS:
+            self.engaged = True
+            self.trips += 1
+            return True
+        return False
