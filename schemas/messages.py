@@ -290,6 +290,9 @@ class SimStatus(Message):
     overruns: int = Field(description="times the sim fell too far behind its schedule to catch up")
     watchdog_stops: int = Field(0, description="times the car-side watchdog braked the car: drive commands stopped")
     watchdog_engaged: bool = Field(False, description="braking, or at rest, for want of a fresh drive command")
+    watchdog_tripped_at: Optional[Finite] = Field(None, description="sim time the watchdog last braked the car")
+    came_to_rest_at: Optional[Finite] = Field(None, description="sim time the car last stopped moving")
+    distance_at_rest: Optional[Finite] = Field(None, description="distance driven when it did, m")
     obstacles: list[PlacedObstacle]
 
 

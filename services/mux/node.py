@@ -8,6 +8,7 @@ import argparse
 from runtime import keys
 from runtime.bus import Node
 from runtime.params import MuxParams, load
+from runtime.sim_time import SimTime
 from schemas import Clock, DriveCommand, MuxStatus
 from services.mux.arbiter import Arbiter, MuxInput, Selection
 
@@ -30,6 +31,7 @@ class MuxService:
         self.params = params
         self.arbiter = Arbiter.from_params(params)
         self.now: float | None = None
+        self.time = SimTime()
         self.last_output: tuple[Selection, float] | None = None  # (selection, stamp)
         self.out_pub = node.publisher(keys.DRIVE_OUT, DriveCommand)
         self.status_pub = node.publisher(keys.MUX_STATUS, MuxStatus)
@@ -43,6 +45,10 @@ class MuxService:
                            lambda _message, name=lock.name: self.on_heartbeat(name))
 
     def on_clock(self, clock: Clock) -> None:
+        if self.time.update(clock.stamp):
+            self.node.log.warning("sim time jumped back to %.3f s: a new sim, forgetting every input", clock.stamp)
+            self.arbiter = Arbiter.from_params(self.params)
+            self.last_output = None
         self.now = clock.stamp
         selection = self.arbiter.select(self.now)
         if (self.last_output is None or (selection.source, selection.limited) != (self.last_output[0].source,

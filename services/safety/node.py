@@ -12,6 +12,7 @@ from typing import get_args
 from runtime import keys
 from runtime.bus import Node
 from runtime.params import CarParams, LidarParams, SafetyParams, load
+from runtime.sim_time import SimTime
 from schemas import Clock, DriveCommand, LaserScan, Odometry, SafetyStatus
 from services.safety.assessment import Assessment, motion
 from services.safety.policies import make_policy
@@ -48,18 +49,25 @@ def status(stamp: float, controller: str, verdict: Assessment) -> SafetyStatus:
 
 class SafetyService:
     def __init__(self, node: Node, config: SafetyConfig) -> None:
+        self.config = config
         self.params = config.params
-        self.policy = make_policy(config.params, config.car, config.scan_period)
-        self.odom: Odometry | None = None
-        self.requested_speed = 0.0
-        self.requested_steering: float | None = None
-        self.last_scan: float | None = None
+        self.time = SimTime()
+        self.start_over()
+        self.node = node
         self.stop_pub = node.publisher(keys.DRIVE_SAFETY, DriveCommand)
         self.status_pub = node.publisher(keys.SAFETY_STATUS, SafetyStatus)
         node.subscribe(keys.SCAN, LaserScan, self.on_scan)
         node.subscribe(keys.ODOM, Odometry, self.on_odom)
         node.subscribe(keys.DRIVE_NAV, DriveCommand, self.on_nav)
         node.subscribe(keys.CLOCK, Clock, self.on_clock)
+
+    def start_over(self) -> None:
+        self.policy = make_policy(self.config.params, self.config.car, self.config.scan_period)
+        self.odom: Odometry | None = None
+        self.requested_speed = 0.0
+        self.requested_steering: float | None = None
+        self.last_scan: float | None = None
+        self.now: float | None = None  # the latest sim clock
 
     def on_odom(self, odom: Odometry) -> None:
         self.odom = odom
@@ -71,6 +79,12 @@ class SafetyService:
         self.stop_pub.put(DriveCommand(stamp=stamp, speed=0.0, steering_angle=0.0, source="safety"))
 
     def on_scan(self, scan: LaserScan) -> None:
+        if self.now is not None and self.now - scan.stamp > self.params.stale_timeout:
+            # Held up (across an outage, say): judging by it could release a stop on an old picture.
+            kind = f"{keys.SCAN}.stale"
+            self.node.counters.add(kind)
+            self.node.warn(kind, f"ignored a scan {self.now - scan.stamp:.3f} s old")
+            return
         self.last_scan = scan.stamp
         moving = motion(self.odom, self.requested_speed, self.requested_steering)
         verdict = self.policy.assess(scan.stamp, scan.angles(), scan.ranges_array(), moving)
@@ -79,6 +93,10 @@ class SafetyService:
         self.status_pub.put(status(scan.stamp, self.params.controller, verdict))
 
     def on_clock(self, clock: Clock) -> None:
+        if self.time.update(clock.stamp):
+            self.node.log.warning("sim time jumped back to %.3f s: a new sim, starting over", clock.stamp)
+            self.start_over()
+        self.now = clock.stamp
         if self.last_scan is None or clock.stamp - self.last_scan <= self.params.stale_timeout:
             return
         self.policy.stale(clock.stamp)  # stays engaged until a scan shows the path clear

@@ -227,12 +227,15 @@ class SimService:
         if now < self.next_status:
             return
         self.next_status = now + STATUS_PERIOD_S
+        rest = self.sim.truth.came_to_rest
         self.status_pub.put(SimStatus(
             stamp=self.sim.time, map=self.config.map_name, paused=self.paused,
             time_scale=self.config.sim.time_scale,
             realtime_factor=(self.run_sim_s / self.run_wall_s) if self.run_wall_s > 0 else None,
             scans=self.scans, late_commands=self.late_commands, overruns=self.node.counters["overruns"],
             watchdog_stops=self.sim.watchdog.trips, watchdog_engaged=self.sim.watchdog.engaged,
+            watchdog_tripped_at=self.sim.watchdog.tripped_at,
+            came_to_rest_at=rest[0] if rest else None, distance_at_rest=rest[1] if rest else None,
             obstacles=[PlacedObstacle(id=i, x=x, y=y, radius=r) for i, x, y, r in self.sim.world.obstacle_items()]))
 
 

@@ -26,6 +26,7 @@ class Truth:
     collision_point: tuple[float, float] | None = None
     distance: float = 0.0
     min_clearance: float | None = None  # footprint to nearest obstacle surface since the last read
+    came_to_rest: tuple[float, float] | None = None  # (sim time, distance driven) when the car last stopped moving
 
 
 class Simulator:
@@ -79,8 +80,11 @@ class Simulator:
         contact = self.world.contact(pose, self.footprint)
         if contact is not None:
             t.collided, t.collision_point, t.speed = True, contact, 0.0
+            t.came_to_rest = (self.time, t.distance)
             self.actuators.stop_now()
             return
+        if t.speed != 0.0 and speed == 0.0:
+            t.came_to_rest = (self.time, t.distance + abs(distance))
         t.speed = speed
         t.distance += abs(distance)
         t.pose = pose

@@ -13,11 +13,13 @@ class CommandWatchdog:
         self.last_command_at: float | None = None  # None: no command yet, the car stays at rest
         self.engaged = True
         self.trips = 0  # times it went from fed to braking
+        self.tripped_at: float | None = None  # when it last did
 
     def fresh(self, now: float, stamp: float) -> bool:
         """Whether a command stamped `stamp` is recent enough to obey at `now`: an
-        older one (queued across an outage, say) must not move the car."""
-        return now - stamp <= self.timeout + TIME_EPS
+        older one (queued across an outage, say) must not move the car, nor one
+        from the future (made for a sim that ran before this one restarted)."""
+        return -TIME_EPS <= now - stamp <= self.timeout + TIME_EPS
 
     def feed(self, now: float) -> None:
         self.last_command_at = now
@@ -30,5 +32,6 @@ class CommandWatchdog:
         if now - self.last_command_at > self.timeout + TIME_EPS:
             self.engaged = True
             self.trips += 1
+            self.tripped_at = now
             return True
         return False

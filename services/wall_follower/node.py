@@ -10,6 +10,7 @@ from typing import get_args
 from runtime import keys
 from runtime.bus import Node
 from runtime.params import CarParams, WallFollowerParams, load
+from runtime.sim_time import SimTime
 from schemas import DriveCommand, FollowerParamsUpdate, FollowerStatus, ParamsReply, WallEstimate
 from services.wall_follower.followers import make_follower
 from services.wall_follower.plan import Plan
@@ -54,10 +55,14 @@ class FollowerService:
         self.status_pub = node.publisher(keys.FOLLOWER_STATUS, FollowerStatus)
         self.params = config.params
         self.follower = make_follower(self.params, self.car)
+        self.time = SimTime()
         node.subscribe(keys.WALL, WallEstimate, self.on_wall)
         node.queryable(keys.FOLLOWER_PARAMS, FollowerParamsUpdate, self.on_params, self.refuse, optional=True)
 
     def on_wall(self, estimate: WallEstimate) -> None:
+        if self.time.update(estimate.stamp):
+            self.node.log.warning("sim time jumped back to %.3f s: a new sim, starting over", estimate.stamp)
+            self.follower = make_follower(self.params, self.car)
         plan = self.follower.update(estimate)
         self.drive_pub.put(DriveCommand(stamp=estimate.stamp, speed=plan.speed, steering_angle=plan.steering_angle,
                                         source="nav_0"))

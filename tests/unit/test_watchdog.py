@@ -83,3 +83,10 @@ def test_a_stale_command_is_refused_and_does_not_feed_it():
     for _ in range(100):
         sim.step(DT)
     assert sim.truth.speed > 0.0
+
+
+def test_commands_from_the_future_are_refused():
+    """After a restart the sim's time starts again at 0: a command stamped on the old timeline is void."""
+    dog = CommandWatchdog(0.2)
+    assert not dog.fresh(0.05, 12.3)
+    assert dog.fresh(0.05, 0.05)
