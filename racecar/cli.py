@@ -4,6 +4,7 @@
     racecar up --duration 60        # headless: run 60 sim seconds, print a JSON summary
     racecar scenario FILE [--json]  # run a scenario file through the stack, print its metrics
     racecar experiment table1|table2 [--json] [--out DIR]   # the seed report's Tables 1 and 2
+    racecar faults [--json] [--case NAME]   # kill or freeze each process: does the car come to rest?
 """
 from __future__ import annotations
 
@@ -202,6 +203,29 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         return 1
 
 
+def _add_faults(sub: argparse._SubParsersAction) -> None:
+    fa = sub.add_parser("faults", help="the fault matrix: kill or freeze each process, see the car come to rest",
+                        description="Run every fault case through real processes and print one row per case; "
+                                    "exit 1 if any case was unsafe.")
+    fa.add_argument("--json", action="store_true", help="print one JSON array, a row per case")
+    fa.add_argument("--case", help="run only this case (e.g. kill-mux-3s-2mps)")
+    fa.add_argument("--speeds", type=float, nargs="+", help="instead of 2 4 (m/s)")
+    fa.add_argument("--log-dir", type=Path, help="where each process writes its log (default: a temp dir)")
+    fa.set_defaults(func=cmd_faults)
+
+
+def cmd_faults(args: argparse.Namespace) -> int:
+    setup_logging()
+    logging.getLogger().setLevel(logging.WARNING)  # the table, not every node's start-up
+    from racecar import faults
+
+    try:
+        return faults.main(args)
+    except (TimeoutError, RuntimeError) as exc:
+        print(f"racecar: {exc}", file=sys.stderr)
+        return 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="racecar", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -209,6 +233,7 @@ def main(argv: list[str] | None = None) -> int:
     _add_up(sub)
     _add_scenario(sub)
     _add_experiment(sub)
+    _add_faults(sub)
     args = parser.parse_args(argv)
     return args.func(args)
 

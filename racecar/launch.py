@@ -65,6 +65,7 @@ class Stack:
         self._logs: dict[str, IO[bytes]] = {}
         self.exit_codes: dict[str, int | None] = {}
         self.killed: set[str] = set()  # stopped on purpose by kill(); not expected to exit 0
+        self.frozen: set[str] = set()  # suspended by freeze() (SIGSTOP) until thaw()
 
     # -------------------------------------------------------------- start
     def start(self) -> "Stack":
@@ -107,6 +108,15 @@ class Stack:
         process.wait(STOP_TIMEOUT_S)
         self.killed.add(name)
 
+    def freeze(self, name: str) -> None:
+        """Suspend one process (SIGSTOP: a hung process, its sockets and tokens still open)."""
+        self.processes[name].send_signal(signal.SIGSTOP)
+        self.frozen.add(name)
+
+    def thaw(self, name: str) -> None:
+        self.processes[name].send_signal(signal.SIGCONT)
+        self.frozen.discard(name)
+
     def restart(self, name: str) -> None:
         self.killed.discard(name)
         if name == "router":
@@ -128,6 +138,8 @@ class Stack:
     def stop(self) -> dict[str, int | None]:
         """SIGTERM every service, then the router; returns each exit code
         (None: it ignored SIGTERM and had to be killed)."""
+        for name in list(self.frozen):  # a stopped process would not see SIGTERM
+            self.thaw(name)
         services = [name for name in self.processes if name != "router"]
         for name in services:
             self._terminate(name)
