@@ -50,6 +50,8 @@ DRIVE_ON_SPEED = 0.3  # m/s: moving again under its own control
 DRIVE_ON_LIMIT_S = 2.0  # the target: drives on within this of the process being back
 REST_MARGIN_S = 0.1  # the target's slack on top of timeout + delay + braking
 CASE_TIMEOUT_S = 30.0  # wall seconds any one wait of a case may take
+AT_SPEED = 0.95  # the fault is injected once the car cruises at this fraction of its speed
+RUN_UP_M = 1.5  # past FAULT_X by this much without being at speed: something else holds the car
 
 
 @dataclass(frozen=True)
@@ -140,11 +142,19 @@ class FaultRig:
         self.mux_mark = len(mon.mux)
 
     def _at_fault_point(self):
-        states = self.monitor.states
+        """The latest state once the car is past FAULT_X at its cruising speed,
+        under navigation (not held by the safety controller)."""
+        mon = self.monitor
+        states = mon.states
         last = states[-1] if len(states) > self.mark else None
-        if last is not None and last.x >= FAULT_X and not last.collided:
-            return last
-        return None
+        if last is None or last.x < FAULT_X or last.collided:
+            return None
+        if last.speed < AT_SPEED * self.speed:
+            if last.x > FAULT_X + RUN_UP_M:
+                raise RuntimeError(f"the car passed x = {last.x:.1f} m at {last.speed:.2f} m/s, short of its "
+                                   f"{self.speed:g} m/s (mux: {mon.mux[-1].active if mon.mux else None})")
+            return None
+        return last
 
     def _inject(self, case: Case) -> None:
         if case.action == "stop":
