@@ -4,6 +4,7 @@ controller frozen), and the router lost and restarted."""
 from __future__ import annotations
 
 from racecar.faults import Case, reaction_bound, run_matrix, table
+from racecar.launch import SERVICES
 
 SPEED = 2.0
 
@@ -20,3 +21,7 @@ def test_watchdog_lock_and_router_loss_each_bring_the_car_to_rest_and_it_drives_
         assert r.drive_on_s is not None and r.drive_on_s <= 2.0, r
     lock = next(r for r in rows if r.case.startswith("stop-safety"))
     assert lock.stop_command_s <= 0.1 + 0.05  # the lock's 0.1 s, not the 0.2 s input timeout
+    # Every service noticed the 3 s router outage once, and its return once.
+    for service in SERVICES:
+        log = (tmp_path / f"{service}.log").read_text()
+        assert log.count("lost the router") == 1 and log.count("router back") == 1, service
