@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from racecar import runner
-from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, free_port
+from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
 from racecar.runner import RunFailed, run_scenario
@@ -49,16 +49,6 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
     up.set_defaults(func=cmd_up)
 
 
-def _flags(**values: object) -> list[str]:
-    out: list[str] = []
-    for name, value in values.items():
-        if value is None:
-            continue
-        for item in value if isinstance(value, list) else [value]:
-            out += [f"--{name.replace('_', '-')}", str(item)]
-    return out
-
-
 def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerParams]:
     follower = load(WallFollowerParams, overrides={"side": args.side, "velocity": args.velocity,
                                                    "desired_distance": args.desired_distance})
@@ -68,11 +58,11 @@ def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerPar
         namespace=args.namespace,
         log_dir=args.log_dir or Path(tempfile.mkdtemp(prefix="racecar-")),
         args={
-            "sim": ["--paused", *_flags(map=args.map, start=start, obstacle=args.obstacle,
+            "sim": ["--paused", *flags(map=args.map, start=start, obstacle=args.obstacle,
                                         time_scale=args.time_scale)],
-            "wall_follower": _flags(side=follower.side, velocity=follower.velocity,
+            "wall_follower": flags(side=follower.side, velocity=follower.velocity,
                                     desired_distance=follower.desired_distance),
-            "safety": _flags(threshold=args.threshold),
+            "safety": flags(threshold=args.threshold),
         },
     )
     return spec, follower
@@ -101,7 +91,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     try:
         stack.start()
         monitor = Monitor(BusConfig(connect=(spec.endpoint,), namespace=spec.namespace), name="racecar_up")
-        monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S)
+        monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
         monitor.sim_control(keys.SIM_RESUME)
         interactive = args.duration is None and sys.stdout.isatty()
         while not shutdown.requested:

@@ -33,13 +33,14 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec
+from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags
 from racecar.monitor import Monitor
 from runtime import keys
 from runtime.bus import BusConfig
 from runtime.params import CarParams, MuxParams, load
 from schemas import Pose2D, SimStatus
 from services.sim.courses import u_course
+from services.sim.maps import builtin
 
 TARGETS = (*SERVICES, "router")
 SIGNALS = {"kill": signal.SIGKILL, "stop": signal.SIGSTOP}
@@ -104,8 +105,8 @@ class FaultRig:
         self.course = u_course()
         self.start = self.course.starts["right"]
         spec = StackSpec(log_dir=log_dir, args={
-            "sim": ["--paused", "--map", "builtin:u_course", "--start", "right"],
-            "wall_follower": ["--side", "-1", "--velocity", str(speed)],
+            "sim": ["--paused", *flags(map=builtin(self.course.name), start="right")],
+            "wall_follower": flags(side=-1, velocity=speed),
         })
         self.stack = Stack(spec).start()
         self.monitor = Monitor(BusConfig(connect=(spec.endpoint,)), name="fault_matrix")

@@ -20,7 +20,21 @@ from typing import IO
 SERVICES = ("sim", "perception", "wall_follower", "safety", "mux")
 STOP_TIMEOUT_S = 10.0  # SIGTERM grace before SIGKILL
 ROUTER_START_TIMEOUT_S = 15.0
+LOG_TAIL_LINES = 10  # of a process that died, shown to the user
 ALIVE_TIMEOUT_S = 30.0  # wall seconds for every service to declare its liveliness token (numba compiles at start)
+
+
+def flags(**values: object) -> list[str]:
+    """Command-line flags `--name=value` (None skipped, lists repeated). Always
+    the attached form: a value such as `-4.0,2,0` (a pose left of a map's
+    origin) would otherwise be taken for an option of its own."""
+    out: list[str] = []
+    for name, value in values.items():
+        if value is None:
+            continue
+        for item in value if isinstance(value, (list, tuple)) else [value]:
+            out.append(f"--{name.replace('_', '-')}={item}")
+    return out
 
 
 def free_port() -> int:
@@ -76,12 +90,13 @@ class Stack:
         return self
 
     def start_router(self) -> None:
-        router = self._spawn("router", [sys.executable, "-m", "racecar.router", "--listen", self.spec.endpoint])
+        router = self._spawn("router", [sys.executable, "-m", "racecar.router", *flags(listen=self.spec.endpoint)])
         wait_for_port(self.spec.port, ROUTER_START_TIMEOUT_S, router)
 
     def start_service(self, name: str) -> subprocess.Popen:
-        command = [sys.executable, "-m", f"services.{name}", "--connect", self.spec.endpoint,
-                   "--namespace", self.spec.namespace, *self.spec.args.get(name, [])]
+        command = [sys.executable, "-m", f"services.{name}", *flags(connect=self.spec.endpoint,
+                                                                     namespace=self.spec.namespace),
+                   *self.spec.args.get(name, [])]
         return self._spawn(name, command)
 
     def _spawn(self, name: str, command: list[str]) -> subprocess.Popen:
@@ -127,6 +142,14 @@ class Stack:
     def dead(self) -> dict[str, int]:
         """Processes that exited on their own (not stopped by us)."""
         return {n: p.returncode for n, p in self.processes.items() if p.poll() is not None and n not in self.killed}
+
+    def check_running(self) -> None:
+        """RuntimeError naming a process that exited on its own, with the end of its log."""
+        dead = self.dead()
+        if dead:
+            name, code = next(iter(dead.items()))
+            tail = "\n".join(self.log_text(name).splitlines()[-LOG_TAIL_LINES:])
+            raise RuntimeError(f"{name} exited with code {code}" + (f"; the end of its log:\n{tail}" if tail else ""))
 
     def log_text(self, name: str) -> str:
         if self.spec.log_dir is None:

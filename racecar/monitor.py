@@ -89,9 +89,14 @@ class Monitor:
         replies = self.node.session.liveliness().get(self.node.key(keys.ALIVE.format(service="*")), timeout=2.0)
         return {str(r.ok.key_expr)[len(prefix):] for r in replies if r.ok is not None}
 
-    def wait_alive(self, services: tuple[str, ...], timeout_s: float) -> None:
+    def wait_alive(self, services: tuple[str, ...], timeout_s: float,
+                   check: Callable[[], None] | None = None) -> None:
+        """Wait until every service declares its liveliness token; `check()` may
+        raise to give up sooner (a process that died)."""
         deadline = time.monotonic() + timeout_s
         while True:
+            if check is not None:
+                check()
             missing = set(services) - self.alive()
             if not missing:
                 return

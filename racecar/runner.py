@@ -9,7 +9,7 @@ from typing import Callable
 
 import yaml
 
-from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec
+from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags
 from racecar.metrics import reached, scenario_metrics
 from racecar.monitor import Monitor
 from racecar.scenario import LoadedScenario
@@ -48,19 +48,18 @@ def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path,
     follower_file, safety_file = log_dir / "wall_follower.yaml", log_dir / "safety.yaml"
     follower_file.write_text(yaml.safe_dump(loaded.follower.model_dump()))
     safety_file.write_text(yaml.safe_dump(loaded.safety.model_dump()))
-    sim = ["--paused", "--map", loaded.map_spec, "--start", f"{s.start.x},{s.start.y},{s.start.yaw}",
-           "--seed", str(s.seed)]
+    sim = ["--paused", *flags(map=loaded.map_spec, start=f"{s.start.x},{s.start.y},{s.start.yaw}", seed=s.seed)]
     if s.obstacles is not None:
         sim.append("--no-course-obstacles")
         for o in s.obstacles:
-            sim += ["--obstacle", f"{o.x},{o.y},{o.radius}"]
+            sim += flags(obstacle=f"{o.x},{o.y},{o.radius}")
     if time_scale is not None:
-        sim += ["--time-scale", str(time_scale)]
-    follower = ["--params", str(follower_file)]
-    safety = ["--params", str(safety_file)]
+        sim += flags(time_scale=time_scale)
+    follower = flags(params=follower_file)
+    safety = flags(params=safety_file)
     if car_params is not None:  # one car for every service that models it
         for args in (sim, follower, safety):
-            args += ["--car-params", str(car_params)]
+            args += flags(car_params=car_params)
     return StackSpec(log_dir=log_dir, args={"sim": sim, "wall_follower": follower, "safety": safety})
 
 
@@ -82,7 +81,7 @@ def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_di
     try:
         stack.start()
         monitor = Monitor(BusConfig(connect=(spec.endpoint,)), name="scenario_runner")
-        monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S)
+        monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
         monitor.sim_control(keys.SIM_RESUME)
 
         def finished() -> bool:
@@ -105,7 +104,9 @@ def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_di
         states = [st for st in monitor.states if st.stamp <= limit]
         series = ([m for m in monitor.follower if m.stamp <= limit], [m for m in monitor.safety if m.stamp <= limit],
                   [m for m in monitor.mux if m.stamp <= limit])
-    except TimeoutError as exc:
+    except RunFailed:
+        raise
+    except (TimeoutError, RuntimeError) as exc:
         raise RunFailed(f"{exc} (logs in {log_dir})") from None
     finally:
         if monitor is not None:

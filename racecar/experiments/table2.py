@@ -19,6 +19,7 @@ import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from racecar.launch import flags
 from racecar.monitor import Monitor
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
@@ -81,7 +82,7 @@ def run_case(controller: str, velocity: float, threshold: float | None, obstacle
              log_dir: Path | None) -> tuple[Row, RunRecord]:
     x = cone_x(velocity)
     car = load(CarParams)
-    safety_args = ["--controller", controller] + (["--threshold", str(threshold)] if threshold is not None else [])
+    safety_args = flags(controller=controller, threshold=threshold)
     time_limit = x / velocity + velocity / car.max_acceleration + HOLD_S + 4.0
     until = lambda m: stopped_for(m, HOLD_S)  # noqa: E731
     if obstacle.startswith("enters"):
