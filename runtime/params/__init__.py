@@ -67,6 +67,13 @@ class LidarParams(Params):
     range_max: Positive
     noise_std: NonNegative
     range_resolution: NonNegative
+    # What ray casting does not do (services/sim/lidar_artifacts.py); 0 turns each off.
+    dropout: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+    grazing_start: Annotated[float, Field(ge=0.0, lt=math.pi / 2)] = 1.2217304763960306
+    grazing_dropout: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+    edge_jump: Positive = 0.3
+    mixed_pixel_probability: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+    latency: NonNegative = 0.0
 
     @property
     def angle_min(self) -> float:
@@ -244,6 +251,21 @@ def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def profile(model: type[Params], path: str | Path) -> Path:
+    """A parameter file: a path, or the name of a packaged profile (`realistic` is
+    lidar_realistic.yaml beside lidar.yaml)."""
+    text = str(path)
+    if "/" in text or Path(text).suffix.lower() in (".yaml", ".yml"):
+        return Path(path)
+    stem = Path(FILES[model]).stem
+    packaged = PARAM_DIR / f"{stem}_{text}.yaml"
+    if not packaged.is_file():
+        known = sorted(p.stem[len(stem) + 1:] for p in PARAM_DIR.glob(f"{stem}_*.yaml"))
+        raise ParamError(f"{text!r} is neither a parameter file nor a packaged {stem} profile "
+                         f"(profiles: {', '.join(known) or 'none'})")
+    return packaged
+
+
 def load(model: type[P], path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> P:
     """Load `model` from its packaged YAML, with the values of the file at
     `path` (which may give only some of them) and then `overrides` on top
@@ -252,7 +274,7 @@ def load(model: type[P], path: str | Path | None = None, overrides: dict[str, An
     data = read_mapping(packaged)
     source = packaged
     if path is not None:
-        source = Path(path)
+        source = profile(model, path)
         data = _merge(data, read_mapping(source))
     data = _merge(data, {k: v for k, v in (overrides or {}).items() if v is not None})
     try:

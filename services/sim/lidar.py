@@ -1,5 +1,7 @@
-"""Simulated 2-D LiDAR: ray casting in the world, Gaussian range noise, the
-sensor's range resolution; no return beyond range_max (reported as inf).
+"""Simulated 2-D LiDAR: ray casting in the world, then (each off unless its
+lidar.yaml figure is set) mixed pixels at depth edges and lost returns at
+grazing incidence (`lidar_artifacts`), Gaussian range noise and the sensor's
+range resolution; no return beyond range_max (reported as inf).
 Also the noise-free measures the run metrics need."""
 from __future__ import annotations
 
@@ -8,6 +10,7 @@ import numpy as np
 from runtime.params import LidarParams
 from runtime.scan_geometry import scan_points
 from services.sim.geometry import Pose
+from services.sim.lidar_artifacts import incidence, lost_returns, mixed_pixels
 from services.sim.world import World
 
 MIT_BOX_AHEAD_M = 1.5  # the MIT wall_follower test scores beams with 0 < x < 1.5 m in the laser frame
@@ -27,9 +30,15 @@ class Lidar:
         return world.cast(self.origin(pose), pose.yaw + self.beam_angles, self.params.range_max)
 
     def measure(self, true_ranges: np.ndarray) -> np.ndarray:
-        """What the sensor reports for these true ranges."""
+        """What the sensor reports for these true ranges (no return: inf)."""
         p = self.params
         ranges = true_ranges
+        if p.mixed_pixel_probability > 0:
+            ranges = mixed_pixels(ranges, self.rng, p.edge_jump, p.mixed_pixel_probability)
+        if p.dropout > 0 or p.grazing_dropout > 0:
+            lost = lost_returns(true_ranges, incidence(true_ranges, p.angle_increment), self.rng, p.dropout,
+                                p.grazing_start, p.grazing_dropout)
+            ranges = np.where(lost, np.inf, ranges)
         if p.noise_std > 0:
             ranges = ranges + self.rng.normal(0.0, p.noise_std, ranges.shape)
         if p.range_resolution > 0:

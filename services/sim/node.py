@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,6 +31,7 @@ from services.sim.simulator import Simulator
 
 DESCRIPTION = "Racecar simulator: publishes scan, clock and sim/state; drives on drive/out."
 STATUS_PERIOD_S = 0.5  # wall seconds between sim/status messages
+TIME_EPS = 1e-9  # sim time is kept to the nanosecond
 
 
 @dataclass(frozen=True)
@@ -105,6 +107,7 @@ class SimService:
         self.awaiting: float | None = None
         self.answered = True
         self.scans = 0
+        self.pending_scans: deque[tuple[float, LaserScan]] = deque()  # (due, scan): the LiDAR's latency
         self.late_commands = 0
         self.run_sim_s = 0.0  # sim and wall time spent running (not paused): the real-time factor
         self.run_wall_s = 0.0
@@ -183,6 +186,7 @@ class SimService:
             self.sim.step(dt)
             if self.step_count % self.steps_per_clock == 0:
                 self.clock_pub.put(Clock(stamp=self.sim.time, time_scale=scale))
+            self.publish_due_scans()
             if self.step_count % self.steps_per_scan == 0:
                 self.publish_scan()
                 self.publish_state()
@@ -204,12 +208,18 @@ class SimService:
         lidar = self.config.lidar
         true_ranges = self.sim.lidar.true_ranges(self.sim.world, self.sim.truth.pose)
         self._mit = self.sim.lidar.mit_mean_abs_y(true_ranges)
-        self.scan_pub.put(LaserScan(
+        self.pending_scans.append((self.sim.time + lidar.latency, LaserScan(
             stamp=self.sim.time, frame_id="laser", angle_min=lidar.angle_min,
             angle_max=lidar.angle_min + lidar.angle_increment * (lidar.beams - 1),
             angle_increment=lidar.angle_increment, time_increment=0.0, scan_time=1.0 / lidar.rate_hz,
             range_min=lidar.range_min, range_max=lidar.range_max,
-            ranges=self.sim.lidar.measure(true_ranges).tolist()))
+            ranges=self.sim.lidar.measure(true_ranges).tolist())))
+        self.publish_due_scans()
+
+    def publish_due_scans(self) -> None:
+        """Scans reach the bus `latency` after they were taken, stamped when they were taken."""
+        while self.pending_scans and self.pending_scans[0][0] <= self.sim.time + TIME_EPS:
+            self.scan_pub.put(self.pending_scans.popleft()[1])
 
     def publish_state(self) -> None:
         t = self.sim.truth

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 import yaml
@@ -43,9 +44,25 @@ def test_every_packaged_yaml_loads(model):
     assert params.model_dump() == model.model_validate(packaged(model)).model_dump()
 
 
-def test_every_yaml_file_is_registered():
+def test_every_yaml_file_is_registered_or_a_profile_of_one():
     on_disk = {p.name for p in PARAM_DIR.glob("*.yaml")}
-    assert on_disk == set(FILES.values())
+    assert set(FILES.values()) <= on_disk
+    stems = {Path(name).stem: model for model, name in FILES.items()}
+    for extra in on_disk - set(FILES.values()):
+        stem, _, name = Path(extra).stem.partition("_")
+        assert stem in stems and name, f"{extra} is neither a concern's file nor a profile of one"
+        assert isinstance(load(stems[stem], name), stems[stem])
+
+
+def test_realistic_lidar_profile_changes_only_what_it_names():
+    ideal, real = load(LidarParams), load(LidarParams, "realistic")
+    assert real.noise_std > ideal.noise_std and real.mixed_pixel_probability > 0 and real.grazing_dropout > 0
+    assert (real.beams, real.field_of_view, real.rate_hz) == (ideal.beams, ideal.field_of_view, ideal.rate_hz)
+
+
+def test_an_unknown_profile_is_refused_with_the_known_ones():
+    with pytest.raises(ParamError, match="profiles: realistic"):
+        load(LidarParams, "glossy")
 
 
 def test_packaged_values_hang_together():
