@@ -167,6 +167,8 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     t1.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
     t1.add_argument("--car-params", type=Path, help="a car parameter file for every service (e.g. a longer "
                                                       "command_delay, to see how the controllers cope with latency)")
+    t1.add_argument("--lidar-params", help="a LiDAR parameter file, or a packaged profile: realistic (mixed pixels, "
+                                           "lost returns at grazing incidence, datasheet noise, scan latency)")
     t1.set_defaults(func=cmd_experiment)
     t2 = which.add_parser("table2",
                           help="a cone ahead: the seed's threshold stop over 0.4..1.2 m vs the predictive stop")

@@ -9,6 +9,7 @@ safety parameters, obstacles, end zone, time limit, seed).
     end: {x: 5.0, y: -5.0, radius: 1.0}             # optional
     time_limit: 120                # simulated seconds
     seed: 0
+    lidar: realistic               # optional: a LiDAR parameter file, or a packaged profile (lidar_realistic.yaml)
 
 A built-in course's own obstacles are used unless `obstacles` is given.
 """
@@ -19,7 +20,7 @@ from typing import Annotated, Any, Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from runtime.params import ParamError, SafetyParams, WallFollowerParams, load, read_mapping
+from runtime.params import LidarParams, ParamError, SafetyParams, WallFollowerParams, load, read_mapping
 from schemas.validation import first_error
 from services.sim.courses import COURSES
 from services.sim.maps import builtin_name
@@ -64,6 +65,8 @@ class Scenario(_Strict):
     end: Optional[Circle] = None
     time_limit: Positive
     seed: int = Field(0, ge=0)
+    lidar: Optional[str] = Field(None, min_length=1, description="a LiDAR parameter file (relative to the scenario) "
+                                                                  "or a packaged profile, e.g. realistic")
 
 
 class LoadedScenario:
@@ -74,6 +77,11 @@ class LoadedScenario:
         self.scenario = scenario
         self.follower = follower
         self.safety = safety
+
+    @property
+    def lidar_spec(self) -> str | None:
+        """The LiDAR parameters as the sim takes them: a profile name, or an absolute path."""
+        return _beside(self.path, self.scenario.lidar) if self.scenario.lidar is not None else None
 
     @property
     def map_spec(self) -> str:
@@ -104,6 +112,11 @@ def load_scenario(path: str | Path) -> LoadedScenario:
         if course not in COURSES:
             raise ScenarioError(f"{name}: map: unknown built-in course {course!r}; "
                                 f"built-in courses: {', '.join(sorted(COURSES))}")
+    if scenario.lidar is not None:
+        try:
+            load(LidarParams, _beside(path, scenario.lidar))
+        except ParamError as exc:
+            raise ScenarioError(f"{name}: lidar: {exc}") from None
     follower = _params(name, "follower", WallFollowerParams, scenario.follower.model_dump(exclude_none=True))
     safety = _params(name, "safety", SafetyParams, scenario.safety)
     return LoadedScenario(path, scenario, follower, safety)
@@ -116,3 +129,10 @@ def _params(name: str, section: str, model: type, values: dict[str, Any]):
         # "safety.yaml: threshold: ..." -> "scenario.yaml: safety.threshold: ..."
         detail = str(exc).split(": ", 1)[1]
         raise ScenarioError(f"{name}: {section}.{detail}") from None
+
+
+def _beside(scenario: Path, spec: str) -> str:
+    """A file named in a scenario is relative to it; a bare name is a packaged profile."""
+    if "/" in spec or Path(spec).suffix.lower() in (".yaml", ".yml"):
+        return str((scenario.parent / spec).resolve())
+    return spec

@@ -48,7 +48,7 @@ class Row:
     late_commands: int | None  # scans whose command came late: a slow machine, not a bad controller
 
 
-def scenario(controller: str, velocity: float) -> LoadedScenario:
+def scenario(controller: str, velocity: float, lidar: str | None = None) -> LoadedScenario:
     """One run of the protocol: a pass of the U-course on the right (outer) wall at `velocity`."""
     course = u_course()
     start = course.starts["right"]
@@ -56,7 +56,7 @@ def scenario(controller: str, velocity: float) -> LoadedScenario:
     s = Scenario(map=builtin(course.name), start={"x": start.x, "y": start.y, "yaw": start.yaw},
                  follower={"side": -1, "velocity": velocity, "desired_distance": 1.0},
                  end={"x": end_x, "y": end_y, "radius": end_radius},
-                 time_limit=COURSE_LENGTH_M / velocity + 15.0, seed=0)
+                 time_limit=COURSE_LENGTH_M / velocity + 15.0, seed=0, lidar=lidar)
     follower = load(WallFollowerParams,
                     overrides={"controller": controller, **s.follower.model_dump(exclude_none=True)})
     return LoadedScenario(Path("table1.yaml"), s, follower, load(SafetyParams))
@@ -76,7 +76,8 @@ def row(controller: str, velocity: float, record: RunRecord, desired: float = 1.
 
 
 def run(out: Path | None, time_scale: float | None, velocities=VELOCITIES, controllers=CONTROLLERS,
-        progress: bool = True, car_params: Path | None = None) -> tuple[list[Row], dict[tuple[str, float], RunRecord]]:
+        progress: bool = True, car_params: Path | None = None,
+        lidar: str | None = None) -> tuple[list[Row], dict[tuple[str, float], RunRecord]]:
     from tqdm import tqdm
 
     rows, records = [], {}
@@ -85,7 +86,7 @@ def run(out: Path | None, time_scale: float | None, velocities=VELOCITIES, contr
     for controller, velocity in bar:
         bar.set_postfix_str(f"{controller} {velocity:g} m/s")
         log_dir = (out / "logs" / f"{controller}_{velocity:g}") if out else None
-        record = run_scenario(scenario(controller, velocity), time_scale, log_dir, car_params)
+        record = run_scenario(scenario(controller, velocity, lidar), time_scale, log_dir, car_params)
         records[(controller, velocity)] = record
         rows.append(row(controller, velocity, record))
     return rows, records
@@ -168,7 +169,7 @@ def main(args) -> int:
     velocities = tuple(args.velocities) if args.velocities else VELOCITIES
     controllers = tuple(args.controllers) if args.controllers else CONTROLLERS
     rows, records = run(args.out, args.time_scale, velocities, controllers, progress=not args.json,
-                        car_params=args.car_params)
+                        car_params=args.car_params, lidar=args.lidar_params)
     if args.out:
         write_outputs(rows, records, args.out)
     if args.json:

@@ -201,9 +201,6 @@ class SimService:
             self.run_wall_s += time.monotonic() - started
 
     def publish_scan(self) -> None:
-        if self.awaiting is not None and not self.answered:
-            self.late_commands += 1
-        self.awaiting, self.answered = self.sim.time, False
         self.scans += 1
         lidar = self.config.lidar
         true_ranges = self.sim.lidar.true_ranges(self.sim.world, self.sim.truth.pose)
@@ -219,7 +216,12 @@ class SimService:
     def publish_due_scans(self) -> None:
         """Scans reach the bus `latency` after they were taken, stamped when they were taken."""
         while self.pending_scans and self.pending_scans[0][0] <= self.sim.time + TIME_EPS:
-            self.scan_pub.put(self.pending_scans.popleft()[1])
+            # A command is late if the previous scan, once out, got none by the time this one is out.
+            if self.awaiting is not None and not self.answered:
+                self.late_commands += 1
+            scan = self.pending_scans.popleft()[1]
+            self.awaiting, self.answered = scan.stamp, False
+            self.scan_pub.put(scan)
 
     def publish_state(self) -> None:
         t = self.sim.truth
