@@ -62,7 +62,8 @@ class MuxService:
 
     def on_input(self, mux_input: MuxInput, command: DriveCommand) -> None:
         now = self.now if self.now is not None else command.stamp  # before the first clock tick
-        if now - command.stamp > mux_input.timeout:  # e.g. held up across an outage: never act on it
+        if command.speed != 0.0 and now - command.stamp > mux_input.timeout:
+            # Held up (across an outage, say): never move the car on it. A late stop is still a stop.
             kind = f"{mux_input.key}.stale"
             self.node.counters.add(kind)
             self.node.warn(kind, f"ignored a command on {mux_input.key} {now - command.stamp:.3f} s old")

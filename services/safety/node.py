@@ -67,7 +67,6 @@ class SafetyService:
         self.requested_speed = 0.0
         self.requested_steering: float | None = None
         self.last_scan: float | None = None
-        self.now: float | None = None  # the latest sim clock
 
     def on_odom(self, odom: Odometry) -> None:
         self.odom = odom
@@ -79,12 +78,6 @@ class SafetyService:
         self.stop_pub.put(DriveCommand(stamp=stamp, speed=0.0, steering_angle=0.0, source="safety"))
 
     def on_scan(self, scan: LaserScan) -> None:
-        if self.now is not None and self.now - scan.stamp > self.params.stale_timeout:
-            # Held up (across an outage, say): judging by it could release a stop on an old picture.
-            kind = f"{keys.SCAN}.stale"
-            self.node.counters.add(kind)
-            self.node.warn(kind, f"ignored a scan {self.now - scan.stamp:.3f} s old")
-            return
         self.last_scan = scan.stamp
         moving = motion(self.odom, self.requested_speed, self.requested_steering)
         verdict = self.policy.assess(scan.stamp, scan.angles(), scan.ranges_array(), moving)
@@ -96,7 +89,6 @@ class SafetyService:
         if self.time.update(clock.stamp):
             self.node.log.warning("sim time jumped back to %.3f s: a new sim, starting over", clock.stamp)
             self.start_over()
-        self.now = clock.stamp
         if self.last_scan is None or clock.stamp - self.last_scan <= self.params.stale_timeout:
             return
         self.policy.stale(clock.stamp)  # stays engaged until a scan shows the path clear

@@ -51,10 +51,11 @@ class Simulator:
 
     def set_command(self, speed: float, steering: float, stamp: float | None = None) -> bool:
         """Obey a drive command (stamped `stamp`, default now); False, and ignored,
-        when it is older than the watchdog's timeout."""
+        when it would move the car but is older than the watchdog's timeout (a
+        late stop is still obeyed)."""
         if not (math.isfinite(speed) and math.isfinite(steering)):
             raise ValueError("drive command must be finite")
-        if stamp is not None and not self.watchdog.fresh(self.time, stamp):
+        if stamp is not None and speed != 0.0 and not self.watchdog.fresh(self.time, stamp):
             return False
         self.watchdog.feed(self.time)
         self.actuators.command(self.time, speed, steering)

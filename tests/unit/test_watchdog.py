@@ -90,3 +90,11 @@ def test_commands_from_the_future_are_refused():
     dog = CommandWatchdog(0.2)
     assert not dog.fresh(0.05, 12.3)
     assert dog.fresh(0.05, 0.05)
+
+
+def test_a_late_stop_is_still_obeyed():
+    sim, _ = cruising(2.0)
+    assert sim.set_command(0.0, 0.0, stamp=sim.time - TIMEOUT - 0.5)  # late, but it stops the car
+    for _ in range(round((2.0 / CAR.max_deceleration + CAR.command_delay) / DT) + 2):
+        sim.step(DT)
+    assert sim.truth.speed == 0.0
