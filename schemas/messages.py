@@ -6,7 +6,7 @@ except `NodeHealth`.
 """
 from __future__ import annotations
 
-from typing import Annotated, Literal, Optional
+from typing import Annotated, ClassVar, Literal, Optional
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -40,6 +40,9 @@ class Clock(Message):
 class LaserScan(Message):
     """sensor_msgs/LaserScan. A range outside [range_min, range_max], or null
     (how JSON carries inf/NaN), means no valid return for that beam."""
+
+    # 1081 beams are about 9 KB of JSON; a 4096-beam scanner's would be under 100 KB.
+    max_payload_bytes: ClassVar[int] = 256 * 1024
 
     stamp: Stamp
     frame_id: str = "laser"

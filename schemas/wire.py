@@ -13,6 +13,10 @@ from schemas.validation import error_summary
 M = TypeVar("M", bound=BaseModel)
 
 
+# A message's JSON is a few hundred bytes (a scan: about 9 KB); 64 KiB leaves room for growth.
+DEFAULT_MAX_PAYLOAD_BYTES = 64 * 1024
+
+
 class WireError(ValueError):
     """A payload that is not a valid message of the expected type."""
 
@@ -22,6 +26,12 @@ def encode(message: BaseModel) -> bytes:
 
 
 def decode(model: type[M], payload: bytes) -> M:
+    """The message in `payload`; WireError if it is not a valid `model`. A payload
+    larger than the type's `max_payload_bytes` is refused unread: parsing a
+    megabyte of JSON would stall the receiver and bloat its memory."""
+    limit = getattr(model, "max_payload_bytes", DEFAULT_MAX_PAYLOAD_BYTES)
+    if len(payload) > limit:
+        raise WireError(f"invalid {model.__name__}: {len(payload)} bytes, more than its limit of {limit}")
     try:
         return model.model_validate_json(payload)
     except ValidationError as exc:

@@ -271,3 +271,11 @@ def test_defaults():
     v = decode(VehicleState, payload(SAMPLES[VehicleState], paused=..., collision_point=...,
                                      wall_distance_left=..., wall_distance_right=...))
     assert v.paused is False and v.collision_point is None and v.wall_distance_left is None
+
+
+def test_an_oversized_payload_is_refused_unread():
+    huge = b"[" + b"0," * 1_000_000 + b"0]"  # 2 MB: a 10^6-element array
+    with pytest.raises(WireError, match="more than its limit"):
+        decode(DriveCommand, huge)
+    with pytest.raises(WireError, match="more than its limit of 262144"):
+        decode(LaserScan, huge)
