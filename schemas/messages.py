@@ -24,6 +24,9 @@ def beam_angles(angle_min: float, angle_increment: float, count: int) -> np.ndar
     return angle_min + angle_increment * np.arange(count)
 
 
+MAX_BEAMS = 16384  # beams a scan may have: ours has 1081, 2-D scanners on the market up to a few thousand
+
+
 class Message(BaseModel):
     # Unknown fields are ignored so a newer publisher can add fields without
     # breaking older subscribers; missing or mistyped fields are errors.
@@ -53,7 +56,8 @@ class LaserScan(Message):
     scan_time: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
     range_min: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
     range_max: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-    ranges: list[Optional[float]]
+    # Checked while parsing, so a payload of 85,000 bad entries costs one error, not one per entry.
+    ranges: list[Optional[float]] = Field(max_length=MAX_BEAMS)
 
     @model_validator(mode="after")
     def _consistent(self) -> "LaserScan":
