@@ -34,6 +34,7 @@ M = TypeVar("M", bound=BaseModel)
 C = TypeVar("C")
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 QUERY_DEPTH = 16  # queries kept per queryable while the node is busy
+CONTROL_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH  # the control loop's keys (keys.CONTROL_LOOP)
 HEALTH_PERIOD_S = 1.0  # wall seconds between NodeHealth messages (and checks of the router link)
 WARN_EVERY_S = 5.0  # repeated warnings of one kind are folded into one line this often
 OPEN_RETRY_S = 0.2  # wait between attempts to reach the router
@@ -254,8 +255,10 @@ class Node:
         return f"{self.bus.namespace}/{relative}" if self.bus.namespace else relative
 
     # declarations
-    def publisher(self, key: str, model: type[M], *,
-                  priority: zenoh.Priority = zenoh.Priority.DATA) -> TypedPublisher[M]:
+    def publisher(self, key: str, model: type[M], *, priority: zenoh.Priority | None = None) -> TypedPublisher[M]:
+        """A typed publisher; the control loop's keys default to a higher priority (keys.CONTROL_LOOP)."""
+        if priority is None:
+            priority = CONTROL_PRIORITY if key in keys.CONTROL_LOOP else zenoh.Priority.DATA
         full = self.key(key)
         zpub = self.session.declare_publisher(
             full, encoding=zenoh.Encoding(f"application/json;{model.__name__}"), priority=priority, express=True)

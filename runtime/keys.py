@@ -48,6 +48,12 @@ MUX_STATUS = "mux/status"
 HEALTH = "health/{service}"
 ALIVE = "alive/{service}"
 
+# The keys the car's control loop runs on, from the scan to the wheels: published at Zenoh's
+# interactive-high priority, so other traffic (ground truth, status, health, a flood from a
+# misbehaving client) queues behind them in every transport, never in front.
+CONTROL_LOOP = frozenset({SCAN, CLOCK, ODOM, WALL, DRIVE_NAV, DRIVE_SAFETY, DRIVE_TELEOP, DRIVE_OUT, SAFETY_STATUS})
+
+
 def message_type(key: str) -> type:
     """The schema of what is published on `key` (a relative key of this table)."""
     for info in KEYS:
