@@ -35,6 +35,7 @@ from pathlib import Path
 
 from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags
 from racecar.monitor import Monitor
+from racecar.tables import cell
 from runtime import keys
 from runtime.bus import BusConfig
 from runtime.params import CarParams, MuxParams, load
@@ -285,23 +286,13 @@ def run_matrix(speed: float, selected: list[Case], log_dir: Path, progress=None)
 
 
 # ------------------------------------------------------------------ output
-def _fmt(value) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, float):
-        return f"{value:.2f}"
-    return str(value)
-
-
 def table(rows: list[Row]) -> str:
     head = ("| case | stop command (s) | at rest (s) | distance to rest (m) | collided | drives on (s) | safe | "
             "note |")
     lines = [head, "|" + "---|" * 8]
     for r in rows:
-        lines.append(f"| {r.case} | {_fmt(r.stop_command_s)} | {_fmt(r.rest_s)} | {_fmt(r.distance_m)} "
-                     f"| {_fmt(r.collided)} | {_fmt(r.drive_on_s)} | {_fmt(r.safe)} | {r.note} |")
+        lines.append(f"| {r.case} | {cell(r.stop_command_s, 2)} | {cell(r.rest_s, 2)} | {cell(r.distance_m, 2)} "
+                     f"| {cell(r.collided)} | {cell(r.drive_on_s, 2)} | {cell(r.safe)} | {r.note} |")
     return "\n".join(lines)
 
 

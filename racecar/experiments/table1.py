@@ -18,6 +18,7 @@ import numpy as np
 from racecar.metrics import settle_time, wall_error_series
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
+from racecar.tables import cell
 from runtime.params import SafetyParams, WallFollowerParams, load
 from services.sim.courses import u_course
 from services.sim.maps import builtin
@@ -93,16 +94,6 @@ def run(out: Path | None, time_scale: float | None, velocities=VELOCITIES, contr
 
 
 # ------------------------------------------------------------------ output
-def _fmt(v: object) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        return f"{v:.3f}"
-    return str(v)
-
-
 def markdown(rows: list[Row]) -> str:
     head = ("| controller | velocity (m/s) | max error (m) | min error (m) | average error (m) | mean abs error (m) "
             "| RMS error (m) | settle within 0.1 m (s) | collided | safety stops | late commands "
@@ -111,9 +102,9 @@ def markdown(rows: list[Row]) -> str:
     for x in rows:
         seed = SEED_TABLE1.get(x.velocity) if x.controller == "seed" else None
         seed_text = f"{seed[0]:.2f} / {seed[1]:.0f} / {seed[2]:.3f}" if seed else ""
-        lines.append(f"| {x.controller} | {x.velocity:g} | {_fmt(x.max_error_m)} | {_fmt(x.min_error_m)} "
-                     f"| {_fmt(x.avg_error_m)} | {_fmt(x.mean_abs_error_m)} | {_fmt(x.rms_error_m)} "
-                     f"| {_fmt(x.settle_time_s)} | {_fmt(x.collided)} | {x.safety_stops} | {_fmt(x.late_commands)} "
+        lines.append(f"| {x.controller} | {x.velocity:g} | {cell(x.max_error_m)} | {cell(x.min_error_m)} "
+                     f"| {cell(x.avg_error_m)} | {cell(x.mean_abs_error_m)} | {cell(x.rms_error_m)} "
+                     f"| {cell(x.settle_time_s)} | {cell(x.collided)} | {x.safety_stops} | {cell(x.late_commands)} "
                      f"| {seed_text} |")
     return "\n".join(lines) + ("\n\nErrors: true LiDAR-to-wall distance (sim ground truth) minus the desired 1.0 m, "
                                f"after the first {SKIP_S:g} s; max and min of |error|, average of the signed error, "

@@ -8,7 +8,7 @@ from typing import Protocol
 
 import numpy as np
 
-from schemas import Odometry
+from schemas import Odometry, SafetyStatus
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,12 @@ class Assessment:
     stop_distance: float | None = None  # predictive: distance needed to stop now, m
     path_distance: float | None = None  # predictive: arc length to the first contact (None: clear)
     ittc: float | None = None  # smallest iTTC over the beams (None: nothing closing)
+
+    def status(self, stamp: float, controller: str) -> SafetyStatus:
+        """The assessment as the safety controller reports it on safety/status."""
+        return SafetyStatus(stamp=stamp, controller=controller, engaged=self.engaged, reason=self.reason,
+                            min_range=self.min_range, threshold=self.threshold, stop_distance=self.stop_distance,
+                            path_distance=self.path_distance, ittc=self.ittc)
 
 
 class SafetyPolicy(Protocol):

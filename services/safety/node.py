@@ -14,7 +14,7 @@ from runtime.bus import Node
 from runtime.params import CarParams, LidarParams, SafetyParams, load
 from runtime.sim_time import SimTime
 from schemas import Clock, DriveCommand, LaserScan, Odometry, SafetyStatus
-from services.safety.assessment import Assessment, motion
+from services.safety.assessment import motion
 from services.safety.policies import make_policy
 
 CONTROLLERS = get_args(SafetyParams.model_fields["controller"].annotation)
@@ -39,12 +39,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def configure(args: argparse.Namespace) -> SafetyConfig:
     params = load(SafetyParams, args.params, {"controller": args.controller, "threshold": args.threshold})
     return SafetyConfig(params, load(CarParams, args.car_params), 1.0 / load(LidarParams, args.lidar_params).rate_hz)
-
-
-def status(stamp: float, controller: str, verdict: Assessment) -> SafetyStatus:
-    return SafetyStatus(stamp=stamp, controller=controller, engaged=verdict.engaged, reason=verdict.reason,
-                        min_range=verdict.min_range, threshold=verdict.threshold,
-                        stop_distance=verdict.stop_distance, path_distance=verdict.path_distance, ittc=verdict.ittc)
 
 
 class SafetyService:
@@ -83,7 +77,7 @@ class SafetyService:
         verdict = self.policy.assess(scan.stamp, scan.angles(), scan.ranges_array(), moving)
         if verdict.engaged:
             self.stop(scan.stamp)
-        self.status_pub.put(status(scan.stamp, self.params.controller, verdict))
+        self.status_pub.put(verdict.status(scan.stamp, self.params.controller))
 
     def on_clock(self, clock: Clock) -> None:
         if self.time.update(clock.stamp):

@@ -13,7 +13,6 @@ from runtime.params import CarParams, WallFollowerParams, load
 from runtime.sim_time import SimTime
 from schemas import DriveCommand, FollowerParamsUpdate, FollowerStatus, ParamsReply, WallEstimate
 from services.wall_follower.followers import make_follower
-from services.wall_follower.plan import Plan
 from services.wall_follower.updates import updated
 
 DESCRIPTION = "Wall follower: steers along a wall from perception/wall, publishes drive/nav_0."
@@ -41,12 +40,6 @@ def configure(args: argparse.Namespace) -> FollowerConfig:
     return FollowerConfig(load(WallFollowerParams, args.params, overrides), load(CarParams, args.car_params))
 
 
-def status(params: WallFollowerParams, stamp: float, plan: Plan) -> FollowerStatus:
-    return FollowerStatus(stamp=stamp, controller=params.controller, side=params.side,
-                          desired_distance=params.desired_distance, estimated_distance=plan.estimated_distance,
-                          speed=plan.speed, steering_angle=plan.steering_angle, mode=plan.mode)
-
-
 class FollowerService:
     def __init__(self, node: Node, config: FollowerConfig) -> None:
         self.node = node
@@ -66,7 +59,7 @@ class FollowerService:
         plan = self.follower.update(estimate)
         self.drive_pub.put(DriveCommand(stamp=estimate.stamp, speed=plan.speed, steering_angle=plan.steering_angle,
                                         source="nav_0"))
-        self.status_pub.put(status(self.params, estimate.stamp, plan))
+        self.status_pub.put(plan.status(self.params, estimate.stamp))
 
     def on_params(self, update: FollowerParamsUpdate | None) -> ParamsReply:
         """Read (empty payload) or change the parameters; a change takes effect on the next scan."""

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from runtime.params import WallFollowerParams
-from schemas import WallEstimate
+from schemas import FollowerStatus, WallEstimate
 
 
 @dataclass(frozen=True)
@@ -22,6 +22,12 @@ class Plan:
     mode: str  # "seed"; or pursuit's "follow", "corner", "centre", "other_wall", "blind"
     target: tuple[float, float] | None = None  # pursuit: look-ahead point in the predicted rear-axle frame
     curvature: float = 0.0  # of the arc steered, 1/m
+
+    def status(self, params: WallFollowerParams, stamp: float) -> FollowerStatus:
+        """The plan as the follower reports it on wall_follower/status."""
+        return FollowerStatus(stamp=stamp, controller=params.controller, side=params.side,
+                              desired_distance=params.desired_distance, estimated_distance=self.estimated_distance,
+                              speed=self.speed, steering_angle=self.steering_angle, mode=self.mode)
 
 
 class WallFollower(Protocol):
