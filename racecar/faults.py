@@ -52,6 +52,7 @@ DRIVE_ON_SPEED = 0.3  # m/s: moving again under its own control
 DRIVE_ON_LIMIT_S = 2.0  # the target: drives on within this of the process being back
 REST_MARGIN_S = 0.1  # the target's slack on top of timeout + delay + braking
 CASE_TIMEOUT_S = 30.0  # wall seconds any one wait of a case may take
+DRIVE_ON_WAIT_S = DRIVE_ON_LIMIT_S + ALIVE_TIMEOUT_S  # wall seconds to wait for it: the target plus a restart
 AT_SPEED = 0.95  # the fault is injected once the car cruises at this fraction of its speed
 RUN_UP_M = 1.5  # past FAULT_X by this much without being at speed: something else holds the car
 
@@ -111,7 +112,7 @@ class FaultRig:
         })
         self.stack = Stack(spec).start()
         self.monitor = Monitor(BusConfig(connect=(spec.endpoint,)), name="fault_matrix")
-        self.monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S)
+        self.monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=self.stack.check_running)
         self.monitor.sim_control(keys.SIM_RESUME)
 
     def close(self) -> dict[str, int | None]:
@@ -172,7 +173,7 @@ class FaultRig:
             return time.monotonic()
         self.stack.restart(case.target)  # the router: returns once it listens again
         if case.target != "router":
-            mon.wait_alive((case.target,), ALIVE_TIMEOUT_S)
+            mon.wait_alive((case.target,), ALIVE_TIMEOUT_S, check=self.stack.check_running)
         back = time.monotonic()
         if case.target == "sim":
             mon.sim_control(keys.SIM_RESUME)  # a fresh sim starts paused, at its start pose
@@ -200,7 +201,7 @@ class FaultRig:
             return None
 
         try:
-            moved = mon.wait_for(moving_again, t_back_budget(), f"{case.name}: the car driving on")
+            moved = mon.wait_for(moving_again, DRIVE_ON_WAIT_S, f"{case.name}: the car driving on")
         except TimeoutError:
             moved = None
         if case.target == "sim":
@@ -235,8 +236,6 @@ class FaultRig:
             stopped_in_time = stop_command is not None and stop_command <= stop_bound
             note = (f"back after {outage_wall:.2f} s, braking within {stop_bound:.2f} s" if stopped_in_time
                     else f"no stop within {stop_bound:.2f} s")
-            if rest is None:
-                rest = distance = None  # it was braking when the process came back and drove on
         safe = (not collided and stopped_in_time and drive_on is not None and drive_on <= DRIVE_ON_LIMIT_S)
         return Row(case.name, case.speed, stop_command, rest, distance, collided, drive_on, safe, note)
 
@@ -250,11 +249,6 @@ class FaultRig:
                                 CASE_TIMEOUT_S, "the sim's status")
         except TimeoutError:
             return mon.sim_status
-
-
-def t_back_budget() -> float:
-    """Wall seconds to wait for the car to drive on: the target plus the restart of a process."""
-    return DRIVE_ON_LIMIT_S + ALIVE_TIMEOUT_S
 
 
 def _drive_on_of_sim(mon: Monitor, case: Case, start: int, moved) -> float | None:

@@ -20,7 +20,7 @@ from typing import Annotated, Any, Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from runtime.params import LidarParams, ParamError, SafetyParams, WallFollowerParams, load, read_mapping
+from runtime.params import LidarParams, ParamError, SafetyParams, WallFollowerParams, load, names_a_file, read_mapping
 from schemas.validation import first_error
 from services.sim.courses import COURSES
 from services.sim.maps import builtin_name
@@ -133,6 +133,6 @@ def _params(name: str, section: str, model: type, values: dict[str, Any]):
 
 def _beside(scenario: Path, spec: str) -> str:
     """A file named in a scenario is relative to it; a bare name is a packaged profile."""
-    if "/" in spec or Path(spec).suffix.lower() in (".yaml", ".yml"):
+    if names_a_file(spec):
         return str((scenario.parent / spec).resolve())
     return spec

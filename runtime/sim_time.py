@@ -3,6 +3,7 @@ restarted sim starts again at 0, like a replayed bag or a reset /clock in ROS):
 what a node remembers from the old timeline is void, so it must start over."""
 from __future__ import annotations
 
+TIME_EPS = 1e-9  # sim time is kept to the nanosecond: a boundary must not flip on float noise
 JUMP_BACK_S = 1e-6  # stamps are kept to the nanosecond: anything earlier than this is a jump, not noise
 
 

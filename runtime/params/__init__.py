@@ -251,11 +251,22 @@ def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+YAML_SUFFIXES = (".yaml", ".yml")
+
+
+def names_a_file(spec: str | Path) -> bool:
+    """Whether a spec on the command line or in a file is a YAML file's path
+    (it has a directory or a .yaml suffix), not a name (a packaged profile, a
+    built-in course)."""
+    text = str(spec)
+    return "/" in text or Path(text).suffix.lower() in YAML_SUFFIXES
+
+
 def profile(model: type[Params], path: str | Path) -> Path:
     """A parameter file: a path, or the name of a packaged profile (`realistic` is
     lidar_realistic.yaml beside lidar.yaml)."""
     text = str(path)
-    if "/" in text or Path(text).suffix.lower() in (".yaml", ".yml"):
+    if names_a_file(text):
         return Path(path)
     stem = Path(FILES[model]).stem
     packaged = PARAM_DIR / f"{stem}_{text}.yaml"

@@ -17,8 +17,7 @@ from dataclasses import dataclass
 from typing import Iterable
 
 from runtime.params import MuxParams
-
-TIME_EPS = 1e-9  # stamps are kept to the nanosecond; float subtraction must not flip the boundary
+from runtime.sim_time import TIME_EPS
 
 
 @dataclass(frozen=True)
@@ -106,6 +105,13 @@ class Arbiter:
         if mux_input is None:
             raise ValueError(f"unknown mux input {source!r}; inputs: {self.priority}")
         mux_input.last = Received(now, speed, steering_angle, stamp)
+
+    def forget(self) -> None:
+        """Drop every command and heartbeat heard (they belong to a sim that is gone)."""
+        for mux_input in self.inputs:
+            mux_input.last = None
+        for lock in self.locks:
+            lock.last_heard = None
 
     def heard(self, lock: str, now: float) -> None:
         """A heartbeat of `lock` arrived at `now`."""

@@ -30,7 +30,6 @@ class MuxService:
     def __init__(self, node: Node, params: MuxParams) -> None:
         self.params = params
         self.arbiter = Arbiter.from_params(params)
-        self.now: float | None = None
         self.time = SimTime()
         self.last_output: tuple[Selection, float] | None = None  # (selection, stamp)
         self.out_pub = node.publisher(keys.DRIVE_OUT, DriveCommand)
@@ -47,14 +46,18 @@ class MuxService:
     def on_clock(self, clock: Clock) -> None:
         if self.time.update(clock.stamp):
             self.node.log.warning("sim time jumped back to %.3f s: a new sim, forgetting every input", clock.stamp)
-            self.arbiter = Arbiter.from_params(self.params)
+            self.arbiter.forget()
             self.last_output = None
-        self.now = clock.stamp
         selection = self.arbiter.select(self.now)
         if (self.last_output is None or (selection.source, selection.limited) != (self.last_output[0].source,
                                                                                  self.last_output[0].limited)
                 or self.now - self.last_output[1] >= self.params.heartbeat_period):
             self.publish(selection)
+
+    @property
+    def now(self) -> float | None:
+        """The latest sim time (None before the first clock tick)."""
+        return self.time.now
 
     def on_heartbeat(self, lock: str) -> None:
         if self.now is not None:  # the locks count sim time; before the first tick they stay engaged

@@ -20,6 +20,7 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from runtime.params import names_a_file
 from schemas.validation import first_error
 from services.sim.courses import Course, get_course
 from services.sim.geometry import Pose
@@ -27,7 +28,6 @@ from services.sim.grid import GridMap
 from services.sim.world import StaticMap, World
 
 BUILTIN = "builtin:"
-MAP_SUFFIXES = (".yaml", ".yml")
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
@@ -119,7 +119,7 @@ def load_map(spec: str, base_dir: Path | None = None) -> LoadedMap:
     """`builtin:NAME` (or a bare built-in name) or the path of a map YAML,
     relative to `base_dir` if given."""
     name = spec[len(BUILTIN):] if spec.startswith(BUILTIN) else spec
-    if spec.startswith(BUILTIN) or not is_map_path(name):
+    if spec.startswith(BUILTIN) or not names_a_file(name):
         course: Course = get_course(name)
         return LoadedMap(course.name, course.world().static, course.starts, course.obstacles)
     path = Path(spec) if base_dir is None or Path(spec).is_absolute() else base_dir / spec
@@ -135,7 +135,3 @@ def builtin(name: str) -> str:
 def builtin_name(spec: str) -> str | None:
     """The course a `builtin:NAME` spec names, or None for a map file."""
     return spec[len(BUILTIN):] if spec.startswith(BUILTIN) else None
-
-
-def is_map_path(spec: str) -> bool:
-    return Path(spec).suffix.lower() in MAP_SUFFIXES or "/" in spec

@@ -12,6 +12,7 @@ from pathlib import Path
 from runtime import keys
 from runtime.bus import Node
 from runtime.params import CarParams, LidarParams, SimParams, load, whole_steps
+from runtime.sim_time import TIME_EPS
 from schemas import (
     Clock,
     DriveCommand,
@@ -31,7 +32,6 @@ from services.sim.simulator import Simulator
 
 DESCRIPTION = "Racecar simulator: publishes scan, clock and sim/state; drives on drive/out."
 STATUS_PERIOD_S = 0.5  # wall seconds between sim/status messages
-TIME_EPS = 1e-9  # sim time is kept to the nanosecond
 
 
 @dataclass(frozen=True)

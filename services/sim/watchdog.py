@@ -4,7 +4,7 @@ whatever happened upstream (a dead mux, a lost router, a frozen process).
 Pure: time is whatever the caller passes (the sim's)."""
 from __future__ import annotations
 
-TIME_EPS = 1e-9  # sim time is kept to the nanosecond: the boundary must not flip on float noise
+from runtime.sim_time import TIME_EPS
 
 
 class CommandWatchdog:

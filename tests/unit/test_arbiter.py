@@ -203,3 +203,14 @@ def test_a_lock_masks_only_inputs_below_it():
     assert mux.select(0.0).source == "b"  # at the lock's priority: not masked
     mux.offer("b", 0.5, 0.0, now=-1.0)  # b timed out: c would win, but it is masked
     assert mux.select(0.0) == STOP
+
+
+def test_forget_drops_every_command_and_heartbeat(locked):
+    """A restarted sim: what the mux heard on the old timeline is void."""
+    locked.heard("safety_alive", 5.0)
+    locked.offer("nav_0", 1.5, 0.1, now=5.0)
+    assert locked.select(5.0).source == "nav_0"
+    locked.forget()
+    assert locked.select(5.0) == STOP
+    assert locked.ages(5.0) == {"teleop": None, "safety": None, "nav_0": None}
+    assert locked.lock_reason(5.0).startswith("safety_alive: nothing heard")
