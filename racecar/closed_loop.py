@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from runtime.params import CarParams, LidarParams, PerceptionParams, SimParams, WallFollowerParams, load, whole_steps
-from schemas import VehicleState
-from services.perception.estimate import estimate
+from schemas import Odometry, VehicleState
+from services.perception.estimate import Perception
 from services.sim.geometry import Pose
 from services.sim.simulator import Simulator
 from services.sim.world import World
@@ -25,11 +25,13 @@ class LoopResult:
 
 def run_loop(world: World, start: Pose, follower: WallFollowerParams, duration: float,
              end: tuple[float, float, float] | None = None, car: CarParams | None = None, seed: int = 0,
-             on_scan=None) -> LoopResult:
+             on_scan=None, lidar: LidarParams | None = None) -> LoopResult:
     car = car or load(CarParams)
-    lidar, sim_params, perception = load(LidarParams), load(SimParams), load(PerceptionParams)
+    lidar = lidar or load(LidarParams)
+    sim_params, perception = load(SimParams), load(PerceptionParams)
     sim = Simulator(world, car, lidar, start, seed)
     controller = make_follower(follower, car)
+    perceiver = Perception(perception, car, sim.lidar.beam_angles)
     dt = sim_params.physics_dt
     per_scan = whole_steps(1.0 / lidar.rate_hz, dt, "LiDAR period")
     angles = sim.lidar.beam_angles
@@ -41,7 +43,8 @@ def run_loop(world: World, start: Pose, follower: WallFollowerParams, duration: 
             continue
         ranges = sim.scan()
         ranges = np.where(np.isfinite(ranges), ranges, np.nan)
-        wall = estimate(sim.time, angles, ranges, perception)
+        odometry = Odometry(stamp=sim.time, speed=sim.truth.speed, steering_angle=sim.truth.steering)
+        wall = perceiver.update(sim.time, angles, ranges, odometry)
         plan = controller.update(wall)
         sim.set_command(plan.speed, plan.steering_angle)
         t = sim.truth

@@ -59,10 +59,12 @@ def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path,
         sim += flags(lidar_params=loaded.lidar_spec)
     follower = flags(params=follower_file)
     safety = flags(params=safety_file)
+    perception: list[str] = []
     if car_params is not None:  # one car for every service that models it
-        for args in (sim, follower, safety):
+        for args in (sim, perception, follower, safety):
             args += flags(car_params=car_params)
-    return StackSpec(log_dir=log_dir, args={"sim": sim, "wall_follower": follower, "safety": safety})
+    return StackSpec(log_dir=log_dir, args={"sim": sim, "perception": perception, "wall_follower": follower,
+                                            "safety": safety})
 
 
 def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_dir: Path | None = None,

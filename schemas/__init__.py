@@ -6,6 +6,7 @@ path, and `python -m schemas.export` writes the JSON Schema files in
 """
 from schemas.messages import (
     MESSAGE_TYPES,
+    ArcClearance,
     Clock,
     DriveCommand,
     DriveInput,
@@ -18,6 +19,7 @@ from schemas.messages import (
     Obstacle,
     ObstacleId,
     Odometry,
+    Opening,
     ParamsReply,
     PlacedObstacle,
     Pose2D,
@@ -38,7 +40,9 @@ __all__ = [
     "FollowerParamsUpdate",
     "FollowerStatus",
     "LaserScan",
+    "ArcClearance",
     "LineFeature",
+    "Opening",
     "MuxStatus",
     "NodeHealth",
     "Obstacle",

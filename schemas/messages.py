@@ -138,6 +138,16 @@ class WallLine(Message):
     rms_residual: Finite
 
 
+class Opening(Message):
+    """Free space past the forward end of a side wall (perception/openings.py)."""
+
+    start: Finite = Field(description="where the wall ends, m ahead of the normal's foot along the wall")
+    width: Finite = Field(description="length of the gap along the wall's line before the wall resumes or "
+                                      "something stands in it, m (at most perception's opening_check_length)")
+    depth: Finite = Field(description="free depth behind the line seen through the gap (90th percentile over its "
+                                      "beams), along the line's normal, m")
+
+
 class LineFeature(Message):
     """A wall found by the robust fit: the line n.p = distance in the laser
     frame, n the unit normal from the LiDAR toward the wall."""
@@ -150,6 +160,24 @@ class LineFeature(Message):
                                           "measured from the foot of the normal, m")
     along_max: Finite
     rms_residual: Finite
+    opening: Optional[Opening] = Field(None, description="side walls: the opening past their forward end, if any")
+
+
+class Odometry(Message):
+    """What the car measures of itself (the VESC's speed, the servo's angle), with every scan."""
+
+    stamp: Stamp
+    speed: Finite
+    steering_angle: Finite
+
+
+class ArcClearance(Message):
+    """How far the car may drive along one steering arc, from perception's local map."""
+
+    curvature: Finite = Field(description="of the rear axle's path, 1/m, + to the left")
+    forward: Finite = Field(description="free travel driving forward, m (at most the map's forward horizon)")
+    reverse: Finite = Field(description="free travel in reverse through space seen free, m (at most the reverse "
+                                        "horizon)")
 
 
 class WallEstimate(Message):
@@ -167,6 +195,9 @@ class WallEstimate(Message):
     front: Optional[LineFeature] = None
     front_min_range: Optional[Finite] = None
     free_ahead: Optional[Finite] = None
+    odometry: Optional[Odometry] = Field(None, description="the car's measured motion when the scan came")
+    clearance: Optional[list[ArcClearance]] = Field(
+        None, description="free travel along steering arcs, forward and in reverse (at low speed only)")
 
     def wall(self, side: int) -> Optional[WallLine]:
         return self.left if side > 0 else self.right
@@ -206,14 +237,6 @@ class ParamsReply(Message):
     ok: bool
     message: str
     params: dict
-
-
-class Odometry(Message):
-    """What the car measures of itself (the VESC's speed, the servo's angle), with every scan."""
-
-    stamp: Stamp
-    speed: Finite
-    steering_angle: Finite
 
 
 class SafetyStatus(Message):

@@ -104,6 +104,24 @@ class PerceptionParams(Params):
     ransac_stride: Annotated[int, Field(ge=1)]
     segment_gap: Positive
     free_ahead_half_width: Positive
+    opening_step: Positive
+    opening_check_length: Positive
+    opening_tolerance: Positive
+    local_map: LocalMapParams
+
+
+class LocalMapParams(Params):
+    keyframes: Annotated[int, Field(ge=1)]
+    keyframe_spacing: Positive
+    keyframe_turn: Positive
+    arcs: Annotated[int, Field(ge=3)]
+    forward_horizon: Positive
+    reverse_horizon: Positive
+    step: Positive
+    margin: NonNegative
+    outline_spacing: Positive
+    tolerance: Positive
+    max_speed: Positive
 
 
 class PursuitParams(Params):
@@ -125,6 +143,24 @@ class PursuitParams(Params):
     span_margin: NonNegative
     obstacle_braking: bool
     min_wall_length: Positive
+    min_opening_width: Positive
+    min_opening_depth: Positive
+    wrap_range: Positive
+    bridge_tolerance: Positive
+    dead_end_margin: Positive
+
+
+class RecoveryParams(Params):
+    stuck_time: Positive
+    progress_distance: Positive
+    stopped_speed: Positive
+    dead_end_clearance: Positive
+    speed: Positive
+    leg_length: Positive
+    stop_clearance: NonNegative
+    min_turn: Positive
+    escape_clearance: Positive
+    max_legs: Annotated[int, Field(ge=1)]
 
 
 class WallFollowerParams(Params):
@@ -136,6 +172,7 @@ class WallFollowerParams(Params):
     kd: float = Field(allow_inf_nan=False)
     ki: float = Field(allow_inf_nan=False)
     pursuit: PursuitParams
+    recovery: RecoveryParams
 
 
 class SafetyParams(Params):

@@ -15,3 +15,23 @@ ransac_pair_gap: 8             # beams between the two points of a hypothesis (2
 ransac_stride: 4               # a hypothesis starts at every 4th point, and hypotheses are scored on every 4th point
 segment_gap: 0.3              # m, inliers further apart than this along a line belong to different wall segments
 free_ahead_half_width: 0.2     # m, half the width of the lane ahead whose free length is reported (car 0.15 + 5 cm)
+# Openings past a side wall's end (services/perception/openings.py), ours:
+opening_step: 0.05             # m, a return this far past the end is where the wall may resume (one map pixel)
+opening_check_length: 3.0      # m, longest opening measured (wider ones read 3.0): more than any doorway or corridor
+opening_tolerance: 0.25            # m, a beam passes the line if it returns this much behind it: a wall stepped back less (a pilaster, a
+                                #   recess like Levine's 0.13 m one) is the same wall, not an opening
+# The local map (services/perception/local_map.py), ours: recent scans at their odometry poses, for
+# the free travel along steering arcs that slow manoeuvres (turning round, backing out) need.
+local_map:
+  keyframes: 30                # scans kept: 6 m of travel at the spacing below, more than a multi-point turn covers
+  keyframe_spacing: 0.2        # m travelled between kept scans
+  keyframe_turn: 0.2           # rad turned between kept scans
+  arcs: 7                      # steering arcs, evenly from full left to full right lock (car.yaml max_steering_angle)
+  forward_horizon: 2.0         # m of forward travel checked
+  reverse_horizon: 1.2         # m of reverse travel checked: a multi-point turn's leg
+  step: 0.1                    # m between checked poses along an arc (the outline is grown by the margin, so no gap)
+  margin: 0.1                  # m the footprint is grown by (a third of the UST-10LX's +-40 mm times 2, and drift)
+  outline_spacing: 0.15        # m between checked points on the footprint's outline (thinner than a post or wall with the margin)
+  tolerance: 0.08              # m, a beam passes a point if it returns this much beyond it, hits it if within (2x the
+                               #   realistic noise's 2 sigma)
+  max_speed: 1.0               # m/s, the arcs are computed only below this speed (manoeuvres, stops); scans are kept always

@@ -29,3 +29,25 @@ pursuit:
   span_margin: 0.3                 # m, a wall ahead counts as a corner only if it reaches this close to the path line
   obstacle_braking: true           # slow down for what is in the lane ahead (off: hold the speed, leave it to the safety controller)
   min_wall_length: 0.6             # m, a wall ahead shorter than this (a cone, a post) is not planned around
+  # Where the followed wall ends (the corner of a block, a side corridor), the path wraps round its end:
+  min_opening_width: 1.3           # m, narrower openings are passed by: doorways are 0.7-1.2 m (issue 10), and a 90-degree
+                                   #   turn round the end needs the 0.92 m turning radius + half the car (0.15) + margin
+  min_opening_depth: 1.8           # m, shallower ones too: the quarter turn round the end (0.92 m radius) and the car's
+                                   #   0.45 m front overhang need it, with the 0.3 m stop margin (Levine's 0.9 m recess is passed by)
+  bridge_tolerance: 0.3            # m: past an opening it does not turn into, the car holds the wall's line while the fit lies
+                                   #   further than this behind it (a recess's back wall, a room behind a door is not the wall)
+  dead_end_margin: 0.6             # m: a corner whose far-side wall runs to within this of the wall ahead is a dead end
+                                   #   (under the car's 0.92 m turning radius: no fillet fits)
+  wrap_range: 3.0                  # m, an opening whose wall ends further ahead than this is not planned for yet
+# Never stuck (services/wall_follower/recovery.py), for both controllers, ours:
+recovery:
+  stuck_time: 2.0                  # s without progress that is being stuck (the issue's bound is 5 s of no progress)
+  progress_distance: 0.25          # m of odometry in stuck_time that is progress (less than half the car's length)
+  stopped_speed: 0.05              # m/s, slower is at rest
+  dead_end_clearance: 0.6          # m: stopped with no forward arc freer than this is a dead end, turned out of at once
+  speed: 0.5                       # m/s of the manoeuvre's legs, the seed's slowest test speed halved
+  leg_length: 1.0                  # m, longest leg of a multi-point turn (the local map's reverse horizon is 1.2)
+  stop_clearance: 0.3              # m of free arc left when a leg ends: the predictive safety's 0.25 m margin + 5 cm
+  min_turn: 0.3                    # rad the car must have turned before the way ahead counts as the way out
+  escape_clearance: 1.5            # m free straight ahead that ends the turn
+  max_legs: 12                     # legs before giving the follower another try

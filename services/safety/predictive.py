@@ -115,6 +115,11 @@ class PredictiveSafety:
                                  target, v)
         measured = {"min_range": float(r.min()) if len(r) else None, "stop_distance": needed,
                     "path_distance": distance, "ittc": ittc(angles, ranges, v)}
+        if requested_speed < 0.0 and speed <= 0.0:
+            # Backing away from what is ahead: stopping it would hold the car against the obstacle for
+            # good (the follower's multi-point turn backs only through space its local map saw free).
+            self.engaged_since = None
+            return Assessment(False, "reversing: the path ahead is not in the way", **measured)
         if self.engaged:
             clear = (distance is None or distance > release_needed) and stamp - self.engaged_since >= p.min_hold
             if clear:

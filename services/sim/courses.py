@@ -75,6 +75,21 @@ def corridor(length: float = 40.0, width: float = 2.5) -> Course:
                   ends={"right": (length - 3.0, w / 2, 1.0)})
 
 
+def dead_end(length: float = 12.0, width: float = 1.8, alcove: float = 0.75) -> Course:
+    """A corridor as narrow as Levine Hall's (1.8 m, under twice the car's
+    0.92 m turning radius plus its width, so no U-turn in one go), closed at
+    the far end, with an alcove `alcove` wide and 1 m deep in the right wall
+    half-way: the follower must pass the alcove by, turn round at the end with
+    a multi-point turn, and come back out. Its end zone is back at the start."""
+    w, x = width, length / 2
+    right = _polyline((0, 0), (x, 0), (x, -1.0), (x + alcove, -1.0), (x + alcove, 0), (length, 0))
+    walls = right + _polyline((length, 0), (length, w), (0, w))
+    return Course("dead_end", np.array(walls, dtype=float),
+                  {"right": Pose(1.0, w / 2, 0.0), "left": Pose(1.0, w / 2, 0.0)},
+                  f"{length:g} m dead-end corridor, {w:g} m wide, a {alcove:g} m alcove half-way",
+                  ends={"right": (0.6, w / 2, 0.5), "left": (0.6, w / 2, 0.5)})
+
+
 def open_room(size: float = 10.0) -> Course:
     """A square room with nothing in it."""
     return Course("open_room", np.array(_box(0, 0, size, size), dtype=float),
@@ -113,7 +128,7 @@ def building(width: float = 35.0, height: float = 32.0) -> Course:
                   f"{width:g} m x {height:g} m floor plan: ring corridor, offices, doorways")
 
 
-COURSES = {"u_course": u_course, "straight_wall": straight_wall, "corridor": corridor,
+COURSES = {"u_course": u_course, "straight_wall": straight_wall, "corridor": corridor, "dead_end": dead_end,
            "open_room": open_room, "building": building}
 
 

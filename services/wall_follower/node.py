@@ -11,11 +11,12 @@ from runtime import keys
 from runtime.bus import Node
 from runtime.params import CarParams, WallFollowerParams, load
 from runtime.sim_time import SimTime
-from schemas import DriveCommand, FollowerParamsUpdate, FollowerStatus, ParamsReply, WallEstimate
+from schemas import DriveCommand, FollowerParamsUpdate, FollowerStatus, MuxStatus, ParamsReply, WallEstimate
 from services.wall_follower.followers import make_follower
 from services.wall_follower.updates import updated
 
 DESCRIPTION = "Wall follower: steers along a wall from perception/wall, publishes drive/nav_0."
+TELEOP = "teleop"  # the mux input a human drives on (mux.yaml)
 CONTROLLERS = get_args(WallFollowerParams.model_fields["controller"].annotation)
 
 
@@ -50,6 +51,7 @@ class FollowerService:
         self.follower = make_follower(self.params, self.car)
         self.time = SimTime()
         node.subscribe(keys.WALL, WallEstimate, self.on_wall)
+        node.subscribe(keys.MUX_STATUS, MuxStatus, self.on_mux)
         node.queryable(keys.FOLLOWER_PARAMS, FollowerParamsUpdate, self.on_params, self.refuse, optional=True)
 
     def on_wall(self, estimate: WallEstimate) -> None:
@@ -61,12 +63,17 @@ class FollowerService:
                                         source="nav_0"))
         self.status_pub.put(plan.status(self.params, estimate.stamp))
 
+    def on_mux(self, status: MuxStatus) -> None:
+        if status.active == TELEOP:
+            self.follower.hold(status.stamp)  # a human is driving: not stuck, and no manoeuvre of ours
+
     def on_params(self, update: FollowerParamsUpdate | None) -> ParamsReply:
         """Read (empty payload) or change the parameters; a change takes effect on the next scan."""
         if update is None:
             return ParamsReply(ok=True, message="current parameters", params=self.params.model_dump())
         params = updated(self.params, update)
-        if params.controller != self.params.controller or params.pursuit != self.params.pursuit:
+        if (params.controller, params.pursuit, params.recovery) != (self.params.controller, self.params.pursuit,
+                                                                     self.params.recovery):
             self.follower = make_follower(params, self.car)  # a new controller starts from a clean state
         else:
             self.follower.params = params  # same controller: it keeps its state (integral, last command)

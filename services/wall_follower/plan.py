@@ -19,7 +19,8 @@ class Plan:
     steering_angle: float
     error: float | None  # desired minus estimated distance to the followed wall; None when it is not seen
     estimated_distance: float | None  # the controller's own estimate of that distance, m
-    mode: str  # "seed"; or pursuit's "follow", "corner", "centre", "other_wall", "blind"
+    mode: str  # "seed"; or pursuit's "follow", "corner", "wrap", "dead_end", "centre", "other_wall",
+    # "blind"; the supervisor's "turn_round", "trapped"
     target: tuple[float, float] | None = None  # pursuit: look-ahead point in the predicted rear-axle frame
     curvature: float = 0.0  # of the arc steered, 1/m
 

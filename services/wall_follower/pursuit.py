@@ -23,6 +23,7 @@ Why it beats the seed's PD on slope:
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -32,6 +33,18 @@ from schemas import LineFeature, WallEstimate
 from services.wall_follower.plan import Plan
 
 Vec = np.ndarray
+
+
+@dataclass(frozen=True)
+class Turn:
+    """An arc in the planned path, in the rear-axle frame: a concave corner's
+    fillet or the wrap round a wall's end."""
+
+    start: Vec
+    centre: Vec
+    end: Vec
+    direction_after: Vec
+    radius: float
 
 
 def _unit(v: Vec) -> Vec:
@@ -80,12 +93,48 @@ def predict(v: float, steering: float, wheelbase: float, horizon: float) -> tupl
     return np.array([math.sin(yaw), 1.0 - math.cos(yaw)]) / curvature, yaw
 
 
+def forward_extent(wall: LineFeature) -> float:
+    """How far ahead of its normal's foot, along its forward direction, the wall's inliers reach, m."""
+    forward_is_along = -wall.normal[1] >= 0  # the along direction (-n_y, n_x) points ahead
+    return wall.along_max if forward_is_along else -wall.along_min
+
+
+def line_angle(n: Vec) -> float:
+    """Direction of the line with unit normal `n` relative to the heading, in (-pi/2, pi/2]."""
+    a = math.atan2(n[0], -n[1])
+    return a - math.pi if a > math.pi / 2 else a + math.pi if a <= -math.pi / 2 else a
+
+
+@dataclass(frozen=True)
+class Bridge:
+    """The followed wall's line held across an opening the car passes by (a
+    doorway, a recess), in the rear-axle frame, and how much longer to hold it."""
+
+    normal: Vec
+    distance: float
+    remaining: float
+
+    def moved(self, speed: float, steering: float, wheelbase: float, dt: float) -> Bridge:
+        """The line in the car's frame after driving `dt` s at `speed` and `steering`."""
+        origin, yaw = predict(speed, steering, wheelbase, dt)
+        n = np.array(rotate(self.normal[0], self.normal[1], -yaw))
+        return Bridge(n, self.distance - float(self.normal @ origin), self.remaining - abs(speed) * dt)
+
+    def feature(self, lidar_x: float) -> LineFeature:
+        """The held line as a wall fit in the laser frame."""
+        return LineFeature(normal=(float(self.normal[0]), float(self.normal[1])),
+                           distance=self.distance - float(self.normal[0]) * lidar_x, angle=line_angle(self.normal),
+                           inliers=0, along_min=-self.remaining, along_max=self.remaining, rms_residual=0.0)
+
+
 class Pursuit:
     def __init__(self, params: WallFollowerParams, car: CarParams) -> None:
         self.params = params
         self.car = car
         self.last = (0.0, 0.0)  # the last command (speed, steering), for the delay prediction
         self.lane_to_other: float | None = None  # distance kept to the other wall, when ours was last seen
+        self.bridge: Bridge | None = None
+        self.last_stamp: float | None = None
 
     @property
     def tuning(self) -> PursuitParams:
@@ -94,7 +143,7 @@ class Pursuit:
     def update(self, estimate: WallEstimate) -> Plan:
         p, k, car = self.params, self.tuning, self.car
         side = p.side
-        ours, other = estimate.robust(side), estimate.robust(-side)
+        ours, other = self._held(estimate), estimate.robust(-side)
         offset, mode, wall = p.desired_distance, "follow", ours
         if ours is not None and other is not None:
             width = ours.distance + other.distance
@@ -110,12 +159,16 @@ class Pursuit:
             return Plan(speed, 0.0, None, None, "blind")
 
         point, direction = offset_line(wall, offset, car.lidar_x)
-        corner = None
+        corner = self._wrap(wall, offset) if wall is ours else None
+        if corner is not None:
+            mode = "wrap"  # the followed wall ends: round its end, before any wall ahead (the left-hand rule)
         front = estimate.front
         turn = -side if wall is ours else side  # a concave corner turns away from the followed wall
-        if front is not None and front.distance < k.corner_range:
+        if corner is None and front is not None and front.distance < k.corner_range:
             corner = self._corner(point, direction, front, offset, turn)
-            if corner is not None and mode == "follow":
+            if corner is not None and self._closed(front, other if wall is ours else ours, turn):
+                corner, mode = None, "dead_end"  # the turn runs into the other wall: brake, then turn round
+            elif corner is not None and mode == "follow":
                 mode = "corner"
 
         # Plan from where the car will be when this command takes effect.
@@ -135,10 +188,51 @@ class Pursuit:
         return Plan(speed, steering, error, ours.distance if ours is not None else None, mode,
                     (float(target[0]), float(target[1])), curvature)
 
+    def _closed(self, front: LineFeature, beyond: LineFeature | None, turn: int) -> bool:
+        """Whether the wall on the side the corner turns to runs on up to the
+        wall ahead: then the corner is a dead end, not a turn."""
+        if beyond is None or (beyond.normal[1] > 0) != (turn > 0):
+            return False
+        return forward_extent(beyond) >= front.distance - self.tuning.dead_end_margin
+
+    def _held(self, estimate: WallEstimate) -> LineFeature | None:
+        """The followed wall: the fit, or the line held across an opening the car
+        does not turn into, while the fit jumps to what lies behind the line."""
+        k, car = self.tuning, self.car
+        ours = estimate.robust(self.params.side)
+        odometry, last_stamp = estimate.odometry, self.last_stamp
+        self.last_stamp = estimate.stamp
+        if self.bridge is not None:
+            if odometry is None or last_stamp is None or estimate.stamp < last_stamp:
+                self.bridge = None
+            else:
+                self.bridge = self.bridge.moved(odometry.speed, odometry.steering_angle, car.wheelbase,
+                                                estimate.stamp - last_stamp)
+                if self.bridge.remaining <= 0:
+                    self.bridge = None
+        if ours is not None and self._passed_by(ours) and odometry is not None:
+            n = np.array(ours.normal)
+            self.bridge = Bridge(n, ours.distance + float(n[0]) * car.lidar_x,
+                                 ours.opening.start + ours.opening.width + car.length)
+            return ours
+        if self.bridge is None:
+            return ours
+        held = self.bridge.feature(car.lidar_x)
+        if ours is not None and ours.distance <= held.distance + k.bridge_tolerance:
+            return ours  # the wall is back, or something nearer (a taper, a wall ahead) is: that is the wall now
+        return held
+
+    def _passed_by(self, wall: LineFeature) -> bool:
+        """Whether the wall ends beside the car at an opening too narrow or too
+        shallow to turn into (decided there, where the beams see into it: from
+        further back a side corridor looks shallow)."""
+        k, opening = self.tuning, wall.opening
+        return (opening is not None and opening.start <= k.lookahead_min
+                and (opening.width < k.min_opening_width or opening.depth < k.min_opening_depth))
+
     def _corner(self, point: Vec, direction: Vec, front: LineFeature, offset: float, turn: int):
-        """The fillet of a concave corner: (start of the arc, its centre, its
-        end, the direction after it), in the rear-axle frame; None if the wall
-        ahead does not cross the path ahead."""
+        """The fillet of a concave corner, in the rear-axle frame; None if the
+        wall ahead does not cross the path ahead."""
         k = self.tuning
         if front.along_max - front.along_min < k.min_wall_length:
             return None  # a cone or a post, not a wall to turn along: the safety controller's business
@@ -160,7 +254,23 @@ class Pursuit:
         back = k.fillet_radius * math.tan(half)  # tangent length from the vertex
         start, end = vertex - direction * back, vertex + f_dir * back
         centre = start + np.array([-direction[1], direction[0]]) * turn * k.fillet_radius
-        return start, centre, end, f_dir
+        return Turn(start, centre, end, f_dir, k.fillet_radius)
+
+    def _wrap(self, wall: LineFeature, offset: float):
+        """The quarter turn round the forward end of the followed wall (centred
+        on the end, then straight into the opening), when an opening the car
+        can turn into starts there; else None."""
+        k, opening = self.tuning, wall.opening
+        if opening is None or opening.width < k.min_opening_width or opening.depth < k.min_opening_depth:
+            return None
+        n = np.array(wall.normal)
+        t = np.array([-n[1], n[0]])
+        if t[0] < 0:
+            t = -t
+        end = n * wall.distance + t * opening.start + np.array([self.car.lidar_x, 0.0])
+        if end[0] > k.wrap_range:
+            return None
+        return Turn(end - n * offset, end, end + t * offset, n, offset)
 
     def _sample_path(self, point: Vec, direction: Vec, corner, origin: Vec, yaw: float) -> Vec:
         """The path as points every `path_step` m from the car's foot point, in the predicted frame."""
@@ -170,7 +280,8 @@ class Pursuit:
         if corner is None:
             pts = foot + np.outer(np.arange(0.0, span, k.path_step), direction)
         else:
-            start, centre, end, f_dir = corner
+            start, centre, end, f_dir, radius = (corner.start, corner.centre, corner.end, corner.direction_after,
+                                                 corner.radius)
             # Lead-in: along the offset line, then over the last apex_blend metres
             # a straight ramp to the arc's start (apex_shift toward the followed
             # wall), so the path has no jump.
@@ -182,8 +293,8 @@ class Pursuit:
             a0 = math.atan2(*(start - centre)[::-1])
             a1 = math.atan2(*(end - centre)[::-1])
             sweep = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
-            count = max(2, int(abs(sweep) * k.fillet_radius / k.path_step))
-            arc = centre + k.fillet_radius * np.column_stack([np.cos(a0 + np.linspace(0, sweep, count)),
+            count = max(2, int(abs(sweep) * radius / k.path_step))
+            arc = centre + radius * np.column_stack([np.cos(a0 + np.linspace(0, sweep, count)),
                                                                np.sin(a0 + np.linspace(0, sweep, count))])
             after = end + np.outer(np.arange(0.0, span, k.path_step), f_dir)
             pts = np.vstack([straight, arc, after]) if len(straight) else np.vstack([arc, after])
@@ -197,8 +308,8 @@ class Pursuit:
         curvatures = [abs(curvature)]
         if corner is not None and origin is not None:
             # Brake in time for the corner's arc: v^2 <= v_arc^2 + 2 a d.
-            v_arc = math.sqrt(k.max_lateral_acceleration * k.fillet_radius)
-            distance = max(0.0, float(np.hypot(*(corner[0] - origin))))
+            v_arc = math.sqrt(k.max_lateral_acceleration * corner.radius)
+            distance = max(0.0, float(np.hypot(*(corner.start - origin))))
             speed = min(speed, math.sqrt(v_arc * v_arc + 2.0 * k.planning_deceleration * distance))
         for kappa in curvatures:
             if kappa > 1e-6:

@@ -60,8 +60,8 @@ def subscriptions() -> dict[str, tuple[str, ...]]:
     mux = load(MuxParams)
     subscribed = {
         "sim": [keys.DRIVE_OUT],
-        "perception": [keys.SCAN],
-        "wall_follower": [keys.WALL],
+        "perception": [keys.SCAN, keys.ODOM],
+        "wall_follower": [keys.WALL, keys.MUX_STATUS],
         "safety": [keys.SCAN, keys.ODOM, keys.DRIVE_NAV, keys.CLOCK],
         "mux": [keys.CLOCK, *(i.key for i in mux.inputs), *(lock.key for lock in mux.locks)],
     }

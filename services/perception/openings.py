@@ -1,0 +1,62 @@
+"""Where a side wall ends ahead, is it an opening the car could turn into?
+
+The robust fit gives a wall segment's extent; its forward end may be a real
+end (a side corridor, a doorway, the corner of a block) or only where the
+fit stopped looking (its range limit, a missed return). The scan decides: the
+line is sampled past the end, and at each sample the beam that points at it
+either passes the line (free behind it: the opening goes on), returns on it
+(the wall resumes: the opening ends), or returns in front of it (something in
+the opening: it ends there too). A beam with no return passes, as the sensor
+says; an opening needs at least one beam that saw through it, so a run of
+lost returns on a grazing wall is not one."""
+from __future__ import annotations
+
+import numpy as np
+
+from runtime.params import PerceptionParams
+from runtime.scan_geometry import scan_points
+from schemas import Opening
+from services.perception.robust_fit import Line
+
+# The opening's depth is what the deepest beams through it saw (a beam at a
+# shallow angle sees only a little way in, so a median understates a side
+# corridor); the 90th percentile, not the maximum, so one beam through a
+# crack does not make a room.
+DEPTH_PERCENTILE = 90
+
+
+def forward_direction(line: Line) -> tuple[np.ndarray, float]:
+    """The line's unit direction pointing ahead (x >= 0), and the sign that maps
+    the fit's along coordinate onto it."""
+    t = np.array([-line.ny, line.nx])
+    return (t, 1.0) if t[0] >= 0 else (-t, -1.0)
+
+
+def forward_end(line: Line) -> float:
+    """How far ahead of the normal's foot, along the wall, its inliers end, m."""
+    _, sign = forward_direction(line)
+    return line.along_max if sign > 0 else -line.along_min
+
+
+def opening_ahead(line: Line, angles: np.ndarray, ranges: np.ndarray, params: PerceptionParams) -> Opening | None:
+    """The opening past the wall's forward end, or None if the wall goes on there."""
+    t, _ = forward_direction(line)
+    n = np.array([line.nx, line.ny])
+    end = forward_end(line)
+    valid = ~np.isnan(ranges)
+    x, y = scan_points(angles[valid], ranges[valid])
+    along, behind = x * t[0] + y * t[1], x * n[0] + y * n[1] - line.c
+    # The wall resumes at the first return back on its line past the end (a step back within the
+    # tolerance, a pilaster or a recess, is the same wall).
+    limit = end + params.opening_check_length
+    resumes = along[(np.abs(behind) <= params.opening_tolerance) & (along > end + params.opening_step)
+                    & (along < limit)]
+    far_side = float(resumes.min()) if len(resumes) else limit
+    # What was seen through the gap: returns behind the line whose beams crossed it between the end
+    # and the far side.
+    crossing = along * line.c / np.maximum(behind + line.c, 1e-9)
+    through = (behind > params.opening_tolerance) & (crossing > end) & (crossing < far_side)
+    if not through.any():
+        return None
+    return Opening(start=round(float(end), 4), width=round(far_side - end, 4),
+                   depth=round(float(np.percentile(behind[through], DEPTH_PERCENTILE)), 4))
