@@ -166,7 +166,8 @@ class Pursuit:
         turn = -side if wall is ours else side  # a concave corner turns away from the followed wall
         if corner is None and front is not None and front.distance < k.corner_range:
             corner = self._corner(point, direction, front, offset, turn)
-            if corner is not None and self._closed(front, other if wall is ours else ours, turn):
+            opens = wall.opening is not None and wall.opening.start < front.distance  # our side may open first
+            if corner is not None and not opens and self._closed(front, other if wall is ours else ours, turn):
                 corner, mode = None, "dead_end"  # the turn runs into the other wall: brake, then turn round
             elif corner is not None and mode == "follow":
                 mode = "corner"

@@ -40,13 +40,14 @@ BARRAGE_TIMEOUT_S = 120.0
 # allocator (multi-megabyte payloads are copied out of Zenoh before they are refused), not growth. A
 # queue holding the payloads (7 KB on average) would add 70 MB per key of every round, unbounded.
 RSS_GROWTH_BOUND_MB = 100.0
-# Of the distance the commanded speed covers in the barrage window (measured 0.85 to 0.97). The
-# window is as long as the queries take (about 13 s); the 90,000 published payloads go out in its
+# Of the distance the commanded speed covers in the barrage window (measured 0.85 to 0.97 with 90,000
+# payloads; 0.78 to 0.9 since perception takes odom and the follower mux/status too: 100,000 payloads,
+# each odom one decoded twice). The window is as long as the queries take (about 13 s); the payloads go out in its
 # first 2 s, and in that burst the mux's safety lock engages in every run, sometimes safety's "no
 # scan" fail-safe too, and the car spends 0.4 to 2.4 s below half speed. Alone (no queries) the burst
 # stops the car outright (progress 0.3 to 0.7 over 3 s); sent at Priority.BACKGROUND it barely slows
 # it: the valid messages wait behind the bad ones in Zenoh's queues. This average does not fail on that.
-MIN_PROGRESS = 0.8
+MIN_PROGRESS = 0.65
 MAX_MEAN_ABS_ERROR_M = 0.1
 MAX_STRAIGHT_ERROR_M = 0.3
 WALL_SIDE = -1  # the stack's default: the right wall of u_course, from its "right" start

@@ -1,0 +1,69 @@
+"""Never stuck, never into an opening it cannot turn in (services/wall_follower/
+recovery.py, pursuit.py's wrap, bridge and dead end), in the in-process closed
+loop with the realistic LiDAR, judged on the sim's ground truth."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from racecar.closed_loop import run_loop
+from runtime.params import CarParams, LidarParams, WallFollowerParams, load
+from schemas import WallEstimate
+from services.sim.courses import get_course
+from services.sim.geometry import Pose
+from services.sim.maps import load_map
+from services.wall_follower.followers import make_follower
+
+REALISTIC = load(LidarParams, "realistic")
+CAR = load(CarParams)
+LEVINE = Path(__file__).resolve().parents[2] / "maps" / "levine.yaml"
+
+
+ALCOVE_AT_TWO = pytest.mark.xfail(strict=True, reason="known (issue 10, open): following the right wall at 2 m/s, "
+                                  "the multi-point turn's legs reach into the 0.75 m alcove on the way out")
+
+
+@pytest.mark.parametrize("side, velocity", [(-1, 1.0), (1, 1.0), (1, 2.0),
+                                            pytest.param(-1, 2.0, marks=ALCOVE_AT_TWO)])
+def test_dead_end_turns_round_and_comes_back_out_past_the_alcove(side, velocity):
+    course = get_course("dead_end")
+    follower = load(WallFollowerParams, overrides={"side": side, "velocity": velocity})
+    result = run_loop(course.world(), course.starts["right"], follower, 60.0, lidar=REALISTIC)
+    states = result.states
+    far = max(s.x for s in states)
+    back = next((i for i, s in enumerate(states) if s.x < 0.6 and states[i - 1].x >= 0.6 and i > 0), None)
+    assert not any(s.collided for s in states)
+    assert far > 10.0  # went to the end (12 m)
+    assert back is not None  # and came back out of the corridor's mouth
+    assert "turn_round" in result.modes
+    assert min(s.y for s in states) > 0.25  # never into the 0.75 m alcove (the wall is at y = 0)
+
+
+@pytest.mark.parametrize("duration, distance", [(100.0, 95.0)])
+def test_levine_inner_wall_at_one_metre_a_second_never_stuck(duration, distance):
+    """Levine Hall's inner block, left wall: its convex corners wrapped, the
+    0.9 m recess and the doors passed by, no 5 s without progress."""
+    world = load_map(str(LEVINE)).world()
+    follower = load(WallFollowerParams, overrides={"side": 1, "velocity": 1.0})
+    result = run_loop(world, Pose(-1.875, -0.175, 0.0), follower, duration, lidar=REALISTIC)
+    states = result.states
+    assert not any(s.collided for s in states)
+    assert states[-1].distance_driven > distance
+    assert "wrap" in result.modes and "trapped" not in result.modes
+    stamps = np.array([s.stamp for s in states])
+    driven = np.array([s.distance_driven for s in states])
+    window = 5.0
+    progress = np.interp(stamps[stamps >= window] - window, stamps, driven)
+    assert (driven[stamps >= window] - progress).min() > 0.5  # never 5 s without progress
+
+
+def test_teleop_holding_the_car_is_not_being_stuck():
+    follower = make_follower(load(WallFollowerParams), CAR)
+    stopped = {"speed": 0.0, "steering_angle": 0.0}
+    for i in range(200):  # 5 s at rest while teleop holds
+        stamp = i * 0.025
+        follower.hold(stamp)
+        plan = follower.update(WallEstimate(stamp=stamp, free_ahead=0.3, odometry={"stamp": stamp, **stopped}))
+        assert plan.mode not in ("turn_round", "trapped")
