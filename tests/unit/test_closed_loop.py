@@ -54,7 +54,8 @@ def test_pursuit_completes_the_u_course(pursuit_u):
 def test_pursuit_u_course_modes(pursuit_u):
     result, _ = pursuit_u
     assert len(result.modes) == len(result.states)
-    assert set(result.modes) <= {"follow", "corner", "centre", "other_wall", "blind"}
+    # the return corridor ends at a wall: a dead end, braked for, not a corner turned into
+    assert set(result.modes) <= {"follow", "corner", "centre", "other_wall", "blind", "dead_end"}
     assert "follow" in result.modes and "corner" in result.modes  # two concave turns
 
 
