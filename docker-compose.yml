@@ -25,7 +25,7 @@ services:
 
   sim:
     <<: *service
-    command: ["python", "-m", "services.sim"]
+    command: ["python", "-m", "services.sim", "--map=builtin:loop"]  # sim.yaml's demo_map: a closed ring
 
   perception:
     <<: *service

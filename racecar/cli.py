@@ -24,7 +24,7 @@ from racecar.runner import RunFailed, run_scenario
 from racecar.scenario import ScenarioError, load_scenario
 from runtime import keys
 from runtime.bus import BusConfig, Shutdown, setup_logging
-from runtime.params import WallFollowerParams, load
+from runtime.params import SimParams, WallFollowerParams, load
 from schemas import MuxStatus, SafetyStatus, VehicleState
 
 STATUS_PERIOD_S = 0.25  # wall seconds between status line refreshes
@@ -37,7 +37,8 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
     up.add_argument("--port", type=int, default=7447, help="router port on 127.0.0.1 (0: any free port)")
     up.add_argument("--namespace", default="", help="key prefix for this car")
     up.add_argument("--duration", type=float, help="run this many sim seconds headless, then print a JSON summary")
-    up.add_argument("--map", help="builtin:NAME or a ROS map_server YAML file")
+    up.add_argument("--map", help="builtin:NAME or a ROS map_server YAML file (default: sim.yaml's demo_map, "
+                                  "the closed loop)")
     up.add_argument("--start", help="named start pose or X,Y,YAW")
     up.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R", help="add a cone; repeatable")
     up.add_argument("--time-scale", type=float, help="sim seconds per wall second")
@@ -58,7 +59,7 @@ def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerPar
         namespace=args.namespace,
         log_dir=args.log_dir or Path(tempfile.mkdtemp(prefix="racecar-")),
         args={
-            "sim": ["--paused", *flags(map=args.map, start=start, obstacle=args.obstacle,
+            "sim": ["--paused", *flags(map=args.map or load(SimParams).demo_map, start=start, obstacle=args.obstacle,
                                         time_scale=args.time_scale)],
             "wall_follower": flags(side=follower.side, velocity=follower.velocity,
                                     desired_distance=follower.desired_distance),

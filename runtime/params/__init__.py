@@ -242,6 +242,7 @@ class SimParams(Params):
     physics_dt: Positive
     clock_period: Positive
     map: str
+    demo_map: str
     time_scale: Positive
     truth_fan_beams: Annotated[int, Field(ge=3)]
     max_lag: Positive

@@ -75,6 +75,19 @@ def corridor(length: float = 40.0, width: float = 2.5) -> Course:
                   ends={"right": (length - 3.0, w / 2, 1.0)})
 
 
+def loop(length: float = 24.0, depth: float = 12.0, width: float = 2.5) -> Course:
+    """A closed ring corridor `width` wide round a block: the demo course (it
+    never ends). `right` drives it anticlockwise on the outer wall (four
+    concave corners), `left` anticlockwise on the block (four convex corners
+    to wrap round); one lap is about 2 * (length + depth) - 4 * width long."""
+    w = width
+    outer = _box(0, 0, length, depth)
+    block = _box(w, w, length - w, depth - w)
+    return Course("loop", np.array(outer + block, dtype=float),
+                  {"right": Pose(2.0, 1.0, 0.0), "left": Pose(2.0, w - 1.0, 0.0)},
+                  f"{length:g} m x {depth:g} m ring corridor, {w:g} m wide, round a block")
+
+
 def dead_end(length: float = 12.0, width: float = 1.8, alcove: float = 0.75) -> Course:
     """A corridor as narrow as Levine Hall's (1.8 m, under twice the car's
     0.92 m turning radius plus its width, so no U-turn in one go), closed at
@@ -128,7 +141,7 @@ def building(width: float = 35.0, height: float = 32.0) -> Course:
                   f"{width:g} m x {height:g} m floor plan: ring corridor, offices, doorways")
 
 
-COURSES = {"u_course": u_course, "straight_wall": straight_wall, "corridor": corridor, "dead_end": dead_end,
+COURSES = {"u_course": u_course, "straight_wall": straight_wall, "corridor": corridor, "loop": loop, "dead_end": dead_end,
            "open_room": open_room, "building": building}
 
 

@@ -38,7 +38,7 @@ def test_up_takes_a_negative_start_pose():
 
 
 def test_a_service_that_dies_at_start_is_named_with_its_log():
-    result = racecar("up", "--duration", "1", "--start=0,0,0", "--port", "0")  # overlaps the U-course's corner
+    result = racecar("up", "--duration", "1", "--start=0,0,0", "--port", "0")  # overlaps the demo loop's corner
     assert result.returncode != 0
     assert "sim exited with code 2" in result.stderr
     assert "overlaps the map" in result.stderr  # the last lines of its log
