@@ -4,6 +4,7 @@
     racecar up --duration 60        # headless: run 60 sim seconds, print a JSON summary
     racecar scenario FILE [--json]  # run a scenario file through the stack, print its metrics
     racecar experiment table1|table2 [--json] [--out DIR]   # the seed report's Tables 1 and 2
+    racecar experiment buildings [--json] [--out DIR]       # real buildings, realistic LiDAR
     racecar faults [--json] [--case NAME]   # kill or freeze each process: does the car come to rest?
 """
 from __future__ import annotations
@@ -181,16 +182,25 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
                     help="the predictive controller's speeds, instead of 0.5 1.0 ... 4.0")
     t2.add_argument("--thresholds", type=float, nargs="*", help="the seed controller's, instead of 0.4 0.5 ... 1.2")
     t2.set_defaults(func=cmd_experiment)
+    bd = which.add_parser("buildings", help="wall following in buildings (Levine Hall, a closed loop, a dead end), "
+                                            "realistic LiDAR, both controllers, 1..4 m/s")
+    bd.add_argument("--json", action="store_true", help="print one JSON array, a row per run")
+    bd.add_argument("--out", type=Path, help="write buildings.csv, buildings.md and a path plot per route here")
+    bd.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
+    bd.add_argument("--maps", nargs="+", choices=("levine", "loop", "dead_end"), help="instead of all three")
+    bd.add_argument("--velocities", type=float, nargs="+", help="instead of 1 2 3 4")
+    bd.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
+    bd.set_defaults(func=cmd_experiment)
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
     setup_logging()
     logging.getLogger().setLevel(logging.WARNING)  # the progress bar and the table, not every node's start-up
     runner.interrupted.install()
-    from racecar.experiments import table1, table2
+    from racecar.experiments import buildings, table1, table2
 
     try:
-        return (table1 if args.experiment == "table1" else table2).main(args)
+        return {"table1": table1, "table2": table2, "buildings": buildings}[args.experiment].main(args)
     except RunFailed as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 1

@@ -98,7 +98,7 @@ def dead_end(length: float = 12.0, width: float = 1.8, alcove: float = 0.75) -> 
     right = _polyline((0, 0), (x, 0), (x, -1.0), (x + alcove, -1.0), (x + alcove, 0), (length, 0))
     walls = right + _polyline((length, 0), (length, w), (0, w))
     return Course("dead_end", np.array(walls, dtype=float),
-                  {"right": Pose(1.0, w / 2, 0.0), "left": Pose(1.0, w / 2, 0.0)},
+                  {"right": Pose(2.0, w / 2, 0.0), "left": Pose(2.0, w / 2, 0.0)},
                   f"{length:g} m dead-end corridor, {w:g} m wide, a {alcove:g} m alcove half-way",
                   ends={"right": (0.6, w / 2, 0.5), "left": (0.6, w / 2, 0.5)})
 

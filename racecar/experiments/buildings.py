@@ -1,0 +1,245 @@
+"""Wall following in buildings (issue 10): every map x side x speed, both
+controllers, the realistic LiDAR on, every run through the full multi-process
+stack, judged on the sim's ground truth.
+
+    racecar experiment buildings [--json] [--out DIR] [--time-scale K]
+                                 [--maps levine loop dead_end] [--velocities 1 2 3 4] [--controllers seed pursuit]
+
+Per run: distance driven, collided, time stuck (no 0.1 m of progress in the
+last 5 s), mean and max |error| on corridor segments, the MIT wall_follower
+test's loss and score, whether the end zone was reached (routes that have one),
+and the safety controller's stops. With --out: CSV, Markdown and a plot of
+every path on its map.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from racecar.metrics import reached
+from racecar.runner import RunRecord, run_scenario
+from racecar.scenario import LoadedScenario, Scenario
+from racecar.tables import cell
+from runtime.params import SafetyParams, WallFollowerParams, load
+from schemas import VehicleState
+from services.sim.courses import get_course
+from services.sim.maps import builtin, builtin_name, load_map
+
+LEVINE = Path(__file__).resolve().parents[2] / "maps" / "levine.yaml"
+VELOCITIES = (1.0, 2.0, 3.0, 4.0)
+CONTROLLERS = ("seed", "pursuit")
+LIDAR = "realistic"
+DESIRED_M = 1.0
+STUCK_WINDOW_S = 5.0  # the issue's bound: no progress for more than 5 s is stuck
+PROGRESS_M = 0.1  # odometry over the window that counts as progress
+CORRIDOR_MAX_WIDTH_M = 3.0  # a sample is in a corridor when the true left + right distances are within this
+# The MIT test's score is 1 / (alpha * loss + 1); its alpha is not published (the TAs chose it so their
+# solution scores in the 90s), so this one is ours: 1 per metre, a loss of 0.1 m scores 0.91.
+MIT_ALPHA_PER_M = 1.0
+PLOT_MARGIN_M = 3.0  # map shown round the paths
+TIME_MARGIN_S = 15.0  # sim seconds a run gets beyond its route length at speed
+
+
+@dataclass(frozen=True)
+class Route:
+    map: str  # builtin:NAME, or a map file
+    label: str
+    side: int
+    start: tuple[float, float, float]
+    length_m: float  # how far the run drives, for its time limit
+    end: tuple[float, float, float] | None = None  # an end zone (x, y, radius) that ends the run when reached
+
+
+def routes() -> dict[str, list[Route]]:
+    loop, dead_end = get_course("loop"), get_course("dead_end")
+
+    def pose(course, name):
+        p = course.starts[name]
+        return (p.x, p.y, p.yaw)
+
+    return {
+        # Levine Hall's inner block: laps on its walls, anticlockwise on the left, clockwise on the right.
+        "levine": [Route(str(LEVINE), "levine left", 1, (-1.875, -0.175, 0.0), 60.0),
+                   Route(str(LEVINE), "levine right", -1, (7.0, -0.175, math.pi), 60.0)],
+        "loop": [Route(builtin("loop"), "loop right", -1, pose(loop, "right"), 60.0),
+                 Route(builtin("loop"), "loop left", 1, pose(loop, "left"), 60.0)],
+        # In to the end, turn round, back out past the alcove to the mouth.
+        "dead_end": [Route(builtin("dead_end"), "dead_end right", -1, pose(dead_end, "right"), 25.0,
+                           dead_end.ends["right"]),
+                     Route(builtin("dead_end"), "dead_end left", 1, pose(dead_end, "left"), 25.0,
+                           dead_end.ends["left"])],
+    }
+
+
+@dataclass(frozen=True)
+class Row:
+    route: str
+    controller: str
+    velocity: float
+    distance_m: float
+    collided: bool
+    stuck_s: float
+    mean_abs_error_m: float | None
+    max_abs_error_m: float | None
+    mit_loss_m: float | None
+    mit_score: float | None
+    reached_end: bool | None
+    safety_stops: int
+
+
+def scenario(route: Route, controller: str, velocity: float) -> LoadedScenario:
+    x, y, yaw = route.start
+    end = {"x": route.end[0], "y": route.end[1], "radius": route.end[2]} if route.end else None
+    s = Scenario(map=route.map, start={"x": x, "y": y, "yaw": yaw},
+                 follower={"side": route.side, "velocity": velocity, "desired_distance": DESIRED_M}, end=end,
+                 time_limit=route.length_m / velocity + TIME_MARGIN_S, seed=0, lidar=LIDAR)
+    follower = load(WallFollowerParams, overrides={"controller": controller, **s.follower.model_dump(exclude_none=True)})
+    return LoadedScenario(Path("buildings.yaml"), s, follower, load(SafetyParams))
+
+
+def stuck_time(states: list[VehicleState]) -> float:
+    """Sim seconds during which the car had covered less than PROGRESS_M in the last STUCK_WINDOW_S."""
+    if len(states) < 2:
+        return 0.0
+    t = np.array([s.stamp for s in states])
+    odometer = np.array([s.distance_driven for s in states])
+    watched = t >= t[0] + STUCK_WINDOW_S
+    before = np.interp(t[watched] - STUCK_WINDOW_S, t, odometer)
+    stuck = odometer[watched] - before < PROGRESS_M
+    dt = np.diff(t, prepend=t[0])[watched]
+    return round(float(dt[stuck].sum()), 3)
+
+
+def corridor_errors(states: list[VehicleState], side: int, desired: float) -> np.ndarray:
+    """|error| per corridor sample: the true distance to the followed wall minus
+    what the corridor allows (the desired distance, or half the corridor where it
+    is narrower than twice that)."""
+    errors = []
+    for s in states:
+        left, right = s.wall_distance_left, s.wall_distance_right
+        if left is None or right is None or left + right > CORRIDOR_MAX_WIDTH_M:
+            continue
+        target = min(desired, (left + right) / 2)
+        errors.append(abs((left if side > 0 else right) - target))
+    return np.array(errors)
+
+
+def row(route: Route, controller: str, velocity: float, record: RunRecord) -> Row:
+    states = [s for s in record.states if not s.paused]
+    errors = corridor_errors(states, route.side, DESIRED_M)
+    mit = [abs(v - DESIRED_M) for v in (s.mit_mean_abs_y(route.side) for s in states) if v is not None]
+    loss = float(np.mean(mit)) if mit else None
+    r4 = lambda v: round(float(v), 4) if v is not None else None  # noqa: E731
+    return Row(route.label, controller, velocity, round(states[-1].distance_driven, 2) if states else 0.0,
+               record.metrics["collided"], stuck_time(states),
+               r4(errors.mean()) if errors.size else None, r4(errors.max()) if errors.size else None,
+               r4(loss), r4(1.0 / (MIT_ALPHA_PER_M * loss + 1.0)) if loss is not None else None,
+               any(reached(s, route.end) for s in states) if route.end else None, record.metrics["safety_stops"])
+
+
+def run(out: Path | None, time_scale: float | None, maps, velocities, controllers,
+        progress: bool = True) -> tuple[list[Row], dict]:
+    from tqdm import tqdm
+
+    table = routes()
+    jobs = [(r, c, v) for m in maps for r in table[m] for c in controllers for v in velocities]
+    rows, records = [], {}
+    bar = tqdm(jobs, desc="buildings", unit="run", file=sys.stderr, disable=not progress)
+    for route, controller, velocity in bar:
+        bar.set_postfix_str(f"{route.label} {controller} {velocity:g} m/s")
+        log_dir = (out / "logs" / f"{route.label.replace(' ', '_')}_{controller}_{velocity:g}") if out else None
+        record = run_scenario(scenario(route, controller, velocity), time_scale, log_dir)
+        records[(route, controller, velocity)] = record
+        rows.append(row(route, controller, velocity, record))
+    return rows, records
+
+
+# ------------------------------------------------------------------ output
+def markdown(rows: list[Row]) -> str:
+    head = ("| route | controller | v (m/s) | distance (m) | collided | stuck (s) | mean \\|error\\| (m) "
+            "| max \\|error\\| (m) | MIT loss (m) | MIT score | end reached | safety stops |")
+    lines = [head, "|" + "---|" * 12]
+    for x in rows:
+        lines.append(f"| {x.route} | {x.controller} | {x.velocity:g} | {x.distance_m:.1f} | {cell(x.collided)} "
+                     f"| {x.stuck_s:g} | {cell(x.mean_abs_error_m)} | {cell(x.max_abs_error_m)} "
+                     f"| {cell(x.mit_loss_m)} | {cell(x.mit_score)} | {cell(x.reached_end)} | {x.safety_stops} |")
+    return "\n".join(lines) + (
+        f"\n\nRealistic LiDAR (lidar_realistic.yaml). Errors on corridor samples (true left + right distance "
+        f"at most {CORRIDOR_MAX_WIDTH_M:g} m), against the desired {DESIRED_M:g} m or half the corridor where it is "
+        f"narrower; stuck: sim seconds with less than {PROGRESS_M:g} m of progress in the last "
+        f"{STUCK_WINDOW_S:g} s; MIT loss: mean |mean |y| of the side beams within 1.5 m ahead - desired|, "
+        f"score 1 / ({MIT_ALPHA_PER_M:g}/m * loss + 1).\n")
+
+
+def write_outputs(rows: list[Row], records: dict, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "buildings.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(asdict(rows[0])))
+        writer.writeheader()
+        writer.writerows(asdict(x) for x in rows)
+    (out / "buildings.md").write_text(markdown(rows))
+    plot(records, out)
+
+
+def plot(records: dict, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for label in sorted({route.label for route, _, _ in records}):
+        runs = {k: v for k, v in records.items() if k[0].label == label}
+        route = next(iter(runs))[0]
+        fig, ax = plt.subplots(figsize=(10, 7))
+        draw_map(ax, route.map)
+        for (_, controller, velocity), record in sorted(runs.items(), key=lambda kv: (kv[0][1], kv[0][2])):
+            ax.plot([s.x for s in record.states], [s.y for s in record.states], linewidth=0.8,
+                    linestyle="-" if controller == "pursuit" else "--", label=f"{controller} {velocity:g} m/s")
+            crash = next((s for s in record.states if s.collided), None)
+            if crash is not None:
+                ax.plot(crash.x, crash.y, "rx", markersize=8)
+        ax.plot(route.start[0], route.start[1], "k^", label="start")
+        xs = [s.x for r in runs.values() for s in r.states]
+        ys = [s.y for r in runs.values() for s in r.states]
+        ax.set_xlim(min(xs) - PLOT_MARGIN_M, max(xs) + PLOT_MARGIN_M)  # the paths, not a map file's unknown
+        ax.set_ylim(min(ys) - PLOT_MARGIN_M, max(ys) + PLOT_MARGIN_M)
+        ax.set_aspect("equal")
+        ax.set_title(f"{label}: paths (x: collision)")
+        ax.legend(loc="best", fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / f"path_{label.replace(' ', '_')}.png", dpi=100)
+        plt.close(fig)
+
+
+def draw_map(ax, spec: str) -> None:
+    loaded = load_map(spec)
+    if builtin_name(spec) is not None:
+        for x0, y0, x1, y1 in loaded.static.walls:
+            ax.plot([x0, x1], [y0, y1], "k-", linewidth=1.2)
+        return
+    grid = loaded.static
+    h, w = grid.occupied.shape
+    extent = [grid.origin.x, grid.origin.x + w * grid.resolution, grid.origin.y, grid.origin.y + h * grid.resolution]
+    ax.imshow(grid.occupied, origin="lower", extent=extent, cmap="Greys", alpha=0.6)
+
+
+def main(args) -> int:
+    maps = tuple(args.maps) if args.maps else tuple(routes())
+    velocities = tuple(args.velocities) if args.velocities else VELOCITIES
+    controllers = tuple(args.controllers) if args.controllers else CONTROLLERS
+    rows, records = run(args.out, args.time_scale, maps, velocities, controllers, progress=not args.json)
+    if args.out:
+        write_outputs(rows, records, args.out)
+    if args.json:
+        print(json.dumps([asdict(x) for x in rows]))
+    else:
+        print(markdown(rows))
+        if args.out:
+            print(f"wrote buildings.csv, buildings.md and the path plots to {args.out}")
+    return 0
