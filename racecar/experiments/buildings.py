@@ -99,7 +99,8 @@ def scenario(route: Route, controller: str, velocity: float) -> LoadedScenario:
     s = Scenario(map=route.map, start={"x": x, "y": y, "yaw": yaw},
                  follower={"side": route.side, "velocity": velocity, "desired_distance": DESIRED_M}, end=end,
                  time_limit=route.length_m / velocity + TIME_MARGIN_S, seed=0, lidar=LIDAR)
-    follower = load(WallFollowerParams, overrides={"controller": controller, **s.follower.model_dump(exclude_none=True)})
+    overrides = {"controller": controller, **s.follower.model_dump(exclude_none=True)}
+    follower = load(WallFollowerParams, overrides=overrides)
     return LoadedScenario(Path("buildings.yaml"), s, follower, load(SafetyParams))
 
 

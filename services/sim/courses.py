@@ -141,8 +141,8 @@ def building(width: float = 35.0, height: float = 32.0) -> Course:
                   f"{width:g} m x {height:g} m floor plan: ring corridor, offices, doorways")
 
 
-COURSES = {"u_course": u_course, "straight_wall": straight_wall, "corridor": corridor, "loop": loop, "dead_end": dead_end,
-           "open_room": open_room, "building": building}
+COURSES = {"u_course": u_course, "straight_wall": straight_wall, "corridor": corridor, "loop": loop,
+           "dead_end": dead_end, "open_room": open_room, "building": building}
 
 
 def get_course(name: str) -> Course:

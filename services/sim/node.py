@@ -27,6 +27,7 @@ from schemas import (
     VehicleState,
 )
 from services.sim.geometry import Pose
+from services.sim.courses import COURSES
 from services.sim.maps import load_map
 from services.sim.simulator import Simulator
 
@@ -45,7 +46,7 @@ class SimConfig:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--map", help="builtin:NAME (u_course, straight_wall, corridor, open_room, building) "
+    parser.add_argument("--map", help=f"builtin:NAME ({', '.join(COURSES)}) "
                                       "or a ROS map_server YAML file (default from sim.yaml)")
     parser.add_argument("--start", default="right",
                         help="named start pose of a built-in course, or X,Y,YAW of the rear axle "
