@@ -26,8 +26,8 @@ from schemas import (
     SimStatus,
     VehicleState,
 )
-from services.sim.geometry import Pose
 from services.sim.courses import COURSES
+from services.sim.geometry import Pose
 from services.sim.maps import load_map
 from services.sim.simulator import Simulator
 
