@@ -5,6 +5,7 @@
     racecar scenario FILE [--json]  # run a scenario file through the stack, print its metrics
     racecar experiment table1|table2 [--json] [--out DIR]   # the seed report's Tables 1 and 2
     racecar experiment buildings [--json] [--out DIR]       # real buildings, realistic LiDAR
+    racecar floor --seed N --out DIR                        # a generated building floor and its scenarios
     racecar faults [--json] [--case NAME]   # kill or freeze each process: does the car come to rest?
 """
 from __future__ import annotations
@@ -182,15 +183,38 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
                     help="the predictive controller's speeds, instead of 0.5 1.0 ... 4.0")
     t2.add_argument("--thresholds", type=float, nargs="*", help="the seed controller's, instead of 0.4 0.5 ... 1.2")
     t2.set_defaults(func=cmd_experiment)
-    bd = which.add_parser("buildings", help="wall following in buildings (Levine Hall, a closed loop, a dead end), "
+    bd = which.add_parser("buildings", help="wall following in buildings (Levine Hall, a closed loop, a dead end, "
+                                            "generated floors), "
                                             "realistic LiDAR, both controllers, 1..4 m/s")
     bd.add_argument("--json", action="store_true", help="print one JSON array, a row per run")
     bd.add_argument("--out", type=Path, help="write buildings.csv, buildings.md and a path plot per route here")
     bd.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
-    bd.add_argument("--maps", nargs="+", choices=("levine", "loop", "dead_end"), help="instead of all three")
+    bd.add_argument("--maps", nargs="+", choices=buildings_maps(), help="instead of all of them")
     bd.add_argument("--velocities", type=float, nargs="+", help="instead of 1 2 3 4")
     bd.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
     bd.set_defaults(func=cmd_experiment)
+
+
+def buildings_maps() -> tuple[str, ...]:
+    from racecar.experiments.buildings import MAPS
+
+    return MAPS
+
+
+def _add_floor(sub: argparse._SubParsersAction) -> None:
+    fl = sub.add_parser("floor", help="generate a realistic building floor (ROS map_server map) and its scenarios",
+                        description="Write DIR/floor_SEED.png and .yaml (map_server format) and a scenario per wall.")
+    fl.add_argument("--seed", type=int, default=0, help="the floor's seed (the same seed, the same floor)")
+    fl.add_argument("--out", type=Path, required=True, help="directory to write to")
+    fl.set_defaults(func=cmd_floor)
+
+
+def cmd_floor(args: argparse.Namespace) -> int:
+    from racecar import floors
+
+    for path in floors.write(floors.generate(args.seed), args.out, f"floor_{args.seed}"):
+        print(path)
+    return 0
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -237,6 +261,7 @@ def main(argv: list[str] | None = None) -> int:
     _add_scenario(sub)
     _add_experiment(sub)
     _add_faults(sub)
+    _add_floor(sub)
     args = parser.parse_args(argv)
     return args.func(args)
 

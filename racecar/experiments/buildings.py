@@ -1,9 +1,11 @@
-"""Wall following in buildings (issue 10): every map x side x speed, both
+"""Wall following in buildings (issue 10): Levine Hall, the loop, the dead end
+and generated floors (racecar/floors.py); every map x side x speed, both
 controllers, the realistic LiDAR on, every run through the full multi-process
 stack, judged on the sim's ground truth.
 
     racecar experiment buildings [--json] [--out DIR] [--time-scale K]
-                                 [--maps levine loop dead_end] [--velocities 1 2 3 4] [--controllers seed pursuit]
+                                 [--maps levine loop dead_end floor_1 floor_2] [--velocities 1 2 3 4]
+                                 [--controllers seed pursuit]
 
 Per run: distance driven, collided, time stuck (no 0.1 m of progress in the
 last 5 s), mean and max |error| on corridor segments, the MIT wall_follower
@@ -17,11 +19,13 @@ import csv
 import json
 import math
 import sys
+import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
+from racecar import floors
 from racecar.metrics import reached
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
@@ -31,6 +35,7 @@ from schemas import VehicleState
 from services.sim.courses import get_course
 from services.sim.maps import builtin, builtin_name, load_map
 
+FLOOR_SEEDS = (1, 2)  # generated floors in the set
 LEVINE = Path(__file__).resolve().parents[2] / "maps" / "levine.yaml"
 VELOCITIES = (1.0, 2.0, 3.0, 4.0)
 CONTROLLERS = ("seed", "pursuit")
@@ -44,6 +49,7 @@ CORRIDOR_MAX_WIDTH_M = 3.0  # a sample is in a corridor when the true left + rig
 MIT_ALPHA_PER_M = 1.0
 PLOT_MARGIN_M = 3.0  # map shown round the paths
 TIME_MARGIN_S = 15.0  # sim seconds a run gets beyond its route length at speed
+MAPS = ("levine", "loop", "dead_end", *(f"floor_{seed}" for seed in FLOOR_SEEDS))
 
 
 @dataclass(frozen=True)
@@ -56,8 +62,18 @@ class Route:
     end: tuple[float, float, float] | None = None  # an end zone (x, y, radius) that ends the run when reached
 
 
-def routes() -> dict[str, list[Route]]:
+def floor_routes(seed: int, where: Path) -> list[Route]:
+    """Laps of a generated floor (racecar/floors.py), written to `where`, on both walls."""
+    name = f"floor_{seed}"
+    floor = floors.generate(seed)
+    floors.write(floor, where, name)
+    return [Route(str(where / f"{name}.yaml"), f"{name} {side_name}", side, floor.starts[side_name], 60.0)
+            for side_name, side in (("left", 1), ("right", -1))]
+
+
+def routes(floor_dir: Path | None = None) -> dict[str, list[Route]]:
     loop, dead_end = get_course("loop"), get_course("dead_end")
+    floor_dir = floor_dir or Path(tempfile.mkdtemp(prefix="racecar-floors-"))
 
     def pose(course, name):
         p = course.starts[name]
@@ -74,6 +90,7 @@ def routes() -> dict[str, list[Route]]:
                            dead_end.ends["right"]),
                      Route(builtin("dead_end"), "dead_end left", 1, pose(dead_end, "left"), 25.0,
                            dead_end.ends["left"])],
+        **{f"floor_{seed}": floor_routes(seed, floor_dir) for seed in FLOOR_SEEDS},
     }
 
 
@@ -148,7 +165,7 @@ def run(out: Path | None, time_scale: float | None, maps, velocities, controller
         progress: bool = True) -> tuple[list[Row], dict]:
     from tqdm import tqdm
 
-    table = routes()
+    table = routes(out / "floors" if out else None)
     jobs = [(r, c, v) for m in maps for r in table[m] for c in controllers for v in velocities]
     rows, records = [], {}
     bar = tqdm(jobs, desc="buildings", unit="run", file=sys.stderr, disable=not progress)
@@ -231,7 +248,7 @@ def draw_map(ax, spec: str) -> None:
 
 
 def main(args) -> int:
-    maps = tuple(args.maps) if args.maps else tuple(routes())
+    maps = tuple(args.maps) if args.maps else MAPS
     velocities = tuple(args.velocities) if args.velocities else VELOCITIES
     controllers = tuple(args.controllers) if args.controllers else CONTROLLERS
     rows, records = run(args.out, args.time_scale, maps, velocities, controllers, progress=not args.json)
