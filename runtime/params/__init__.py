@@ -121,6 +121,7 @@ class LocalMapParams(Params):
     margin: NonNegative
     outline_spacing: Positive
     tolerance: Positive
+    contact_tolerance: Positive
     max_speed: Positive
 
 
@@ -158,6 +159,7 @@ class RecoveryParams(Params):
     speed: Positive
     leg_length: Positive
     stop_clearance: NonNegative
+    reverse_stop_clearance: NonNegative
     min_turn: Positive
     escape_clearance: Positive
     max_legs: Annotated[int, Field(ge=1)]

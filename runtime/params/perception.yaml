@@ -34,4 +34,6 @@ local_map:
   outline_spacing: 0.15        # m between checked points on the footprint's outline (thinner than a post or wall with the margin)
   tolerance: 0.08              # m, a beam passes a point if it returns this much beyond it, hits it if within (2x the
                                #   realistic noise's 2 sigma)
+  contact_tolerance: 0.04      # m, the same for the car's own footprint, once it stands within the margin of something:
+                               #   the realistic noise's 2 sigma
   max_speed: 1.0               # m/s, the arcs are computed only below this speed (manoeuvres, stops); scans are kept always

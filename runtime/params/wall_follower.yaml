@@ -47,7 +47,9 @@ recovery:
   dead_end_clearance: 0.6          # m: stopped with no forward arc freer than this is a dead end, turned out of at once
   speed: 0.5                       # m/s of the manoeuvre's legs, the seed's slowest test speed halved
   leg_length: 1.0                  # m, longest leg of a multi-point turn (the local map's reverse horizon is 1.2)
-  stop_clearance: 0.3              # m of free arc left when a leg ends: the predictive safety's 0.25 m margin + 5 cm
+  stop_clearance: 0.25             # m of free arc left when a forward leg ends: with the local map's 0.1 m margin, 0.35 m
+                                   #   of gap, more than the 0.31 m the predictive safety needs to stop from 0.5 m/s
+  reverse_stop_clearance: 0.1      # m left when a reverse leg ends (0.2 m of gap with the margin; no safety stop backs it)
   min_turn: 0.3                    # rad the car must have turned before the way ahead counts as the way out
   escape_clearance: 1.5            # m free straight ahead that ends the turn
   max_legs: 12                     # legs before giving the follower another try

@@ -61,6 +61,7 @@ class LocalMap:
         self.motion = (0.0, 0.0)  # measured (speed, steering) since the last update
         self.keyframes: deque[Keyframe] = deque(maxlen=params.keyframes)
         self.outline = outline(car, params.margin, params.outline_spacing)
+        self.footprint = outline(car, 0.0, params.outline_spacing)  # when already within the margin
         max_curvature = math.tan(car.max_steering_angle) / car.wheelbase
         self.curvatures = np.linspace(-max_curvature, max_curvature, params.arcs)
 
@@ -91,22 +92,29 @@ class LocalMap:
         self.current = Keyframe(float(lx), float(ly), yaw, ranges)
 
     def clearances(self) -> list[ArcClearance]:
-        """Free travel along each arc, forward and in reverse: every arc's poses checked at once."""
+        """Free travel along each arc, forward and in reverse: every arc's poses checked at once.
+        When the car already stands within the margin of something (it stopped close, or was
+        pushed), the margin is dropped so it may still back or turn away with its own footprint."""
         p = self.params
         forward = np.arange(1, int(p.forward_horizon / p.step) + 1) * p.step
         reverse = -np.arange(1, int(p.reverse_horizon / p.step) + 1) * p.step
-        lengths = np.concatenate([forward, reverse])
+        lengths = np.concatenate([[0.0], forward, reverse])
         poses = [arc_poses(k, lengths) for k in self.curvatures]
         px, py, pyaw = (np.concatenate([pose[i] for pose in poses]) for i in range(3))
-        ok = self._free(px, py, pyaw).reshape(len(self.curvatures), len(lengths))
-        return [ArcClearance(curvature=round(float(k), 4), forward=_reach(row[:len(forward)], p.step),
-                             reverse=_reach(row[len(forward):], p.step)) for k, row in zip(self.curvatures, ok)]
+        ok = self._free(px, py, pyaw, self.outline, p.tolerance).reshape(len(self.curvatures), len(lengths))
+        if not ok[:, 0].all():
+            ok = self._free(px, py, pyaw, self.footprint, p.contact_tolerance).reshape(len(self.curvatures),
+                                                                                      len(lengths))
+        ahead = slice(1, 1 + len(forward))
+        behind = slice(1 + len(forward), None)
+        return [ArcClearance(curvature=round(float(k), 4), forward=_reach(row[ahead], p.step),
+                             reverse=_reach(row[behind], p.step)) for k, row in zip(self.curvatures, ok)]
 
-    def _free(self, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray) -> np.ndarray:
-        """Per rear-axle pose (relative to the car now): is every point of the grown outline free?"""
-        p = self.params
-        ox, oy = from_frame(self.outline[:, 0][None, :], self.outline[:, 1][None, :], px[:, None], py[:, None],
-                            pyaw[:, None])
+    def _free(self, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray, points: np.ndarray,
+              tolerance: float) -> np.ndarray:
+        """Per rear-axle pose (relative to the car now): is every one of the outline `points` free
+        (a beam passed it by more than `tolerance`, none returned within it)?"""
+        ox, oy = from_frame(points[:, 0][None, :], points[:, 1][None, :], px[:, None], py[:, None], pyaw[:, None])
         x, y, yaw = self.pose
         wx, wy = from_frame(ox, oy, x, y, yaw)
         free = np.zeros(wx.shape, bool)
@@ -123,8 +131,8 @@ class LocalMap:
             seen = (index >= 0) & (index < count)
             r = frame.ranges[np.clip(index, 0, count - 1)]
             with np.errstate(invalid="ignore"):
-                free |= seen & (r > rho + p.tolerance)
-                hit |= seen & (np.abs(r - rho) <= p.tolerance)
+                free |= seen & (r > rho + tolerance)
+                hit |= seen & (np.abs(r - rho) <= tolerance)
         return (free & ~hit).all(axis=1)
 
 

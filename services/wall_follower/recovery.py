@@ -148,10 +148,11 @@ class _Turn:
         turn's way (a forward leg steers toward it, a reverse leg away from it),
         straight if none does; None if no arc has room."""
         p = self.params
-        room = [a for a in clearance if (a.forward if leg > 0 else a.reverse) > p.stop_clearance]
+        stop = p.stop_clearance if leg > 0 else p.reverse_stop_clearance
+        room = [a for a in clearance if (a.forward if leg > 0 else a.reverse) > stop]
         direction = self.direction if direction is None else direction
         turning = [a for a in room if a.curvature * direction * leg >= 0.0]
         if not turning:
             return None
-        return max(turning, key=lambda a: abs(a.curvature) * min(a.forward if leg > 0 else a.reverse,
-                                                                   p.leg_length))
+        usable = lambda a: min((a.forward if leg > 0 else a.reverse) - stop, p.leg_length)  # noqa: E731
+        return max(turning, key=lambda a: abs(a.curvature) * usable(a))  # the most heading change this leg

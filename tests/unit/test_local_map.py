@@ -42,12 +42,21 @@ def straight(local_map: LocalMap):
     return min(local_map.clearances(), key=lambda a: abs(a.curvature))
 
 
-def test_nothing_seen_beside_the_rear_at_the_start_so_no_manoeuvre_yet():
-    # The grown footprint's rear corners lie in the LiDAR's blind cone until the car has moved.
+def test_nothing_seen_behind_at_the_start_so_no_reverse_but_forward():
+    # Behind the car is the LiDAR's blind cone until it has moved; ahead, 7 m of open floor.
     local_map, _ = drive(room(), Pose(3.0, 5.0, 0.0), 0.0, 0.1)
-    assert all(a.reverse == 0.0 and a.forward == 0.0 for a in local_map.clearances())
-    moved, _ = drive(room(), Pose(3.0, 5.0, 0.0), 1.0, 0.5)
-    assert straight(moved).forward == MAP.forward_horizon  # then 6 m of open floor ahead
+    assert all(a.reverse == 0.0 for a in local_map.clearances())
+    assert straight(local_map).forward == MAP.forward_horizon
+
+
+def test_standing_within_the_margin_of_a_wall_the_car_may_still_back_away():
+    # 1 m at 0.5 m/s, then a stop: the bumper comes to rest about 5 cm from the wall at x = 10.
+    local_map, sim = drive(room(), Pose(8.5, 5.0, 0.0), 0.5, 2.0)
+    local_map, sim = drive(room(), Pose(8.5, 5.0, 0.0), 0.0, 0.5, local_map, sim)
+    gap = 10.0 - (sim.truth.pose.x + CAR.rear_axle_to_front)
+    assert 0.0 < gap < MAP.margin and not sim.truth.collided
+    assert straight(local_map).forward == 0.0
+    assert straight(local_map).reverse >= 0.5  # the way it came is open, though the grown footprint touches
 
 
 def test_after_driving_on_the_way_back_is_free():
