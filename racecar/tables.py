@@ -1,6 +1,10 @@
 """Cells of the Markdown tables the tools print."""
 from __future__ import annotations
 
+import csv
+from dataclasses import asdict
+from pathlib import Path
+
 
 def cell(value: object, digits: int = 3) -> str:
     """A table cell: "-" for nothing, yes/no for a flag, a float to `digits` places."""
@@ -11,3 +15,11 @@ def cell(value: object, digits: int = 3) -> str:
     if isinstance(value, float):
         return f"{value:.{digits}f}"
     return str(value)
+
+
+def write_csv(rows: list, path: Path) -> None:
+    """Dataclass rows as a CSV file, a column per field."""
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(asdict(rows[0])))
+        writer.writeheader()
+        writer.writerows(asdict(r) for r in rows)

@@ -15,7 +15,6 @@ every path on its map.
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
 import sys
@@ -29,7 +28,7 @@ from racecar import floors
 from racecar.metrics import reached
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
-from racecar.tables import cell
+from racecar.tables import cell, write_csv
 from runtime.params import SafetyParams, WallFollowerParams, load
 from schemas import VehicleState
 from services.sim.courses import get_course
@@ -197,10 +196,7 @@ def markdown(rows: list[Row]) -> str:
 
 def write_outputs(rows: list[Row], records: dict, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "buildings.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(asdict(rows[0])))
-        writer.writeheader()
-        writer.writerows(asdict(x) for x in rows)
+    write_csv(rows, out / "buildings.csv")
     (out / "buildings.md").write_text(markdown(rows))
     plot(records, out)
 

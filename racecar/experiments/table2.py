@@ -13,7 +13,6 @@ the cone's surface, from the sim's ground truth.
 """
 from __future__ import annotations
 
-import csv
 import json
 import sys
 from dataclasses import asdict, dataclass
@@ -23,6 +22,7 @@ from racecar.launch import flags
 from racecar.monitor import Monitor
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
+from racecar.tables import write_csv
 from runtime import keys
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from schemas import Obstacle
@@ -193,10 +193,7 @@ def plot(rows: list[Row], out: Path) -> None:
 
 def write_outputs(rows: list[Row], out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "table2.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(asdict(rows[0])))
-        writer.writeheader()
-        writer.writerows(asdict(r) for r in rows)
+    write_csv(rows, out / "table2.csv")
     (out / "table2.md").write_text(markdown(rows))
     plot(rows, out)
 
