@@ -131,7 +131,15 @@ class FaultRig:
         back_wall = self._recover(case)
         # Sim time at which the process was back (sim time runs with the wall clock at time scale 1).
         t_back = t0 + (back_wall - wall0) if case.target != "sim" else None
-        return self._judge(case, t0, d0, t_back, back_wall - wall0)
+        row = self._judge(case, t0, d0, t_back, back_wall - wall0)
+        if case.target == "router":
+            # Each service checks its router link with its health report (every HEALTH_PERIOD_S): wait for
+            # a report from every one after the restart, so each has logged the router's return.
+            restarted = time.time() - (time.monotonic() - back_wall)
+            mon.wait_for(lambda: all(h is not None and h.wall_time > restarted
+                                     for h in (mon.health.get(name) for name in SERVICES)),
+                         ALIVE_TIMEOUT_S, "every service's health report after the router's restart")
+        return row
 
     def place_at_start(self) -> None:
         mon = self.monitor
@@ -174,6 +182,7 @@ class FaultRig:
         self.stack.restart(case.target)  # the router: returns once it listens again
         if case.target != "router":
             mon.wait_alive((case.target,), ALIVE_TIMEOUT_S, check=self.stack.check_running)
+
         back = time.monotonic()
         if case.target == "sim":
             mon.sim_control(keys.SIM_RESUME)  # a fresh sim starts paused, at its start pose

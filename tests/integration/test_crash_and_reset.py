@@ -23,9 +23,11 @@ def test_a_crashed_car_is_reset_and_driven_again(stack_factory):
         reply = mon.sim_control(keys.SIM_RESET, Pose2D(x=START.x, y=START.y, yaw=START.yaw))
         assert reply.ok, reply.message
         # teleop went silent; after its 0.2 s timeout the wall follower drives the car on.
+        # (The car sat stuck against the wall, so the follower may first finish the multi-point turn it
+        # began there, at its 0.5 m/s; then it drives on at speed.)
         moving = mon.wait_for(lambda: next((s for s in mon.states if s.stamp > reply.stamp and not s.collided
-                                            and s.distance_driven > 1.0), None),
-                              EVENT_TIMEOUT_S, "the wall follower to drive the reset car 1 m")
+                                            and s.distance_driven > 1.0 and s.speed > 0.5), None),
+                              EVENT_TIMEOUT_S, "the wall follower to drive the reset car on at speed")
         assert moving.speed > 0.5
         assert mon.mux[-1].active == "nav_0"
         assert not any(s.collided for s in mon.states if s.stamp > reply.stamp)
