@@ -16,6 +16,15 @@ def to_frame(x, y, origin_x, origin_y, yaw):
     return rotate(x - origin_x, y - origin_y, -yaw)
 
 
+def arc_poses(curvature: float, lengths):
+    """Poses (x, y, yaw) reached after signed arc lengths along a constant-curvature path
+    that starts at the origin heading along x (the bicycle model's rear axle)."""
+    yaw = curvature * lengths
+    if abs(curvature) < 1e-9:
+        return lengths, np.zeros_like(lengths), yaw
+    return np.sin(yaw) / curvature, (1.0 - np.cos(yaw)) / curvature, yaw
+
+
 def from_frame(x, y, origin_x, origin_y, yaw):
     """(x, y) given in the frame at (origin_x, origin_y) turned by `yaw`, in the world."""
     c, s = np.cos(yaw), np.sin(yaw)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime.frames import from_frame, to_frame
+from runtime.frames import arc_poses, from_frame, to_frame
 from runtime.params import CarParams, LocalMapParams
 from schemas import ArcClearance, Odometry
 
@@ -41,14 +41,6 @@ def outline(car: CarParams, margin: float, spacing: float) -> np.ndarray:
         f = np.arange(count) / count
         points.append(np.column_stack([x0 + (x1 - x0) * f, y0 + (y1 - y0) * f]))
     return np.vstack(points)
-
-
-def arc_poses(curvature: float, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rear-axle poses (x, y, yaw) after signed arc lengths along a constant-curvature path."""
-    yaw = curvature * lengths
-    if abs(curvature) < 1e-9:
-        return lengths, np.zeros_like(lengths), yaw
-    return np.sin(yaw) / curvature, (1.0 - np.cos(yaw)) / curvature, yaw
 
 
 class LocalMap:

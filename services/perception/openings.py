@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from runtime.lines import forward_direction, forward_end
 from runtime.params import PerceptionParams
 from runtime.scan_geometry import scan_points
 from schemas import Opening
@@ -25,24 +26,11 @@ from services.perception.robust_fit import Line
 DEPTH_PERCENTILE = 90
 
 
-def forward_direction(line: Line) -> tuple[np.ndarray, float]:
-    """The line's unit direction pointing ahead (x >= 0), and the sign that maps
-    the fit's along coordinate onto it."""
-    t = np.array([-line.ny, line.nx])
-    return (t, 1.0) if t[0] >= 0 else (-t, -1.0)
-
-
-def forward_end(line: Line) -> float:
-    """How far ahead of the normal's foot, along the wall, its inliers end, m."""
-    _, sign = forward_direction(line)
-    return line.along_max if sign > 0 else -line.along_min
-
-
 def opening_ahead(line: Line, angles: np.ndarray, ranges: np.ndarray, params: PerceptionParams) -> Opening | None:
     """The opening past the wall's forward end, or None if the wall goes on there."""
-    t, _ = forward_direction(line)
+    t, _ = forward_direction(line.nx, line.ny)
     n = np.array([line.nx, line.ny])
-    end = forward_end(line)
+    end = forward_end(line.nx, line.ny, line.along_min, line.along_max)
     valid = ~np.isnan(ranges)
     x, y = scan_points(angles[valid], ranges[valid])
     along, behind = x * t[0] + y * t[1], x * n[0] + y * n[1] - line.c

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from runtime.lines import line_angle
 from runtime.params import PerceptionParams
 from runtime.scan_geometry import scan_points
 
@@ -38,12 +39,7 @@ class Line:
     @property
     def angle(self) -> float:
         """Direction of the line relative to the car's heading, in (-pi/2, pi/2]."""
-        a = math.atan2(self.nx, -self.ny)  # the direction vector is n rotated by +90 degrees
-        if a > math.pi / 2:
-            a -= math.pi
-        elif a <= -math.pi / 2:
-            a += math.pi
-        return a
+        return line_angle(self.nx, self.ny)
 
 
 def points(angles: np.ndarray, ranges: np.ndarray, lo: float, hi: float, max_range: float) -> np.ndarray:

@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime.frames import rotate
+from runtime.frames import arc_poses, rotate
+from runtime.lines import forward_direction, forward_end, line_angle
 from runtime.params import CarParams, PursuitParams, WallFollowerParams
 from schemas import LineFeature, WallEstimate
 from services.wall_follower.plan import Plan
@@ -56,10 +57,7 @@ def offset_line(wall: LineFeature, offset: float, lidar_x: float) -> tuple[Vec, 
     in the rear-axle frame."""
     n = np.array(wall.normal)
     point = n * (wall.distance - offset) + np.array([lidar_x, 0.0])
-    direction = np.array([-n[1], n[0]])
-    if direction[0] < 0:
-        direction = -direction
-    return point, direction
+    return point, forward_direction(*wall.normal)[0]
 
 
 def intersect(p: Vec, d: Vec, q: Vec, e: Vec) -> Vec | None:
@@ -86,23 +84,8 @@ def spans_path(front: LineFeature, point: Vec, direction: Vec, margin: float) ->
 
 def predict(v: float, steering: float, wheelbase: float, horizon: float) -> tuple[Vec, float]:
     """Rear-axle position and heading after `horizon` s at constant speed and steering."""
-    distance, curvature = v * horizon, math.tan(steering) / wheelbase
-    if abs(curvature) < 1e-9:
-        return np.array([distance, 0.0]), 0.0
-    yaw = distance * curvature
-    return np.array([math.sin(yaw), 1.0 - math.cos(yaw)]) / curvature, yaw
-
-
-def forward_extent(wall: LineFeature) -> float:
-    """How far ahead of its normal's foot, along its forward direction, the wall's inliers reach, m."""
-    forward_is_along = -wall.normal[1] >= 0  # the along direction (-n_y, n_x) points ahead
-    return wall.along_max if forward_is_along else -wall.along_min
-
-
-def line_angle(n: Vec) -> float:
-    """Direction of the line with unit normal `n` relative to the heading, in (-pi/2, pi/2]."""
-    a = math.atan2(n[0], -n[1])
-    return a - math.pi if a > math.pi / 2 else a + math.pi if a <= -math.pi / 2 else a
+    x, y, yaw = arc_poses(math.tan(steering) / wheelbase, np.array([v * horizon]))
+    return np.array([x[0], y[0]]), float(yaw[0])
 
 
 @dataclass(frozen=True)
@@ -123,7 +106,7 @@ class Bridge:
     def feature(self, lidar_x: float) -> LineFeature:
         """The held line as a wall fit in the laser frame."""
         return LineFeature(normal=(float(self.normal[0]), float(self.normal[1])),
-                           distance=self.distance - float(self.normal[0]) * lidar_x, angle=line_angle(self.normal),
+                           distance=self.distance - float(self.normal[0]) * lidar_x, angle=line_angle(*self.normal),
                            inliers=0, along_min=-self.remaining, along_max=self.remaining, rms_residual=0.0)
 
 
@@ -194,7 +177,8 @@ class Pursuit:
         wall ahead: then the corner is a dead end, not a turn."""
         if beyond is None or (beyond.normal[1] > 0) != (turn > 0):
             return False
-        return forward_extent(beyond) >= front.distance - self.tuning.dead_end_margin
+        return forward_end(*beyond.normal, beyond.along_min, beyond.along_max) >= front.distance - \
+            self.tuning.dead_end_margin
 
     def _held(self, estimate: WallEstimate) -> LineFeature | None:
         """The followed wall: the fit, or the line held across an opening the car
@@ -265,9 +249,7 @@ class Pursuit:
         if opening is None or opening.width < k.min_opening_width or opening.depth < k.min_opening_depth:
             return None
         n = np.array(wall.normal)
-        t = np.array([-n[1], n[0]])
-        if t[0] < 0:
-            t = -t
+        t, _ = forward_direction(*wall.normal)
         end = n * wall.distance + t * opening.start + np.array([self.car.lidar_x, 0.0])
         if end[0] > k.wrap_range:
             return None
