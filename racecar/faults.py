@@ -35,7 +35,7 @@ from pathlib import Path
 
 from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags
 from racecar.monitor import Monitor
-from racecar.tables import cell
+from racecar.tables import cell, markdown_table
 from runtime import keys
 from runtime.bus import BusConfig
 from runtime.params import CarParams, MuxParams, load
@@ -290,13 +290,10 @@ def run_matrix(speed: float, selected: list[Case], log_dir: Path, progress=None)
 
 # ------------------------------------------------------------------ output
 def table(rows: list[Row]) -> str:
-    head = ("| case | stop command (s) | at rest (s) | distance to rest (m) | collided | drives on (s) | safe | "
-            "note |")
-    lines = [head, "|" + "---|" * 8]
-    for r in rows:
-        lines.append(f"| {r.case} | {cell(r.stop_command_s, 2)} | {cell(r.rest_s, 2)} | {cell(r.distance_m, 2)} "
-                     f"| {cell(r.collided)} | {cell(r.drive_on_s, 2)} | {cell(r.safe)} | {r.note} |")
-    return "\n".join(lines)
+    head = ("case", "stop command (s)", "at rest (s)", "distance to rest (m)", "collided", "drives on (s)", "safe",
+            "note")
+    return markdown_table(head, ([r.case, cell(r.stop_command_s, 2), cell(r.rest_s, 2), cell(r.distance_m, 2),
+                                  cell(r.collided), cell(r.drive_on_s, 2), cell(r.safe), r.note] for r in rows))
 
 
 def main(args) -> int:

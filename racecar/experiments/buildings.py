@@ -28,7 +28,7 @@ from racecar import floors
 from racecar.metrics import reached
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
-from racecar.tables import cell, write_csv
+from racecar.tables import cell, markdown_table, write_csv
 from runtime.params import SafetyParams, WallFollowerParams, load
 from schemas import VehicleState
 from services.sim.courses import get_course
@@ -179,14 +179,13 @@ def run(out: Path | None, time_scale: float | None, maps, velocities, controller
 
 # ------------------------------------------------------------------ output
 def markdown(rows: list[Row]) -> str:
-    head = ("| route | controller | v (m/s) | distance (m) | collided | stuck (s) | mean \\|error\\| (m) "
-            "| max \\|error\\| (m) | MIT loss (m) | MIT score | end reached | safety stops |")
-    lines = [head, "|" + "---|" * 12]
-    for x in rows:
-        lines.append(f"| {x.route} | {x.controller} | {x.velocity:g} | {x.distance_m:.1f} | {cell(x.collided)} "
-                     f"| {x.stuck_s:g} | {cell(x.mean_abs_error_m)} | {cell(x.max_abs_error_m)} "
-                     f"| {cell(x.mit_loss_m)} | {cell(x.mit_score)} | {cell(x.reached_end)} | {x.safety_stops} |")
-    return "\n".join(lines) + (
+    head = ("route", "controller", "v (m/s)", "distance (m)", "collided", "stuck (s)", "mean \\|error\\| (m)",
+            "max \\|error\\| (m)", "MIT loss (m)", "MIT score", "end reached", "safety stops")
+    table = markdown_table(head, ([x.route, x.controller, f"{x.velocity:g}", f"{x.distance_m:.1f}", cell(x.collided),
+                                   f"{x.stuck_s:g}", cell(x.mean_abs_error_m), cell(x.max_abs_error_m),
+                                   cell(x.mit_loss_m), cell(x.mit_score), cell(x.reached_end), str(x.safety_stops)]
+                                  for x in rows))
+    return table + (
         f"\n\nRealistic LiDAR (lidar_realistic.yaml). Errors on corridor samples (true left + right distance "
         f"at most {CORRIDOR_MAX_WIDTH_M:g} m), against the desired {DESIRED_M:g} m or half the corridor where it is "
         f"narrower; stuck: sim seconds with less than {PROGRESS_M:g} m of progress in the last "

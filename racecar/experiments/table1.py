@@ -18,7 +18,7 @@ import numpy as np
 from racecar.metrics import settle_time, wall_error_series
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
-from racecar.tables import cell
+from racecar.tables import cell, markdown_table
 from runtime.params import SafetyParams, WallFollowerParams, load
 from services.sim.courses import u_course
 from services.sim.maps import builtin
@@ -95,20 +95,20 @@ def run(out: Path | None, time_scale: float | None, velocities=VELOCITIES, contr
 
 # ------------------------------------------------------------------ output
 def markdown(rows: list[Row]) -> str:
-    head = ("| controller | velocity (m/s) | max error (m) | min error (m) | average error (m) | mean abs error (m) "
-            "| RMS error (m) | settle within 0.1 m (s) | collided | safety stops | late commands "
-            "| seed report: max / min / average (m) |")
-    lines = [head, "|" + "---|" * 12]
+    head = ("controller", "velocity (m/s)", "max error (m)", "min error (m)", "average error (m)", "mean abs error (m)",
+            "RMS error (m)", "settle within 0.1 m (s)", "collided", "safety stops", "late commands",
+            "seed report: max / min / average (m)")
+    cells = []
     for x in rows:
         seed = SEED_TABLE1.get(x.velocity) if x.controller == "seed" else None
         seed_text = f"{seed[0]:.2f} / {seed[1]:.0f} / {seed[2]:.3f}" if seed else ""
-        lines.append(f"| {x.controller} | {x.velocity:g} | {cell(x.max_error_m)} | {cell(x.min_error_m)} "
-                     f"| {cell(x.avg_error_m)} | {cell(x.mean_abs_error_m)} | {cell(x.rms_error_m)} "
-                     f"| {cell(x.settle_time_s)} | {cell(x.collided)} | {x.safety_stops} | {cell(x.late_commands)} "
-                     f"| {seed_text} |")
-    return "\n".join(lines) + ("\n\nErrors: true LiDAR-to-wall distance (sim ground truth) minus the desired 1.0 m, "
-                               f"after the first {SKIP_S:g} s; max and min of |error|, average of the signed error, "
-                               "as the seed's columns. The seed's figures are from the real car.\n")
+        cells.append([x.controller, f"{x.velocity:g}", cell(x.max_error_m), cell(x.min_error_m), cell(x.avg_error_m),
+                      cell(x.mean_abs_error_m), cell(x.rms_error_m), cell(x.settle_time_s), cell(x.collided),
+                      str(x.safety_stops), cell(x.late_commands), seed_text])
+    return markdown_table(head, cells) + (
+        "\n\nErrors: true LiDAR-to-wall distance (sim ground truth) minus the desired 1.0 m, "
+        f"after the first {SKIP_S:g} s; max and min of |error|, average of the signed error, "
+        "as the seed's columns. The seed's figures are from the real car.\n")
 
 
 def write_outputs(rows: list[Row], records: dict, out: Path) -> None:

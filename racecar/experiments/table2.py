@@ -22,7 +22,7 @@ from racecar.launch import flags
 from racecar.monitor import Monitor
 from racecar.runner import RunRecord, run_scenario
 from racecar.scenario import LoadedScenario, Scenario
-from racecar.tables import write_csv
+from racecar.tables import cell, markdown_table, write_csv
 from runtime import keys
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from schemas import Obstacle
@@ -151,14 +151,12 @@ def impossible(velocity: float, gap: float) -> str | None:
 
 
 def markdown(rows: list[Row]) -> str:
-    lines = ["| controller | velocity (m/s) | threshold (m) | obstacle | crashed? | stopped distance (m) "
-             "| seed report | late commands |", "|" + "---|" * 8]
-    for r in rows:
-        lines.append(f"| {r.controller} | {r.velocity:g} | {'-' if r.threshold is None else f'{r.threshold:.1f}'} "
-                     f"| {r.obstacle} | {'yes' if r.crashed else 'no'} "
-                     f"| {'-' if r.stopped_distance_m is None else f'{r.stopped_distance_m:.3f}'} | {r.seed_report_m} "
-                     f"| {r.late_commands} |")
-    return "\n".join(lines) + ("\n\nStopped distance: front bumper to the cone's surface, sim ground truth, with the "
+    head = ("controller", "velocity (m/s)", "threshold (m)", "obstacle", "crashed?", "stopped distance (m)",
+            "seed report", "late commands")
+    table = markdown_table(head, ([r.controller, f"{r.velocity:g}", cell(r.threshold, 1), r.obstacle, cell(r.crashed),
+                                   cell(r.stopped_distance_m), str(r.seed_report_m), str(r.late_commands)]
+                                  for r in rows))
+    return table + ("\n\nStopped distance: front bumper to the cone's surface, sim ground truth, with the "
                                "car at rest. The seed's figures are from the real car.\n")
 
 

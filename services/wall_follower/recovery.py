@@ -24,6 +24,7 @@ import math
 from collections import deque
 
 from runtime.params import CarParams, RecoveryParams, WallFollowerParams
+from runtime.sim_time import TIME_EPS
 from schemas import ArcClearance, WallEstimate
 from services.wall_follower.plan import Plan, WallFollower
 
@@ -101,7 +102,7 @@ class Recovering:
             if max(a.forward for a in estimate.clearance) < r.dead_end_clearance:
                 return True
         first_stamp, first_odometer = self.progress[0]
-        watched = estimate.stamp - first_stamp >= r.stuck_time - 1e-9
+        watched = estimate.stamp - first_stamp >= r.stuck_time - TIME_EPS
         return watched and self.odometer - first_odometer < r.progress_distance
 
 
