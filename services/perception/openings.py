@@ -2,13 +2,13 @@
 
 The robust fit gives a wall segment's extent; its forward end may be a real
 end (a side corridor, a doorway, the corner of a block) or only where the
-fit stopped looking (its range limit, a missed return). The scan decides: the
-line is sampled past the end, and at each sample the beam that points at it
-either passes the line (free behind it: the opening goes on), returns on it
-(the wall resumes: the opening ends), or returns in front of it (something in
-the opening: it ends there too). A beam with no return passes, as the sensor
-says; an opening needs at least one beam that saw through it, so a run of
-lost returns on a grazing wall is not one."""
+fit stopped looking (its range limit, a missed return). The scan's returns
+decide: the opening runs from the end to the first return lying back on the
+wall's line (where the wall resumes; a wall stepped back less than the
+tolerance is the same wall), and it is one only if some beam crossed the line
+in that gap and returned from behind it; how far behind is its depth. Lost
+returns are no evidence either way, so a run of them on a grazing wall is not
+an opening."""
 from __future__ import annotations
 
 import numpy as np
