@@ -146,6 +146,8 @@ class PursuitParams(Params):
     min_wall_length: Positive
     min_opening_width: Positive
     min_opening_depth: Positive
+    opening_view_fraction: Positive
+    wrap_radius_factor: Positive
     wrap_range: Positive
     bridge_tolerance: Positive
     dead_end_margin: Positive

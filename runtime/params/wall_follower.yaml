@@ -38,6 +38,10 @@ pursuit:
                                    #   further than this behind it (a recess's back wall, a room behind a door is not the wall)
   dead_end_margin: 0.6             # m: a corner whose far-side wall runs to within this of the wall ahead is a dead end
                                    #   (under the car's 0.92 m turning radius: no fillet fits)
+  opening_view_fraction: 0.6       # an opening whose depth is this much of what its gap lets the beams see from here
+                                   #   (d w / s) may run deeper (a deep side corridor measures 0.72-0.82 of it on Levine,
+                                   #   a 0.9 m recess falls under 0.6 by 0.9 m before it)
+  wrap_radius_factor: 1.05         # the wrap's radius is at least the car's 0.92 m turning radius times this
   wrap_range: 3.0                  # m, an opening whose wall ends further ahead than this is not planned for yet
 # Never stuck (services/wall_follower/recovery.py), for both controllers, ours:
 recovery:

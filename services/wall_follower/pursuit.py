@@ -117,6 +117,7 @@ class Pursuit:
         self.last = (0.0, 0.0)  # the last command (speed, steering), for the delay prediction
         self.lane_to_other: float | None = None  # distance kept to the other wall, when ours was last seen
         self.bridge: Bridge | None = None
+        self.wrap_offset: float | None = None  # the lane's offset while wrapping round a wall's end
         self.last_stamp: float | None = None
 
     @property
@@ -142,8 +143,16 @@ class Pursuit:
             return Plan(speed, 0.0, None, None, "blind")
 
         point, direction = offset_line(wall, offset, car.lidar_x)
-        corner = self._wrap(wall, offset) if wall is ours else None
+        corner = None
+        if wall is ours:
+            if self.wrap_offset is not None:
+                # A wrap keeps the lane it began in: past the wall's end the other wall seen is the
+                # one across the junction, no longer a side of the corridor to centre in.
+                offset = min(offset, self.wrap_offset)
+            corner = self._wrap(wall, offset)
+        self.wrap_offset = offset if corner is not None else None
         if corner is not None:
+            self.bridge = None  # the wall ends here after all: past its end, its line is no wall to hold
             mode = "wrap"  # the followed wall ends: round its end, before any wall ahead (the left-hand rule)
         front = estimate.front
         turn = -side if wall is ours else side  # a concave corner turns away from the followed wall
@@ -209,11 +218,23 @@ class Pursuit:
 
     def _passed_by(self, wall: LineFeature) -> bool:
         """Whether the wall ends beside the car at an opening too narrow or too
-        shallow to turn into (decided there, where the beams see into it: from
-        further back a side corridor looks shallow)."""
+        shallow to turn into (decided there, where the beams see into it)."""
+        opening = wall.opening
+        return opening is not None and opening.start <= self.tuning.lookahead_min and not self._enterable(wall)
+
+    def _enterable(self, wall: LineFeature) -> bool:
+        """Whether the opening past the wall's end is wide enough to turn into and
+        deep enough, or may be: from further back the beams through a gap of
+        width w, starting s ahead of a wall d away, see at most d w / s behind
+        its line, so a side corridor looks shallow until the car is near; depth
+        that fills most of that view is not yet known to end."""
         k, opening = self.tuning, wall.opening
-        return (opening is not None and opening.start <= k.lookahead_min
-                and (opening.width < k.min_opening_width or opening.depth < k.min_opening_depth))
+        if opening is None or opening.width < k.min_opening_width:
+            return False
+        if opening.depth >= k.min_opening_depth:
+            return True
+        visible = wall.distance * opening.width / opening.start if opening.start > 0 else math.inf
+        return opening.depth >= k.opening_view_fraction * visible
 
     def _corner(self, point: Vec, direction: Vec, front: LineFeature, offset: float, turn: int):
         """The fillet of a concave corner, in the rear-axle frame; None if the
@@ -242,18 +263,23 @@ class Pursuit:
         return Turn(start, centre, end, f_dir, k.fillet_radius)
 
     def _wrap(self, wall: LineFeature, offset: float):
-        """The quarter turn round the forward end of the followed wall (centred
-        on the end, then straight into the opening), when an opening the car
-        can turn into starts there; else None."""
+        """The quarter turn round the forward end of the followed wall, from the
+        lane beside it onto the lane `offset` off the wall's far side, when an
+        opening the car can turn into starts there; else None."""
         k, opening = self.tuning, wall.opening
-        if opening is None or opening.width < k.min_opening_width or opening.depth < k.min_opening_depth:
+        if not self._enterable(wall):
             return None
         n = np.array(wall.normal)
         t, _ = forward_direction(*wall.normal)
         end = n * wall.distance + t * opening.start + np.array([self.car.lidar_x, 0.0])
         if end[0] > k.wrap_range:
             return None
-        return Turn(end - n * offset, end, end + t * offset, n, offset)
+        # Centred on the wall's end the arc's radius is the lane's offset, tighter than the car
+        # can steer in a narrow corridor; a wider arc tangent to both lanes has its centre moved
+        # back and into the wall, and starts before the end.
+        radius = max(offset, k.wrap_radius_factor * self.car.wheelbase / math.tan(self.car.max_steering_angle))
+        centre = end + (radius - offset) * (n - t)
+        return Turn(centre - n * radius, centre, centre + t * radius, n, radius)
 
     def _sample_path(self, point: Vec, direction: Vec, corner, origin: Vec, yaw: float) -> Vec:
         """The path as points every `path_step` m from the car's foot point, in the predicted frame."""

@@ -36,17 +36,27 @@ def test_dead_end_turns_round_and_comes_back_out_past_the_alcove(side, velocity)
     assert min(s.y for s in states[:back]) > 0.25  # never into the 0.75 m alcove (the wall is at y = 0)
 
 
-@pytest.mark.parametrize("duration, distance", [(100.0, 95.0)])
-def test_levine_inner_wall_at_one_metre_a_second_never_stuck(duration, distance):
-    """Levine Hall's inner block, left wall: its convex corners wrapped, the
-    0.9 m recess and the doors passed by, no 5 s without progress."""
+# Laps of Levine Hall's inner block: counterclockwise on its wall from the south corridor (left
+# wall), and clockwise (right wall), which meets the west T-junction whose far wall once drew the
+# car past the turn and out of the building down the open south corridor.
+LAPS = {1: Pose(-1.875, -0.175, 0.0), -1: Pose(7.0, -0.175, np.pi)}
+BLOCK_LOOP = (-14.6, 10.6, -1.1, 9.6)  # x_min, x_max, y_min, y_max of the corridors round the block
+
+
+@pytest.mark.parametrize("side, velocity, duration, distance",
+                         [(1, 1.0, 100.0, 95.0), (1, 2.0, 55.0, 100.0), (-1, 2.0, 55.0, 100.0)])
+def test_levine_inner_block_laps_never_stuck_never_lost(side, velocity, duration, distance):
+    """Its convex corners wrapped, the 0.9 m recess and the doors passed by, no
+    5 s without progress, and never out of the corridors round the block."""
     world = load_map(str(LEVINE)).world()
-    follower = load(WallFollowerParams, overrides={"side": 1, "velocity": 1.0})
-    result = run_loop(world, Pose(-1.875, -0.175, 0.0), follower, duration, lidar=REALISTIC)
+    follower = load(WallFollowerParams, overrides={"side": side, "velocity": velocity})
+    result = run_loop(world, LAPS[side], follower, duration, lidar=REALISTIC)
     states = result.states
     assert not any(s.collided for s in states)
     assert states[-1].distance_driven > distance
-    assert "wrap" in result.modes and "trapped" not in result.modes
+    assert "wrap" in result.modes and "trapped" not in result.modes and "turn_round" not in result.modes
+    x_min, x_max, y_min, y_max = BLOCK_LOOP
+    assert all(x_min < s.x < x_max and y_min < s.y < y_max for s in states)
     stamps = np.array([s.stamp for s in states])
     driven = np.array([s.distance_driven for s in states])
     window = 5.0
