@@ -13,19 +13,21 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from racecar import runner
+from racecar import credentials, echo, runner
 from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
 from racecar.runner import RunFailed, run_scenario
 from racecar.scenario import ScenarioError, load_scenario
 from runtime import keys
-from runtime.bus import BusConfig, Shutdown, setup_logging
+from runtime.access import CredentialsError, check_exposure
+from runtime.bus import Shutdown, setup_logging
 from runtime.params import SimParams, WallFollowerParams, load
 from schemas import MuxStatus, SafetyStatus, VehicleState
 
@@ -37,6 +39,11 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
                         description="Start the router and the five services, show a live status line, "
                                     "stop everything on Ctrl-C.")
     up.add_argument("--port", type=int, default=7447, help="router port on 127.0.0.1 (0: any free port)")
+    up.add_argument("--listen", help="the router's endpoint instead, e.g. tcp/0.0.0.0:7447 to be reached from "
+                                     "other machines (needs --credentials)")
+    up.add_argument("--credentials", default=os.environ.get("RACECAR_CREDENTIALS"),
+                    help="credentials directory (racecar credentials init DIR): every process authenticates "
+                         "and the router enforces the roles (env RACECAR_CREDENTIALS)")
     up.add_argument("--namespace", default="", help="key prefix for this car")
     up.add_argument("--duration", type=float, help="run this many sim seconds headless, then print a JSON summary")
     up.add_argument("--map", help="builtin:NAME or a ROS map_server YAML file (default: sim.yaml's demo_map, "
@@ -58,6 +65,8 @@ def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerPar
     start = args.start or ("right" if follower.side < 0 else "left")
     spec = StackSpec(
         port=args.port or free_port(),
+        listen=args.listen,
+        credentials=args.credentials,
         namespace=args.namespace,
         log_dir=args.log_dir or Path(tempfile.mkdtemp(prefix="racecar-")),
         args={
@@ -85,6 +94,11 @@ def status_line(state: VehicleState | None, mux: MuxStatus | None, safety: Safet
 
 def cmd_up(args: argparse.Namespace) -> int:
     setup_logging()
+    try:
+        check_exposure((args.listen,) if args.listen else (), args.credentials)
+    except CredentialsError as exc:
+        print(f"racecar: {exc}", file=sys.stderr)
+        return 2
     shutdown = Shutdown().install()
     spec, follower = spec_from_args(args)
     side, desired = follower.side, follower.desired_distance
@@ -93,7 +107,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     monitor: Monitor | None = None
     try:
         stack.start()
-        monitor = Monitor(BusConfig(connect=(spec.endpoint,), namespace=spec.namespace), name="racecar_up")
+        monitor = Monitor(spec.bus(), name="racecar_up")
         monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
         monitor.sim_control(keys.SIM_RESUME)
         interactive = args.duration is None and sys.stdout.isatty()
@@ -262,6 +276,8 @@ def main(argv: list[str] | None = None) -> int:
     _add_experiment(sub)
     _add_faults(sub)
     _add_floor(sub)
+    for tool in (credentials, echo):
+        tool.register(sub)
     args = parser.parse_args(argv)
     return args.func(args)
 

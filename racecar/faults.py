@@ -37,7 +37,6 @@ from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags
 from racecar.monitor import Monitor
 from racecar.tables import cell, markdown_table
 from runtime import keys
-from runtime.bus import BusConfig
 from runtime.params import CarParams, MuxParams, load
 from schemas import Pose2D, SimStatus
 from services.sim.courses import u_course
@@ -111,7 +110,7 @@ class FaultRig:
             "wall_follower": flags(side=-1, velocity=speed),
         })
         self.stack = Stack(spec).start()
-        self.monitor = Monitor(BusConfig(connect=(spec.endpoint,)), name="fault_matrix")
+        self.monitor = Monitor(spec.bus(), name="fault_matrix")
         self.monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=self.stack.check_running)
         self.monitor.sim_control(keys.SIM_RESUME)
 

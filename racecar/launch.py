@@ -17,6 +17,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
+from runtime.access import OPERATOR
+from runtime.bus import BusConfig
+
 SERVICES = ("sim", "perception", "wall_follower", "safety", "mux")
 STOP_TIMEOUT_S = 10.0  # SIGTERM grace before SIGKILL
 ROUTER_START_TIMEOUT_S = 15.0
@@ -43,17 +46,32 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def wait_for_port(port: int, timeout_s: float, process: subprocess.Popen | None = None) -> None:
+def host_port(endpoint: str) -> tuple[str, int]:
+    """The host and port of a TCP endpoint (`tcp/10.0.0.1:7447`), brackets of an IPv6 host removed."""
+    address = endpoint.split("/", 1)[-1].split("#", 1)[0]
+    host, _, port = address.rpartition(":")
+    return host.strip("[]"), int(port)
+
+
+def local_endpoint(listen: str) -> str:
+    """Where a process on this host reaches a router listening on `listen` (any address: loopback)."""
+    host, port = host_port(listen)
+    host = {"0.0.0.0": "127.0.0.1", "::": "::1"}.get(host, host)
+    return f"tcp/[{host}]:{port}" if ":" in host else f"tcp/{host}:{port}"
+
+
+def wait_for_port(endpoint: str, timeout_s: float, process: subprocess.Popen | None = None) -> None:
+    host, port = host_port(endpoint)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if process is not None and process.poll() is not None:
             raise RuntimeError(f"router exited with code {process.returncode} before listening")
-        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-            s.settimeout(0.2)
-            if s.connect_ex(("127.0.0.1", port)) == 0:
+        try:
+            with socket.create_connection((host, port), timeout=0.2):
                 return
-        time.sleep(0.05)  # poll interval while the router binds its port
-    raise TimeoutError(f"nothing listening on 127.0.0.1:{port} after {timeout_s} s")
+        except OSError:
+            time.sleep(0.05)  # poll interval while the router binds its port
+    raise TimeoutError(f"nothing listening on {endpoint} after {timeout_s} s")
 
 
 @dataclass
@@ -66,10 +84,25 @@ class StackSpec:
     services: tuple[str, ...] = SERVICES
     log_dir: Path | None = None
     start_router: bool = True
+    listen: str | None = None  # the router's endpoint, default loopback at `port`
+    credentials: str | None = None  # a credentials directory: authenticate everyone, enforce the roles
+
+    def __post_init__(self) -> None:
+        if self.listen is not None:
+            self.port = host_port(self.listen)[1]
+
+    @property
+    def router_listen(self) -> str:
+        return self.listen or f"tcp/127.0.0.1:{self.port}"
 
     @property
     def endpoint(self) -> str:
-        return f"tcp/127.0.0.1:{self.port}"
+        """Where the car's own processes connect."""
+        return local_endpoint(self.router_listen)
+
+    def bus(self, role: str = OPERATOR) -> BusConfig:
+        """A client's bus config for this stack (the launcher and the tests drive it as the operator)."""
+        return BusConfig(connect=(self.endpoint,), namespace=self.namespace, credentials=self.credentials, role=role)
 
 
 class Stack:
@@ -90,12 +123,15 @@ class Stack:
         return self
 
     def start_router(self) -> None:
-        router = self._spawn("router", [sys.executable, "-m", "racecar.router", *flags(listen=self.spec.endpoint)])
-        wait_for_port(self.spec.port, ROUTER_START_TIMEOUT_S, router)
+        router = self._spawn("router", [sys.executable, "-m", "racecar.router",
+                                        *flags(listen=self.spec.router_listen, credentials=self.spec.credentials,
+                                               namespace=self.spec.namespace or None)])
+        wait_for_port(self.spec.endpoint, ROUTER_START_TIMEOUT_S, router)
 
     def start_service(self, name: str) -> subprocess.Popen:
         command = [sys.executable, "-m", f"services.{name}", *flags(connect=self.spec.endpoint,
-                                                                     namespace=self.spec.namespace),
+                                                                     namespace=self.spec.namespace,
+                                                                     credentials=self.spec.credentials),
                    *self.spec.args.get(name, [])]
         return self._spawn(name, command)
 

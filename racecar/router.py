@@ -1,18 +1,27 @@
-"""A Zenoh router for running the stack locally: a Python session in router
-mode (the same role as `zenohd`, which docker compose uses instead).
+"""The Zenoh router for running the stack: a Python session in router mode
+(the role of `zenohd`, which this machine cannot install).
 
     python -m racecar.router --listen tcp/127.0.0.1:7447
+    python -m racecar.router --listen tcp/0.0.0.0:7447 --credentials DIR
+
+With credentials it admits only the users of DIR/users.txt and enforces the
+roles of runtime/access.py (deny by default). Listening beyond loopback
+without credentials is refused.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
 import time
 
 import zenoh
 
+from runtime.access import CredentialsError, check_exposure, router_acl, router_auth
 from runtime.bus import DEFAULT_ENDPOINT, Shutdown, setup_logging, zenoh_config
+
+BAD_USAGE = 2
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -20,19 +29,34 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--listen", default=os.environ.get("RACECAR_LISTEN", DEFAULT_ENDPOINT),
                         help="endpoint(s) to listen on, comma-separated (env RACECAR_LISTEN, default %(default)s)")
+    parser.add_argument("--credentials", default=os.environ.get("RACECAR_CREDENTIALS"),
+                        help="credentials directory: authenticate every client and enforce the roles "
+                             "(env RACECAR_CREDENTIALS)")
+    parser.add_argument("--namespace", default=os.environ.get("RACECAR_NAMESPACE", ""),
+                        help="the car's key prefix, which the roles' grants are scoped to (env RACECAR_NAMESPACE)")
     parser.add_argument("--zenoh-config", default=os.environ.get("RACECAR_ZENOH_CONFIG"),
-                        help="JSON5 Zenoh config file (auth, access control); --listen overrides its endpoints")
+                        help="JSON5 Zenoh config file (e.g. TLS); --listen overrides its endpoints")
     args = parser.parse_args(argv)
     setup_logging()
     log = logging.getLogger("router")
-    shutdown = Shutdown().install()
     listen = tuple(e for e in args.listen.split(",") if e)
     try:
-        session = zenoh.open(zenoh_config("router", listen=listen, base_file=args.zenoh_config))
+        check_exposure(listen, args.credentials)
+        auth = router_auth(args.credentials) if args.credentials else None
+    except CredentialsError as exc:
+        log.error("%s", exc)
+        return BAD_USAGE
+    config = zenoh_config("router", listen=listen, base_file=args.zenoh_config, auth=auth)
+    if auth is not None:
+        config.insert_json5("access_control", json.dumps(router_acl(args.namespace.strip("/"))))
+    shutdown = Shutdown().install()
+    try:
+        session = zenoh.open(config)
     except zenoh.ZError as exc:
         log.error("cannot start the router on %s: %s", args.listen, exc)
         return 1
-    log.info("listening on %s", args.listen)
+    log.info("listening on %s%s", args.listen, ", authenticated, roles enforced" if auth else
+             " (no authentication: loopback only)")
     try:
         while not shutdown.requested:
             time.sleep(0.1)  # nothing to do but stay up; the signal handler sets the flag

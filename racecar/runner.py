@@ -14,7 +14,7 @@ from racecar.metrics import reached, scenario_metrics
 from racecar.monitor import Monitor
 from racecar.scenario import LoadedScenario
 from runtime import keys
-from runtime.bus import BusConfig, Shutdown
+from runtime.bus import Shutdown
 from schemas import FollowerStatus, MuxStatus, SafetyStatus, VehicleState
 
 STATUS_TIMEOUT_S = 5.0  # wall seconds to wait for the sim's closing status
@@ -84,7 +84,7 @@ def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_di
     monitor: Monitor | None = None
     try:
         stack.start()
-        monitor = Monitor(BusConfig(connect=(spec.endpoint,)), name="scenario_runner")
+        monitor = Monitor(spec.bus(), name="scenario_runner")
         monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
         monitor.sim_control(keys.SIM_RESUME)
 

@@ -26,7 +26,7 @@ from typing import Callable, Generic, TypeVar
 import zenoh
 from pydantic import BaseModel
 
-from runtime import keys
+from runtime import access, keys
 from runtime.params import ParamError
 from schemas import NodeHealth, WireError, decode, encode
 
@@ -51,8 +51,10 @@ class BusConfig:
     connect: tuple[str, ...] = (DEFAULT_ENDPOINT,)
     namespace: str = ""
     mode: str = "client"
-    zenoh_config: str | None = None  # a JSON5 zenoh config file (auth, TLS...); flags override it
+    zenoh_config: str | None = None  # a JSON5 zenoh config file (TLS...); flags override it
     open_timeout_s: float = 30.0
+    credentials: str | None = None  # a credentials directory or one role's file (runtime/access.py)
+    role: str | None = None  # whose credential to use; default the node's name
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> "BusConfig":
@@ -62,6 +64,7 @@ class BusConfig:
             mode=args.mode,
             zenoh_config=args.zenoh_config,
             open_timeout_s=args.open_timeout,
+            credentials=args.credentials,
         )
 
 
@@ -76,14 +79,19 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
                        help="Zenoh session mode (env RACECAR_MODE, default %(default)s)")
     group.add_argument("--zenoh-config", default=os.environ.get("RACECAR_ZENOH_CONFIG"),
                        help="JSON5 Zenoh config file, e.g. for router credentials (env RACECAR_ZENOH_CONFIG)")
+    group.add_argument("--credentials", default=os.environ.get("RACECAR_CREDENTIALS"),
+                       help="credentials directory (`racecar credentials init DIR`) or one role's file; "
+                            "required by a router that authenticates (env RACECAR_CREDENTIALS)")
     group.add_argument("--open-timeout", type=float, default=30.0,
                        help="seconds to keep trying to reach the router at start (default %(default)s)")
 
 
 def zenoh_config(mode: str, connect: tuple[str, ...] = (), listen: tuple[str, ...] = (),
-                 base_file: str | None = None) -> zenoh.Config:
+                 base_file: str | None = None, auth: dict | None = None) -> zenoh.Config:
     config = zenoh.Config.from_file(base_file) if base_file else zenoh.Config()
     config.insert_json5("mode", json.dumps(mode))
+    if auth is not None:
+        config.insert_json5("transport/auth/usrpwd", json.dumps(auth))
     if connect:
         config.insert_json5("connect/endpoints", json.dumps(list(connect)))
         config.insert_json5("connect/retry", json.dumps(RECONNECT_RETRY))
@@ -236,8 +244,15 @@ class Node:
         self._warned: dict[str, float] = {}
         self._warn_lock = threading.Lock()
         self._declared: list = []
-        config = zenoh_config(bus.mode, connect=bus.connect, base_file=bus.zenoh_config)
-        self.session = open_session(config, bus.open_timeout_s, self.shutdown)
+        role = bus.role or name
+        auth = access.client_auth(bus.credentials, role) if bus.credentials else None
+        config = zenoh_config(bus.mode, connect=bus.connect, base_file=bus.zenoh_config, auth=auth)
+        try:
+            self.session = open_session(config, bus.open_timeout_s, self.shutdown)
+        except ConnectionError as exc:
+            hint = f" (or it refused the credential of role {role!r})" if auth else \
+                " (or it requires credentials: --credentials DIR)"
+            raise ConnectionError(f"{exc}{hint}") from None
         self._health = self.publisher(keys.HEALTH.format(service=name), NodeHealth)
         self._next_health = 0.0
         self.router_connected = True  # open_session succeeded, so a router (or peer) answered
@@ -419,6 +434,9 @@ def service_main(name: str, description: str, add_arguments: Callable[[argparse.
     shutdown = Shutdown().install()
     try:
         node = Node(name, BusConfig.from_args(args), shutdown)
+    except access.CredentialsError as exc:
+        logger.error("bad credentials: %s", exc)
+        return 2
     except ConnectionError as exc:
         logger.error("%s", exc)
         return 1

@@ -11,22 +11,23 @@ import pytest
 from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec
 from racecar.monitor import Monitor
 from runtime import keys
-from runtime.bus import BusConfig
 
 
 @contextlib.contextmanager
 def running_stack(log_dir: Path, args: dict[str, list[str]] | None = None,
-                  services: tuple[str, ...] = SERVICES) -> Iterator[tuple[Stack, Monitor]]:
-    """Router + services + a monitor; the sim starts paused and is resumed
-    once every service is alive. On exit every process must stop cleanly."""
+                  services: tuple[str, ...] = SERVICES,
+                  credentials: str | None = None) -> Iterator[tuple[Stack, Monitor]]:
+    """Router + services + a monitor (the operator, when `credentials` make the
+    bus authenticated); the sim starts paused and is resumed once every
+    service is alive. On exit every process must stop cleanly."""
     args = dict(args or {})
     if "sim" in services:
         args["sim"] = ["--paused", *args.get("sim", [])]
-    stack = Stack(StackSpec(args=args, services=services, log_dir=log_dir))
+    stack = Stack(StackSpec(args=args, services=services, log_dir=log_dir, credentials=credentials))
     monitor = None
     try:
         stack.start()
-        monitor = Monitor(BusConfig(connect=(stack.spec.endpoint,)), name="test_monitor")
+        monitor = Monitor(stack.spec.bus(), name="test_monitor")
         monitor.wait_alive(services, ALIVE_TIMEOUT_S)
         if "sim" in services:
             assert monitor.sim_control(keys.SIM_RESUME).ok

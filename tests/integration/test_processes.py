@@ -14,7 +14,6 @@ import pytest
 from racecar.launch import SERVICES, Stack, StackSpec
 from racecar.monitor import Monitor
 from runtime import keys
-from runtime.bus import BusConfig
 from runtime.params import LidarParams, load
 from schemas import LaserScan, NodeHealth, WallEstimate, encode
 
@@ -35,7 +34,7 @@ def wait_until(predicate, timeout_s: float, what: str):
 def test_every_service_closes_its_session_and_exits_zero_on_signal(tmp_path, sig):
     stack = Stack(StackSpec(services=SERVICES, log_dir=tmp_path)).start()
     try:
-        with Monitor(BusConfig(connect=(stack.spec.endpoint,))) as mon:
+        with Monitor(stack.spec.bus()) as mon:
             mon.wait_alive(SERVICES, TIMEOUT_S)
         for name in SERVICES:
             stack.processes[name].send_signal(sig)
@@ -53,7 +52,7 @@ def test_services_started_before_the_router_connect_when_it_comes_up(tmp_path):
         wait_until(lambda: all("no router reachable yet" in stack.log_text(n) for n in SERVICES),
                    TIMEOUT_S, "every service to report the router missing")
         stack.start_router()
-        with Monitor(BusConfig(connect=(stack.spec.endpoint,))) as mon:
+        with Monitor(stack.spec.bus()) as mon:
             mon.wait_alive(SERVICES, TIMEOUT_S)
     finally:
         codes = stack.stop()
@@ -75,7 +74,7 @@ def test_malformed_scans_at_high_rate_are_counted_and_the_nodes_keep_working(tmp
     consumers = ("perception", "safety")
     stack = Stack(StackSpec(services=consumers, log_dir=tmp_path)).start()
     try:
-        with Monitor(BusConfig(connect=(stack.spec.endpoint,))) as mon:
+        with Monitor(stack.spec.bus()) as mon:
             mon.wait_alive(consumers, TIMEOUT_S)
             walls: list[WallEstimate] = []
             mon.node.subscribe(keys.WALL, WallEstimate, walls.append, depth=64)

@@ -1,0 +1,70 @@
+"""`racecar credentials init DIR`: a password for every role of runtime/access.py,
+as the router's dictionary (users.txt) and one client file per role, readable
+by their owner only. Copy `operator.json5` (or `monitor.json5`) to the
+machine the car is driven (or watched) from; the rest stays on the car."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import secrets
+import sys
+from pathlib import Path
+
+from runtime.access import DICTIONARY_FILE, ROLES, ROUTER_USER, role_file
+
+PASSWORD_BYTES = 24  # 192 bits from the OS's CSPRNG, URL-safe text
+PRIVATE_FILE = 0o600
+PRIVATE_DIR = 0o700
+
+
+def _write_private(path: Path, text: str) -> None:
+    """Create `path` readable and writable by its owner only (never world-readable, not even briefly)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, PRIVATE_FILE)
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.chmod(path, PRIVATE_FILE)  # O_CREAT's mode does not change an existing file's
+
+
+def init(directory: Path, force: bool = False) -> list[Path]:
+    """Write fresh credentials into `directory`; refuses to replace existing ones unless `force`."""
+    dictionary = directory / DICTIONARY_FILE
+    if dictionary.exists() and not force:
+        raise FileExistsError(f"{dictionary} exists: credentials are already there (--force replaces them, "
+                              "and every copy of the old ones stops working)")
+    directory.mkdir(parents=True, exist_ok=True)
+    os.chmod(directory, PRIVATE_DIR)
+    passwords = {user: secrets.token_urlsafe(PASSWORD_BYTES) for user in (ROUTER_USER, *ROLES)}
+    written = []
+    for role in ROLES:
+        path = role_file(str(directory), role)
+        body = {"transport": {"auth": {"usrpwd": {"user": role, "password": passwords[role]}}}}
+        _write_private(path, json.dumps(body, indent=2) + "\n")
+        written.append(path)
+    _write_private(dictionary, "".join(f"{user}:{password}\n" for user, password in passwords.items()))
+    written.append(dictionary)
+    return written
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser("credentials", help="create the bus's credentials (a password per role)",
+                            description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    which = parser.add_subparsers(dest="action", required=True)
+    make = which.add_parser("init", help="write users.txt and a credential file per role into DIR (mode 0600)")
+    make.add_argument("directory", type=Path)
+    make.add_argument("--force", action="store_true", help="replace existing credentials")
+    make.set_defaults(func=_cmd_init)
+
+
+def _cmd_init(args: argparse.Namespace) -> int:
+    try:
+        init(args.directory, args.force)
+    except (FileExistsError, OSError) as exc:
+        print(f"racecar: {exc}", file=sys.stderr)
+        return 1
+    print(f"credentials for {', '.join(ROLES)} in {args.directory} (owner-only).\n"
+          f"  the car:      racecar up --listen tcp/0.0.0.0:7447 --credentials {args.directory}\n"
+          f"  an operator:  copy {role_file(str(args.directory), 'operator')} to the other machine, then\n"
+          "                racecar teleop --connect tcp/CAR:7447 --credentials operator.json5\n"
+          f"  a monitor:    the same with {role_file(str(args.directory), 'monitor').name}", file=sys.stderr)
+    return 0

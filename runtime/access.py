@@ -1,0 +1,182 @@
+"""Who may do what on the bus: the roles of the car's own processes and of the
+people operating it, as Zenoh's own access control (`access_control`) over
+user/password authentication (`transport/auth/usrpwd`), both enforced by the
+router. Every role is a username; nothing unauthenticated gets a session.
+
+- each service publishes only its own outputs (and its health and liveliness
+  token), subscribes only to its inputs, and answers only its own queries;
+- `operator` drives (`drive/teleop`), sets parameters and controls the sim,
+  and reads everything;
+- `monitor` reads everything and reads parameters, nothing else.
+
+`grants()` is the table; `router_acl()` turns it into the router's config."""
+from __future__ import annotations
+
+import ipaddress
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from runtime import keys
+from runtime.params import MuxParams, load
+
+SERVICES = ("sim", "perception", "wall_follower", "safety", "mux")
+OPERATOR = "operator"
+MONITOR = "monitor"
+ROLES = (*SERVICES, OPERATOR, MONITOR)
+EVERYTHING = "**"
+
+
+@dataclass(frozen=True)
+class Grants:
+    """What a role may do, as relative key expressions (the namespace goes in front)."""
+
+    publishes: tuple[str, ...] = ()
+    subscribes: tuple[str, ...] = ()
+    answers: tuple[str, ...] = ()  # queryables it declares
+    queries: tuple[str, ...] = ()  # queryables it may ask
+
+
+def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
+    """Every role's grants; the mux's inputs and locks are read from its parameters."""
+    mux = mux or load(MuxParams)
+    sim_controls = (keys.SIM_PAUSE, keys.SIM_RESUME, keys.SIM_RESET, keys.SIM_OBSTACLE_ADD, keys.SIM_OBSTACLE_REMOVE)
+    table = {
+        "sim": Grants(publishes=(keys.SCAN, keys.CLOCK, keys.SIM_STATE, keys.ODOM, keys.SIM_STATUS),
+                      subscribes=(keys.DRIVE_OUT,), answers=sim_controls),
+        "perception": Grants(publishes=(keys.WALL,), subscribes=(keys.SCAN, keys.ODOM)),
+        "wall_follower": Grants(publishes=(keys.DRIVE_NAV, keys.FOLLOWER_STATUS),
+                                subscribes=(keys.WALL, keys.MUX_STATUS), answers=(keys.FOLLOWER_PARAMS,)),
+        "safety": Grants(publishes=(keys.DRIVE_SAFETY, keys.SAFETY_STATUS),
+                         subscribes=(keys.SCAN, keys.ODOM, keys.DRIVE_NAV, keys.CLOCK)),
+        "mux": Grants(publishes=(keys.DRIVE_OUT, keys.MUX_STATUS),
+                      subscribes=(keys.CLOCK, *(i.key for i in mux.inputs), *(lock.key for lock in mux.locks))),
+        OPERATOR: Grants(publishes=(keys.DRIVE_TELEOP,), subscribes=(EVERYTHING,),
+                         queries=(*sim_controls, keys.FOLLOWER_PARAMS)),
+        MONITOR: Grants(subscribes=(EVERYTHING,)),
+    }
+    return table
+
+
+def _scoped(namespace: str, key: str) -> str:
+    return f"{namespace}/{key}" if namespace else key
+
+
+def _rule(rule_id: str, messages: list[str], flows: list[str], key_exprs: list[str]) -> dict:
+    return {"id": rule_id, "permission": "allow", "messages": messages, "flows": flows, "key_exprs": key_exprs}
+
+
+def router_acl(namespace: str = "", mux: MuxParams | None = None) -> dict:
+    """The router's `access_control` section: deny by default, allow each role its grants.
+    Flows are the router's: ingress is what a client sends it, egress what it forwards to one."""
+    rules: list[dict] = []
+    subjects: list[dict] = []
+    policies: list[dict] = []
+    alive_all = _scoped(namespace, keys.ALIVE.format(service="*"))
+    for role, g in grants(mux).items():
+        own = [_scoped(namespace, keys.HEALTH.format(service=role))] if role in SERVICES else []
+        publishes = [_scoped(namespace, k) for k in g.publishes] + own
+        subscribes = [_scoped(namespace, k) for k in g.subscribes]
+        answers = [_scoped(namespace, k) for k in g.answers]
+        queries = [_scoped(namespace, k) for k in g.queries]
+        ids = []
+
+        def add(suffix: str, messages: list[str], flows: list[str], key_exprs: list[str]) -> None:
+            if key_exprs:
+                ids.append(f"{role} {suffix}")
+                rules.append(_rule(ids[-1], messages, flows, key_exprs))
+
+        # A publisher sends only where it has been told of a subscriber, a querier only where of a
+        # queryable: each needs the other side's declarations forwarded to it.
+        add("publishes", ["put", "delete"], ["ingress"], publishes)
+        add("learns of subscribers", ["declare_subscriber"], ["egress"], publishes)
+        add("subscribes", ["declare_subscriber"], ["ingress"], subscribes)
+        add("receives", ["put", "delete"], ["egress"], subscribes)
+        add("answers", ["declare_queryable", "reply"], ["ingress"], answers)
+        add("is asked", ["query"], ["egress"], answers)
+        add("queries", ["query"], ["ingress"], queries)
+        add("learns of queryables", ["declare_queryable"], ["egress"], queries)
+        add("gets replies", ["reply"], ["egress"], queries)
+        if role in SERVICES:
+            add("is alive", ["liveliness_token"], ["ingress"], [_scoped(namespace, keys.ALIVE.format(service=role))])
+        # Everyone may see who is alive: the launcher waits on it, the monitor shows it.
+        add("sees liveliness", ["declare_liveliness_subscriber", "liveliness_query"], ["ingress"], [alive_all])
+        add("is told liveliness", ["liveliness_token", "reply"], ["egress"], [alive_all])
+        subjects.append({"id": role, "usernames": [role]})
+        policies.append({"id": role, "rules": ids, "subjects": [role]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
+            "policies": policies}
+
+
+# ------------------------------------------------------------ credentials
+# A credentials directory (`racecar credentials init DIR`) holds the router's
+# user:password dictionary and one client file per role; a remote operator's
+# machine needs only its role's file.
+DICTIONARY_FILE = "users.txt"
+ROUTER_USER = "router"
+
+
+class CredentialsError(ValueError):
+    """Missing, unreadable or malformed credentials."""
+
+
+def role_file(credentials: str, role: str) -> Path:
+    """The client credential of `role`: `credentials` is a directory of them or one role's file."""
+    path = Path(credentials)
+    return path / f"{role}.json5" if path.is_dir() else path
+
+
+def client_auth(credentials: str, role: str) -> dict:
+    """The `transport/auth/usrpwd` section for a client of `role`."""
+    path = role_file(credentials, role)
+    try:
+        section = json.loads(path.read_text())["transport"]["auth"]["usrpwd"]
+        user, password = section["user"], section["password"]
+    except FileNotFoundError:
+        raise CredentialsError(f"no credential for role {role!r}: {path} does not exist "
+                               "(create them with `racecar credentials init DIR`)") from None
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise CredentialsError(f"{path} is not a credential file: {exc}") from None
+    if not isinstance(user, str) or not isinstance(password, str) or not user or not password:
+        raise CredentialsError(f"{path}: user and password must be non-empty strings")
+    return {"user": user, "password": password}
+
+
+def router_auth(credentials: str) -> dict:
+    """The router's `transport/auth/usrpwd` section: the dictionary it checks clients against."""
+    directory = Path(credentials)
+    dictionary = directory / DICTIONARY_FILE
+    if not dictionary.is_file():
+        raise CredentialsError(f"{dictionary} does not exist: the router needs the credentials directory "
+                               "made by `racecar credentials init DIR`")
+    password = next((line.split(":", 1)[1] for line in dictionary.read_text().splitlines()
+                     if line.startswith(f"{ROUTER_USER}:")), None)
+    if not password:
+        raise CredentialsError(f"{dictionary} has no {ROUTER_USER!r} entry")
+    return {"user": ROUTER_USER, "password": password, "dictionary_file": str(dictionary.resolve())}
+
+
+# ------------------------------------------------------------- exposure
+LOOPBACK_HOSTS = ("localhost", "::1", "[::1]")
+
+
+def is_loopback(endpoint: str) -> bool:
+    """Whether a Zenoh endpoint (`tcp/127.0.0.1:7447`, `tcp/[::1]:7447`) listens on this host only."""
+    address = endpoint.split("/", 1)[-1].split("#", 1)[0]
+    host = address.rsplit(":", 1)[0] if ":" in address else address
+    if host in LOOPBACK_HOSTS:
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False  # a host name other than localhost, or an interface: reachable from outside
+
+
+def check_exposure(listen: tuple[str, ...], credentials: str | None) -> None:
+    """Refuse to listen beyond this host without authentication."""
+    exposed = [e for e in listen if not is_loopback(e)]
+    if exposed and not credentials:
+        raise CredentialsError(
+            f"refusing to listen on {', '.join(exposed)} without credentials: anyone who reaches it could "
+            "drive the car. Create them with `racecar credentials init DIR` and pass --credentials DIR "
+            "(or listen on tcp/127.0.0.1 only)")

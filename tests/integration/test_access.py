@@ -1,0 +1,115 @@
+"""Only the car's own services and an authenticated operator may drive
+(runtime/access.py): the stack runs authenticated with its roles enforced by
+the router, and every intruder below is refused, judged on the sim's ground
+truth (the car drives on as navigation commands)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Callable
+
+import pytest
+
+from racecar.credentials import init
+from racecar.monitor import Monitor
+from runtime import keys
+from runtime.access import MONITOR, OPERATOR
+from runtime.bus import BusConfig, Node
+from schemas import DriveCommand, FollowerParamsUpdate, ParamsReply, Pose2D
+from tests.conftest import running_stack
+
+TIMEOUT_S = 30.0
+REFUSED_OPEN_S = 2.0  # how long an intruder keeps trying before its session is refused
+ATTEMPT_SIM_S = 1.5  # sim seconds of intrusion: a stop obeyed would bring the car to rest in under 0.4 s
+CRUISING = 0.5  # m/s: the car is still driving (navigation asks 1 m/s; an obeyed stop reaches 0)
+
+
+@pytest.fixture(scope="module")
+def secured(tmp_path_factory):
+    credentials = tmp_path_factory.mktemp("credentials")
+    init(credentials, force=True)
+    with running_stack(tmp_path_factory.mktemp("logs"), args={"sim": ["--map=builtin:loop"]},
+                       credentials=str(credentials)) as (stack, mon):
+        mon.wait_for(lambda: mon.states and mon.states[-1].speed > 0.9, TIMEOUT_S, "the car at cruising speed")
+        mon.node.subscribe(keys.DRIVE_OUT, DriveCommand, EXECUTED.append, depth=256)
+        yield stack, mon, credentials
+
+
+EXECUTED: list[DriveCommand] = []  # every command on the car's drive/out, as the operator sees it
+
+
+def bus(stack, credentials: Path | None, role: str | None = None) -> BusConfig:
+    return BusConfig(connect=(stack.spec.endpoint,), credentials=str(credentials) if credentials else None,
+                     role=role, open_timeout_s=REFUSED_OPEN_S)
+
+
+def intrude(mon: Monitor, attempt: Callable[[float], None]) -> list:
+    """Call `attempt(stamp)` for every ground-truth sample over ATTEMPT_SIM_S; the samples of the window."""
+    first = len(mon.states)
+    start = mon.states[-1].stamp
+    seen = first
+    while mon.states[-1].stamp < start + ATTEMPT_SIM_S:
+        attempt(mon.states[-1].stamp)
+        mon.wait_for(lambda: len(mon.states) > seen, TIMEOUT_S, "the next ground-truth sample")
+        seen = len(mon.states)
+    return mon.states[first:]
+
+
+def stop(source: str) -> Callable[[float], DriveCommand]:
+    return lambda stamp: DriveCommand(stamp=stamp, speed=0.0, steering_angle=0.34, source=source)
+
+
+def assert_no_effect(mon: Monitor, window: list) -> None:
+    assert min(s.speed for s in window) > CRUISING, "the car obeyed an intruder"
+    assert not any(s.collided for s in window)
+    assert all(m.active == "nav_0" for m in mon.mux if m.stamp >= window[0].stamp)
+    # Nothing but the mux's own output reached the car (an intruder's stop on drive/out would show its source).
+    assert all(c.source == "nav_0" and c.speed > 0 for c in EXECUTED if c.stamp >= window[0].stamp)
+
+
+def test_without_credentials_no_session_opens(secured):
+    stack, _, _ = secured
+    with pytest.raises(ConnectionError, match="requires credentials"):
+        Node("intruder", bus(stack, None))
+
+
+@pytest.mark.parametrize("user", [OPERATOR, "nobody"])
+def test_a_wrong_password_is_refused(secured, tmp_path, user):
+    stack, _, _ = secured
+    forged = tmp_path / "forged.json5"
+    forged.write_text(json.dumps({"transport": {"auth": {"usrpwd": {"user": user, "password": "guess"}}}}))
+    with pytest.raises(ConnectionError, match="refused the credential"):
+        Node("intruder", bus(stack, forged))
+
+
+def test_the_monitor_role_cannot_drive_reset_or_set_parameters(secured):
+    stack, mon, credentials = secured
+    with Node("intruder", bus(stack, credentials, MONITOR)) as node:
+        publishers = {key: node.publisher(key, DriveCommand) for key in (keys.DRIVE_TELEOP, keys.DRIVE_OUT)}
+        window = intrude(mon, lambda stamp: [p.put(stop("teleop")(stamp)) for p in publishers.values()])
+        for key, request, reply in ((keys.SIM_RESET, Pose2D(x=0.0, y=0.0, yaw=0.0), None),
+                                    (keys.FOLLOWER_PARAMS, FollowerParamsUpdate(velocity=0.0), ParamsReply)):
+            replies = list(node.session.get(node.key(key), payload=request.model_dump_json().encode(), timeout=1.0))
+            assert not [r for r in replies if r.ok is not None], f"a monitor's query on {key} was answered"
+    assert_no_effect(mon, window)
+    assert mon.query(keys.FOLLOWER_PARAMS, None, ParamsReply).params["velocity"] == 1.0
+
+
+@pytest.mark.parametrize("role, key, source", [("perception", keys.DRIVE_NAV, "nav_0"),
+                                               ("perception", keys.DRIVE_OUT, "teleop"),
+                                               ("wall_follower", keys.DRIVE_TELEOP, "teleop"),
+                                               ("wall_follower", keys.DRIVE_SAFETY, "safety")])
+def test_a_service_cannot_publish_another_services_key(secured, role, key, source):
+    stack, mon, credentials = secured
+    with Node("intruder", bus(stack, credentials, role)) as node:
+        publisher = node.publisher(key, DriveCommand)
+        window = intrude(mon, lambda stamp: publisher.put(stop(source)(stamp)))
+    assert_no_effect(mon, window)
+
+
+def test_the_operator_takes_over_and_hands_back_to_navigation(secured):
+    _, mon, _ = secured  # the suite's monitor holds the operator's credential
+    mon.drive_until("teleop", 0.0, 0.0, lambda: mon.states[-1].speed < 0.05 and mon.mux[-1].active == "teleop",
+                    TIMEOUT_S, "the operator's stop obeyed")
+    mon.wait_for(lambda: mon.mux[-1].active == "nav_0" and mon.states[-1].speed > CRUISING, TIMEOUT_S,
+                 "navigation back in control once teleop goes quiet")

@@ -1,0 +1,103 @@
+"""Credentials, exposure and the role table (runtime/access.py, racecar/credentials.py)."""
+from __future__ import annotations
+
+import json
+import stat
+
+import pytest
+
+from racecar.credentials import init
+from runtime import keys
+from runtime.access import (
+    MONITOR,
+    OPERATOR,
+    ROLES,
+    SERVICES,
+    CredentialsError,
+    check_exposure,
+    client_auth,
+    grants,
+    is_loopback,
+    router_acl,
+    router_auth,
+)
+
+
+def test_init_writes_a_private_credential_per_role_and_refuses_to_overwrite(tmp_path):
+    directory = tmp_path / "creds"
+    init(directory)
+    assert stat.S_IMODE(directory.stat().st_mode) == 0o700
+    for path in directory.iterdir():
+        assert stat.S_IMODE(path.stat().st_mode) == 0o600, path
+    passwords = {role: client_auth(str(directory), role)["password"] for role in ROLES}
+    assert len(set(passwords.values())) == len(ROLES)  # one secret each
+    assert router_auth(str(directory))["dictionary_file"].endswith("users.txt")
+    with pytest.raises(FileExistsError):
+        init(directory)
+    init(directory, force=True)
+    assert client_auth(str(directory), OPERATOR)["password"] != passwords[OPERATOR]
+
+
+def test_a_single_role_file_is_a_credential_too(tmp_path):
+    init(tmp_path)
+    assert client_auth(str(tmp_path / "operator.json5"), "ignored")["user"] == OPERATOR
+
+
+@pytest.mark.parametrize("text", ["", "{", json.dumps({"transport": {}}),
+                                  json.dumps({"transport": {"auth": {"usrpwd": {"user": "", "password": "x"}}}})])
+def test_malformed_credentials_are_a_clear_error(tmp_path, text):
+    path = tmp_path / "operator.json5"
+    path.write_text(text)
+    with pytest.raises(CredentialsError, match="operator.json5"):
+        client_auth(str(path), OPERATOR)
+
+
+def test_a_missing_credential_says_how_to_make_one(tmp_path):
+    with pytest.raises(CredentialsError, match="racecar credentials init"):
+        client_auth(str(tmp_path), OPERATOR)
+    with pytest.raises(CredentialsError, match="racecar credentials init"):
+        router_auth(str(tmp_path))
+
+
+@pytest.mark.parametrize("endpoint, loopback", [("tcp/127.0.0.1:7447", True), ("tcp/127.0.0.2:7447", True),
+                                                ("tcp/localhost:7447", True), ("tcp/[::1]:7447", True),
+                                                ("tcp/0.0.0.0:7447", False), ("tcp/10.0.0.1:7447", False),
+                                                ("tcp/[::]:7447", False), ("tcp/car.local:7447", False),
+                                                ("tls/192.168.1.5:7447", False)])
+def test_loopback_endpoints(endpoint, loopback):
+    assert is_loopback(endpoint) is loopback
+
+
+def test_listening_beyond_loopback_needs_credentials():
+    check_exposure(("tcp/127.0.0.1:7447",), None)
+    check_exposure(("tcp/0.0.0.0:7447",), "/some/dir")
+    with pytest.raises(CredentialsError, match="racecar credentials init"):
+        check_exposure(("tcp/127.0.0.1:7447", "tcp/0.0.0.0:7447"), None)
+
+
+def test_only_the_mux_the_operator_and_the_service_itself_publish_drive_commands():
+    table = grants()
+    drivers = {role: {k for k in g.publishes if k.startswith("drive/")} for role, g in table.items()}
+    assert drivers == {"sim": set(), "perception": set(), "wall_follower": {keys.DRIVE_NAV},
+                       "safety": {keys.DRIVE_SAFETY}, "mux": {keys.DRIVE_OUT}, OPERATOR: {keys.DRIVE_TELEOP},
+                       MONITOR: set()}
+    assert not table[MONITOR].publishes and not table[MONITOR].answers
+
+
+def test_every_published_key_has_exactly_its_publisher_role():
+    table = grants()
+    for info in keys.KEYS:
+        if info.message is None or "{" in info.key or "queryable" in info.publisher:
+            continue
+        owners = {role for role, g in table.items() if info.key in g.publishes}
+        assert owners == ({OPERATOR} if info.key == keys.DRIVE_TELEOP else {info.publisher.split()[0]}), info.key
+
+
+def test_the_acl_denies_by_default_and_scopes_to_the_namespace():
+    acl = router_acl("car1")
+    assert acl["default_permission"] == "deny"
+    assert {s["id"] for s in acl["subjects"]} == set(ROLES)
+    exprs = {e for rule in acl["rules"] for e in rule["key_exprs"]}
+    assert all(e.startswith("car1/") for e in exprs)
+    assert "car1/health/sim" in exprs and "car1/alive/*" in exprs
+    assert set(SERVICES) < set(ROLES)
