@@ -41,6 +41,8 @@ def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
     """Every role's grants; the mux's inputs and locks are read from its parameters."""
     mux = mux or load(MuxParams)
     sim_controls = (keys.SIM_PAUSE, keys.SIM_RESUME, keys.SIM_RESET, keys.SIM_OBSTACLE_ADD, keys.SIM_OBSTACLE_REMOVE)
+    params_get = tuple(keys.PARAMS_GET.format(service=s) for s in keys.PARAMETERISED)
+    params_set = tuple(keys.PARAMS_SET.format(service=s) for s in keys.PARAMETERISED)
     table = {
         "sim": Grants(publishes=(keys.SCAN, keys.CLOCK, keys.SIM_STATE, keys.ODOM, keys.SIM_STATUS),
                       subscribes=(keys.DRIVE_OUT,), answers=sim_controls),
@@ -52,9 +54,13 @@ def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
         "mux": Grants(publishes=(keys.DRIVE_OUT, keys.MUX_STATUS),
                       subscribes=(keys.CLOCK, *(i.key for i in mux.inputs), *(lock.key for lock in mux.locks))),
         OPERATOR: Grants(publishes=(keys.DRIVE_TELEOP,), subscribes=(EVERYTHING,),
-                         queries=(*sim_controls, keys.FOLLOWER_PARAMS)),
-        MONITOR: Grants(subscribes=(EVERYTHING,)),
+                         queries=(*sim_controls, keys.FOLLOWER_PARAMS, *params_get, *params_set)),
+        MONITOR: Grants(subscribes=(EVERYTHING,), queries=params_get),
     }
+    for service in keys.PARAMETERISED:  # each answers its own parameter services
+        g = table[service]
+        own = (keys.PARAMS_GET.format(service=service), keys.PARAMS_SET.format(service=service))
+        table[service] = Grants(g.publishes, g.subscribes, (*g.answers, *own), g.queries)
     return table
 
 
@@ -87,15 +93,18 @@ def router_acl(namespace: str = "", mux: MuxParams | None = None) -> dict:
                 rules.append(_rule(ids[-1], messages, flows, key_exprs))
 
         # A publisher sends only where it has been told of a subscriber, a querier only where of a
-        # queryable: each needs the other side's declarations forwarded to it.
+        # queryable: each needs the other side's declarations forwarded to it, wildcards included
+        # (a `health/*` subscriber is not within `health/sim`), so all of them. A declaration
+        # carries no data; what flows is still only what the rules above and below allow.
+        everything = [_scoped(namespace, EVERYTHING)]
         add("publishes", ["put", "delete"], ["ingress"], publishes)
-        add("learns of subscribers", ["declare_subscriber"], ["egress"], publishes)
+        add("learns of subscribers", ["declare_subscriber"], ["egress"], everything if publishes else [])
         add("subscribes", ["declare_subscriber"], ["ingress"], subscribes)
         add("receives", ["put", "delete"], ["egress"], subscribes)
         add("answers", ["declare_queryable", "reply"], ["ingress"], answers)
         add("is asked", ["query"], ["egress"], answers)
         add("queries", ["query"], ["ingress"], queries)
-        add("learns of queryables", ["declare_queryable"], ["egress"], queries)
+        add("learns of queryables", ["declare_queryable"], ["egress"], everything if queries else [])
         add("gets replies", ["reply"], ["egress"], queries)
         if role in SERVICES:
             add("is alive", ["liveliness_token"], ["ingress"], [_scoped(namespace, keys.ALIVE.format(service=role))])

@@ -4,6 +4,7 @@ cars can share one router (`car1/scan`, `car2/scan`). The README's key table
 is checked against this list by a test."""
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from schemas import (
@@ -18,6 +19,7 @@ from schemas import (
     ObstacleId,
     Odometry,
     ParamsReply,
+    ParamsUpdate,
     Pose2D,
     SafetyStatus,
     SimControlReply,
@@ -45,6 +47,9 @@ DRIVE_TELEOP = "drive/teleop"
 DRIVE_OUT = "drive/out"
 SAFETY_STATUS = "safety/status"
 MUX_STATUS = "mux/status"
+PARAMS_GET = "{service}/params/get"
+PARAMS_SET = "{service}/params/set"
+PARAMETERISED = ("wall_follower", "safety", "mux")  # the services whose parameters change at run time
 HEALTH = "health/{service}"
 ALIVE = "alive/{service}"
 
@@ -54,10 +59,15 @@ ALIVE = "alive/{service}"
 CONTROL_LOOP = frozenset({SCAN, CLOCK, ODOM, WALL, DRIVE_NAV, DRIVE_SAFETY, DRIVE_TELEOP, DRIVE_OUT, SAFETY_STATUS})
 
 
+def _matches(template: str, key: str) -> bool:
+    """Whether `key` is `template` with its `{service}` filled in by one chunk."""
+    return re.fullmatch(re.escape(template).replace(re.escape("{service}"), "[^/]+"), key) is not None
+
+
 def message_type(key: str) -> type:
     """The schema of what is published on `key` (a relative key of this table)."""
     for info in KEYS:
-        if info.key == key and info.message is not None:
+        if info.message is not None and _matches(info.key, key):
             return info.message
     raise KeyError(f"{key!r} is not a published key of the stack (runtime/keys.py)")
 
@@ -89,6 +99,11 @@ KEYS: tuple[KeyInfo, ...] = (
     KeyInfo(FOLLOWER_STATUS, FollowerStatus, "wall_follower", "estimate, command and mode, per scan"),
     KeyInfo(FOLLOWER_PARAMS, FollowerParamsUpdate, "wall_follower (queryable)",
             "change side, velocity, desired distance, gains or controller at run time; empty payload: read them",
+            ParamsReply),
+    KeyInfo(PARAMS_GET, None, "wall_follower, safety, mux (queryable)",
+            "read the service's parameters (like ros2 param get; the monitor role may)", ParamsReply),
+    KeyInfo(PARAMS_SET, ParamsUpdate, "wall_follower, safety, mux (queryable)",
+            "change some of them at run time, validated as a whole (like ros2 param set; the operator role)",
             ParamsReply),
     KeyInfo(DRIVE_NAV, DriveCommand, "wall_follower", "navigation command, lowest priority mux input"),
     KeyInfo(DRIVE_SAFETY, DriveCommand, "safety", "stop command while an obstacle is too close"),

@@ -6,7 +6,7 @@ except `NodeHealth`.
 """
 from __future__ import annotations
 
-from typing import Annotated, ClassVar, Literal, Optional
+from typing import Annotated, Any, ClassVar, Literal, Optional
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -233,6 +233,15 @@ class FollowerParamsUpdate(Message):
     pursuit: Optional[dict[str, Finite]] = None
 
 
+class ParamsUpdate(Message):
+    """A change of a service's parameters (`<service>/params/set`, like `ros2 param set`): the
+    names to change and their new values, nested as in the service's parameter file; the rest
+    stay as they are. The service validates the result as a whole and refuses it if invalid."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    values: dict[str, Any] = Field(min_length=1)
+
+
 class ParamsReply(Message):
     ok: bool
     message: str
@@ -336,6 +345,7 @@ MESSAGE_TYPES: tuple[type[Message], ...] = (
     WallEstimate,
     FollowerStatus,
     FollowerParamsUpdate,
+    ParamsUpdate,
     ParamsReply,
     Odometry,
     SafetyStatus,

@@ -293,6 +293,15 @@ def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def revised(params: P, values: dict[str, Any]) -> P:
+    """`params` with `values` (nested as in its file) merged in, validated as a whole;
+    ParamError naming the first bad field, or an unknown name."""
+    try:
+        return type(params).model_validate(_merge(params.model_dump(), values))
+    except ValidationError as exc:
+        raise ParamError(first_error(exc)) from None
+
+
 YAML_SUFFIXES = (".yaml", ".yml")
 
 

@@ -95,6 +95,18 @@ class Arbiter:
     def from_params(cls, params: MuxParams) -> "Arbiter":
         return cls(mux_inputs(params), mux_locks(params), params.crawl_speed)
 
+    def retuned(self, params: MuxParams) -> "Arbiter":
+        """An arbiter with new timeouts, priorities or crawl speed that keeps what this one has
+        heard, so a change at run time does not drop the input in control for a tick."""
+        new = Arbiter.from_params(params)
+        for mux_input in new.inputs:
+            if mux_input.name in self._by_name:
+                mux_input.last = self._by_name[mux_input.name].last
+        for lock in new.locks:
+            if lock.name in self._locks_by_name:
+                lock.last_heard = self._locks_by_name[lock.name].last_heard
+        return new
+
     @property
     def priority(self) -> list[str]:
         """Input names, highest priority first."""

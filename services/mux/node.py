@@ -7,6 +7,7 @@ import argparse
 
 from runtime import keys
 from runtime.bus import Node
+from runtime.param_server import ParamServer
 from runtime.params import MuxParams, load
 from runtime.sim_time import SimTime
 from schemas import Clock, DriveCommand, MuxStatus
@@ -42,6 +43,16 @@ class MuxService:
         for lock in self.arbiter.locks:
             node.subscribe(lock.key, keys.message_type(lock.key),
                            lambda _message, name=lock.name: self.on_heartbeat(name))
+        ParamServer(node, lambda: self.params, self.retune)
+
+    def retune(self, params: MuxParams) -> None:
+        """New parameters at run time; the keys it listens on are fixed at start."""
+        def wiring(p: MuxParams) -> tuple:
+            return [(i.name, i.key) for i in p.inputs], [(lock.name, lock.key) for lock in p.locks]
+        if wiring(params) != wiring(self.params):
+            raise ValueError("the mux's input and lock names and keys are fixed at start: restart it to change them")
+        self.arbiter = self.arbiter.retuned(params)
+        self.params = params
 
     def on_clock(self, clock: Clock) -> None:
         if self.time.update(clock.stamp):

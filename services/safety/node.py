@@ -6,11 +6,12 @@ time it stops the car (fail-safe)."""
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import get_args
 
 from runtime import keys
 from runtime.bus import Node
+from runtime.param_server import ParamServer
 from runtime.params import CarParams, LidarParams, SafetyParams, load
 from runtime.sim_time import SimTime
 from schemas import Clock, DriveCommand, LaserScan, Odometry, SafetyStatus
@@ -54,6 +55,13 @@ class SafetyService:
         node.subscribe(keys.ODOM, Odometry, self.on_odom)
         node.subscribe(keys.DRIVE_NAV, DriveCommand, self.on_nav)
         node.subscribe(keys.CLOCK, Clock, self.on_clock)
+        ParamServer(node, lambda: self.params, self.retune)
+
+    def retune(self, params: SafetyParams) -> None:
+        """New parameters at run time: a fresh policy, judged from the next scan on."""
+        self.config = replace(self.config, params=params)
+        self.params = params
+        self.policy = make_policy(params, self.config.car, self.config.scan_period)
 
     def start_over(self) -> None:
         self.policy = make_policy(self.config.params, self.config.car, self.config.scan_period)

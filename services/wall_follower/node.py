@@ -9,6 +9,7 @@ from typing import get_args
 
 from runtime import keys
 from runtime.bus import Node
+from runtime.param_server import ParamServer
 from runtime.params import CarParams, WallFollowerParams, load
 from runtime.sim_time import SimTime
 from schemas import DriveCommand, FollowerParamsUpdate, FollowerStatus, MuxStatus, ParamsReply, WallEstimate
@@ -53,6 +54,7 @@ class FollowerService:
         node.subscribe(keys.WALL, WallEstimate, self.on_wall)
         node.subscribe(keys.MUX_STATUS, MuxStatus, self.on_mux)
         node.queryable(keys.FOLLOWER_PARAMS, FollowerParamsUpdate, self.on_params, self.refuse, optional=True)
+        ParamServer(node, lambda: self.params, self.put_in_force)
 
     def on_wall(self, estimate: WallEstimate) -> None:
         if self.time.update(estimate.stamp):
@@ -71,16 +73,19 @@ class FollowerService:
         """Read (empty payload) or change the parameters; a change takes effect on the next scan."""
         if update is None:
             return ParamsReply(ok=True, message="current parameters", params=self.params.model_dump())
-        params = updated(self.params, update)
+        self.put_in_force(updated(self.params, update))
+        changed = ", ".join(f"{k}={v}" for k, v in update.model_dump(exclude_none=True).items())
+        self.node.log.info("parameters changed: %s", changed)
+        return ParamsReply(ok=True, message=f"changed {changed}", params=self.params.model_dump())
+
+    def put_in_force(self, params: WallFollowerParams) -> None:
+        """New parameters, from the next scan on."""
         if (params.controller, params.pursuit, params.recovery) != (self.params.controller, self.params.pursuit,
                                                                      self.params.recovery):
             self.follower = make_follower(params, self.car)  # a new controller starts from a clean state
         else:
             self.follower.params = params  # same controller: it keeps its state (integral, last command)
         self.params = params
-        changed = ", ".join(f"{k}={v}" for k, v in update.model_dump(exclude_none=True).items())
-        self.node.log.info("parameters changed: %s", changed)
-        return ParamsReply(ok=True, message=f"changed {changed}", params=params.model_dump())
 
     def refuse(self, reason: str) -> ParamsReply:
         return ParamsReply(ok=False, message=reason, params=self.params.model_dump())

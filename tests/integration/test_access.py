@@ -5,6 +5,8 @@ truth (the car drives on as navigation commands)."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 from typing import Callable
 
@@ -113,3 +115,36 @@ def test_the_operator_takes_over_and_hands_back_to_navigation(secured):
                     TIMEOUT_S, "the operator's stop obeyed")
     mon.wait_for(lambda: mon.mux[-1].active == "nav_0" and mon.states[-1].speed > CRUISING, TIMEOUT_S,
                  "navigation back in control once teleop goes quiet")
+
+
+def racecar(stack, credentials: Path, *argv: str) -> subprocess.CompletedProcess:
+    """The `racecar` command line, as a user on another terminal runs it."""
+    return subprocess.run([sys.executable, "-m", "racecar.cli", *argv, f"--connect={stack.spec.endpoint}",
+                           f"--credentials={credentials}"], capture_output=True, text=True, timeout=TIMEOUT_S)
+
+
+def test_the_monitor_reads_parameters_but_cannot_set_them(secured):
+    stack, _, credentials = secured
+    read = racecar(stack, credentials, "param", "get", "safety", "threshold", "controller", "--role=monitor")
+    assert read.returncode == 0, read.stderr
+    assert json.loads(read.stdout) == {"threshold": 0.5, "controller": "predictive"}
+    refused = racecar(stack, credentials, "param", "set", "safety", "threshold=2.0", "--role=monitor")
+    assert refused.returncode == 1 and "no answer from safety" in refused.stderr
+    assert json.loads(racecar(stack, credentials, "param", "get", "safety", "threshold").stdout) == {"threshold": 0.5}
+
+
+def test_the_operator_sets_parameters_and_bad_ones_change_nothing(secured):
+    stack, mon, credentials = secured
+    for argv, reason in ((("safety", "threshold=-1"), "threshold: Input should be greater than 0"),
+                         (("wall_follower", "velocty=2"), "velocty: Extra inputs are not permitted"),
+                         (("mux", "locks=[]"), "fixed at start")):
+        refused = racecar(stack, credentials, "param", "set", *argv)
+        assert refused.returncode == 1 and reason in refused.stderr, refused.stderr
+    assert racecar(stack, credentials, "param", "set", "mux", "crawl_speed=0.3").returncode == 0
+    assert json.loads(racecar(stack, credentials, "param", "get", "mux", "crawl_speed").stdout) == {"crawl_speed": 0.3}
+    changed = racecar(stack, credentials, "param", "set", "wall_follower", "velocity=1.5")
+    assert changed.returncode == 0, changed.stderr
+    try:
+        mon.wait_for(lambda: mon.states[-1].speed > 1.4, TIMEOUT_S, "the car at the new velocity")
+    finally:
+        assert racecar(stack, credentials, "param", "set", "wall_follower", "velocity=1.0").returncode == 0
