@@ -46,7 +46,7 @@ def cmd_echo(args: argparse.Namespace) -> int:
     setup_logging()
     shutdown = Shutdown().install()
     try:
-        node = Node("echo", client_bus(args), shutdown)
+        node = Node("echo", client_bus(args), shutdown, health=False)
     except (access.CredentialsError, ConnectionError) as exc:
         print(f"racecar echo: {exc}", file=sys.stderr)
         return 2 if isinstance(exc, access.CredentialsError) else 1

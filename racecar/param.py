@@ -85,7 +85,7 @@ def pick(params: dict[str, Any], names: list[str]) -> dict[str, Any]:
 
 def _ask(args: argparse.Namespace, key: str, request: ParamsUpdate | None) -> ParamsReply:
     setup_logging()
-    with Node(f"param_{args.action}", client_bus(args), Shutdown().install()) as node:
+    with Node(f"param_{args.action}", client_bus(args), Shutdown().install(), health=False) as node:
         payload = encode(request) if request is not None else None
         for reply in node.session.get(node.key(key.format(service=args.service)), payload=payload,
                                       timeout=QUERY_TIMEOUT_S):

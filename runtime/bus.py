@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
 import signal
 import threading
@@ -234,7 +235,8 @@ class Node:
     `spin()` until SIGINT/SIGTERM; `close()` (or the context manager) releases
     everything and closes the session, which a process must do to exit."""
 
-    def __init__(self, name: str, bus: BusConfig, shutdown: Shutdown | None = None) -> None:
+    def __init__(self, name: str, bus: BusConfig, shutdown: Shutdown | None = None, health: bool = True) -> None:
+        """`health=False` for a tool (monitor, teleop): it reports no NodeHealth, being no part of the car."""
         self.name = name
         self.bus = bus
         self.log = logging.getLogger(name)
@@ -253,8 +255,8 @@ class Node:
             hint = f" (or it refused the credential of role {role!r})" if auth else \
                 " (or it requires credentials: --credentials DIR)"
             raise ConnectionError(f"{exc}{hint}") from None
-        self._health = self.publisher(keys.HEALTH.format(service=name), NodeHealth)
-        self._next_health = 0.0
+        self._health = self.publisher(keys.HEALTH.format(service=name), NodeHealth) if health else None
+        self._next_health = 0.0 if health else math.inf
         self.router_connected = True  # open_session succeeded, so a router (or peer) answered
         self._token: zenoh.LivelinessToken | None = None
         self._closed = False
@@ -381,7 +383,7 @@ class Node:
 
     def _publish_health(self) -> None:
         now = time.monotonic()
-        if now >= self._next_health:
+        if now >= self._next_health and self._health is not None:
             self._next_health = now + HEALTH_PERIOD_S
             self._check_router()
             self._health.put(NodeHealth(service=self.name, wall_time=time.time(),
