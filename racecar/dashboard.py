@@ -197,7 +197,12 @@ def cmd_monitor(args: argparse.Namespace) -> int:
                     print(json.dumps(dashboard.snapshot()), flush=True)
                     refreshes += 1
             else:
-                from rich.live import Live
+                try:
+                    from rich.live import Live
+                except ImportError:
+                    print("racecar monitor: the dashboard needs rich (pip install -e '.[tools]'), "
+                          "or use --json", file=sys.stderr)
+                    return 2
                 with Live(render(dashboard.snapshot()), refresh_per_second=args.rate, screen=False) as live:
                     while not shutdown.requested and (args.count is None or refreshes < args.count):
                         node.spin_until(time.monotonic() + period)

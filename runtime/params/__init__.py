@@ -260,6 +260,14 @@ def whole_steps(period: float, dt: float, what: str) -> int:
     return steps
 
 
+class TeleopParams(Params):
+    speed_step: Positive
+    steering_step: Positive
+    deadman: Positive
+    publish_rate: Positive
+    rtt_period: Positive
+
+
 FILES: dict[type[Params], str] = {
     CarParams: "car.yaml",
     LidarParams: "lidar.yaml",
@@ -268,6 +276,7 @@ FILES: dict[type[Params], str] = {
     SafetyParams: "safety.yaml",
     MuxParams: "mux.yaml",
     SimParams: "sim.yaml",
+    TeleopParams: "teleop.yaml",
 }
 
 P = TypeVar("P", bound=Params)

@@ -5,8 +5,12 @@ truth (the car drives on as navigation commands)."""
 from __future__ import annotations
 
 import json
+import os
+import shlex
+import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Callable
 
@@ -17,6 +21,7 @@ from racecar.monitor import Monitor
 from runtime import keys
 from runtime.access import MONITOR, OPERATOR
 from runtime.bus import BusConfig, Node
+from runtime.params import MuxParams, TeleopParams, load
 from schemas import DriveCommand, FollowerParamsUpdate, ParamsReply, Pose2D
 from tests.conftest import running_stack
 
@@ -148,3 +153,60 @@ def test_the_operator_sets_parameters_and_bad_ones_change_nothing(secured):
         mon.wait_for(lambda: mon.states[-1].speed > 1.4, TIMEOUT_S, "the car at the new velocity")
     finally:
         assert racecar(stack, credentials, "param", "set", "wall_follower", "velocity=1.0").returncode == 0
+
+
+class Terminal:
+    """A tmux pane running a command, as a person at a keyboard: keys in, screen out."""
+
+    def __init__(self, name: str, command: list[str]) -> None:
+        self.name = name
+        subprocess.run(["tmux", "new-session", "-d", "-s", name, "-x", "220", "-y", "20",
+                        " ".join(shlex.quote(c) for c in command) + "; echo EXITED $?; sleep 60"], check=True)
+
+    def keys(self, *keys: str) -> None:
+        subprocess.run(["tmux", "send-keys", "-t", self.name, *keys], check=True)
+
+    def screen(self) -> str:
+        return subprocess.run(["tmux", "capture-pane", "-p", "-t", self.name], capture_output=True, text=True,
+                              check=True).stdout
+
+    def close(self) -> None:
+        subprocess.run(["tmux", "kill-session", "-t", self.name], capture_output=True)
+
+
+def hold(mon: Monitor, term: Terminal, key: str, done: Callable[[], bool], what: str) -> float:
+    """Press `key` on every ground-truth sample (a held key's auto-repeat, faster than the dead-man)
+    until `done()`; the sim time of the last press."""
+    deadline = time.monotonic() + TIMEOUT_S
+    while not done():
+        assert time.monotonic() < deadline, f"timed out holding {key!r} for {what}"
+        seen = len(mon.states)
+        term.keys(key)
+        mon.wait_for(lambda: len(mon.states) > seen + 2, TIMEOUT_S, "ground truth")
+    return mon.states[-1].stamp
+
+
+@pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed (.ci/run installs it)")
+def test_keyboard_teleop_drives_with_a_dead_man_and_hands_back(secured):
+    stack, mon, credentials = secured
+    term = Terminal(f"teleop-{os.getpid()}", [sys.executable, "-m", "racecar.cli", "teleop",
+                                              f"--connect={stack.spec.endpoint}", f"--credentials={credentials}"])
+    try:
+        mon.wait_for(lambda: "released: not publishing" in term.screen() and "forwards nav_0" in term.screen(),
+                     TIMEOUT_S, "teleop up, idle, showing the mux")
+        # Holding space (stop): the car comes to rest under teleop, and the screen says so.
+        hold(mon, term, "Space", lambda: mon.states[-1].speed < 0.05 and mon.mux[-1].active == "teleop", "rest")
+        assert "DRIVING" in term.screen() and "forwards teleop: +0.00 m/s" in term.screen()
+        # Let go: publishing stops; after the dead-man and the mux's timeout navigation drives again.
+        released = mon.states[-1].stamp
+        mon.wait_for(lambda: mon.mux[-1].active == "nav_0", TIMEOUT_S, "navigation back")
+        handback = next(m.stamp for m in mon.mux if m.stamp > released and m.active == "nav_0")
+        assert handback - released <= load(TeleopParams).deadman + load(MuxParams).input("teleop").timeout + 0.3
+        mon.wait_for(lambda: "released: not publishing" in term.screen(), TIMEOUT_S, "the screen showing it")
+        # Holding up: 0.25 m/s more a press, and the car follows the operator past navigation's 1 m/s.
+        hold(mon, term, "Up", lambda: mon.states[-1].speed > 1.2 and mon.mux[-1].active == "teleop", "1.2 m/s")
+        term.keys("q")
+        mon.wait_for(lambda: "EXITED 0" in term.screen(), TIMEOUT_S, "teleop to quit cleanly")
+        mon.wait_for(lambda: mon.mux[-1].active == "nav_0", TIMEOUT_S, "navigation back after quitting")
+    finally:
+        term.close()
