@@ -67,6 +67,10 @@ class Recovering:
         plan = self.inner.update(estimate)
         if estimate.stamp <= self.held_until:
             return plan
+        if self.params.velocity == 0.0:  # asked to stand still (the operator parked it): that is no fault
+            self.turn = None
+            self.progress.clear()
+            return plan
         if self.turn is None and self._stuck(estimate, plan):
             self.turn = _Turn(self.recovery, self.car, -self.params.side, self.yaw)
         if self.turn is None:

@@ -6,11 +6,9 @@ from __future__ import annotations
 
 import json
 import os
-import shlex
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Callable
 
@@ -24,6 +22,7 @@ from runtime.bus import BusConfig, Node
 from runtime.params import MuxParams, TeleopParams, load
 from schemas import DriveCommand, FollowerParamsUpdate, ParamsReply, Pose2D
 from tests.conftest import running_stack
+from tests.integration.terminal import Terminal, hold
 
 TIMEOUT_S = 30.0
 REFUSED_OPEN_S = 2.0  # how long an intruder keeps trying before its session is refused
@@ -153,37 +152,6 @@ def test_the_operator_sets_parameters_and_bad_ones_change_nothing(secured):
         mon.wait_for(lambda: mon.states[-1].speed > 1.4, TIMEOUT_S, "the car at the new velocity")
     finally:
         assert racecar(stack, credentials, "param", "set", "wall_follower", "velocity=1.0").returncode == 0
-
-
-class Terminal:
-    """A tmux pane running a command, as a person at a keyboard: keys in, screen out."""
-
-    def __init__(self, name: str, command: list[str]) -> None:
-        self.name = name
-        subprocess.run(["tmux", "new-session", "-d", "-s", name, "-x", "220", "-y", "20",
-                        " ".join(shlex.quote(c) for c in command) + "; echo EXITED $?; sleep 60"], check=True)
-
-    def keys(self, *keys: str) -> None:
-        subprocess.run(["tmux", "send-keys", "-t", self.name, *keys], check=True)
-
-    def screen(self) -> str:
-        return subprocess.run(["tmux", "capture-pane", "-p", "-t", self.name], capture_output=True, text=True,
-                              check=True).stdout
-
-    def close(self) -> None:
-        subprocess.run(["tmux", "kill-session", "-t", self.name], capture_output=True)
-
-
-def hold(mon: Monitor, term: Terminal, key: str, done: Callable[[], bool], what: str) -> float:
-    """Press `key` on every ground-truth sample (a held key's auto-repeat, faster than the dead-man)
-    until `done()`; the sim time of the last press."""
-    deadline = time.monotonic() + TIMEOUT_S
-    while not done():
-        assert time.monotonic() < deadline, f"timed out holding {key!r} for {what}"
-        seen = len(mon.states)
-        term.keys(key)
-        mon.wait_for(lambda: len(mon.states) > seen + 2, TIMEOUT_S, "ground truth")
-    return mon.states[-1].stamp
 
 
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed (.ci/run installs it)")

@@ -72,3 +72,17 @@ def test_teleop_holding_the_car_is_not_being_stuck():
         follower.hold(stamp)
         plan = follower.update(WallEstimate(stamp=stamp, free_ahead=0.3, odometry={"stamp": stamp, **stopped}))
         assert plan.mode not in ("turn_round", "trapped")
+    follower.hold(-1.0)  # teleop let go: 5 s more at rest against the wall is being stuck
+    modes = [follower.update(WallEstimate(stamp=5.0 + i * 0.025, free_ahead=0.3,
+                                          odometry={"stamp": 5.0 + i * 0.025, **stopped})).mode for i in range(200)]
+    assert "turn_round" in modes or "trapped" in modes
+
+
+def test_a_car_asked_to_stand_still_is_not_stuck():
+    """velocity 0 (an operator parked it, or drives it by teleop with navigation off): no manoeuvre."""
+    follower = make_follower(load(WallFollowerParams, overrides={"velocity": 0.0}), CAR)
+    stopped = {"speed": 0.0, "steering_angle": 0.0}
+    for i in range(400):  # 10 s at rest against a wall
+        stamp = i * 0.025
+        plan = follower.update(WallEstimate(stamp=stamp, free_ahead=0.3, odometry={"stamp": stamp, **stopped}))
+        assert plan.mode not in ("turn_round", "trapped") and plan.speed == 0.0
