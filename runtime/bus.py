@@ -252,7 +252,7 @@ class Node:
         try:
             self.session = open_session(config, bus.open_timeout_s, self.shutdown)
         except ConnectionError as exc:
-            hint = f" (or it refused the credential of role {role!r})" if auth else \
+            hint = f" (or it refused the credential of user {auth['user']!r})" if auth else \
                 " (or it requires credentials: --credentials DIR)"
             raise ConnectionError(f"{exc}{hint}") from None
         self._health = self.publisher(keys.HEALTH.format(service=name), NodeHealth) if health else None
