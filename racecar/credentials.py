@@ -5,12 +5,14 @@ machine the car is driven (or watched) from; the rest stays on the car."""
 from __future__ import annotations
 
 import argparse
+import base64
 import json
 import os
 import secrets
 import sys
 from pathlib import Path
 
+from racecar import certificates
 from runtime.access import DICTIONARY_FILE, ROLES, ROUTER_USER, role_file
 
 PASSWORD_BYTES = 24  # 192 bits from the OS's CSPRNG, URL-safe text
@@ -26,8 +28,10 @@ def _write_private(path: Path, text: str) -> None:
     os.chmod(path, PRIVATE_FILE)  # O_CREAT's mode does not change an existing file's
 
 
-def init(directory: Path, force: bool = False) -> list[Path]:
-    """Write fresh credentials into `directory`; refuses to replace existing ones unless `force`."""
+def init(directory: Path, force: bool = False, tls_hosts: tuple[str, ...] = ()) -> list[Path]:
+    """Write fresh credentials into `directory`; refuses to replace existing ones unless `force`.
+    With `tls_hosts`, also a CA and the router's certificate for those names (and loopback), and
+    every role file carries the CA."""
     dictionary = directory / DICTIONARY_FILE
     if dictionary.exists() and not force:
         raise FileExistsError(f"{dictionary} exists: credentials are already there (--force replaces them, "
@@ -36,9 +40,17 @@ def init(directory: Path, force: bool = False) -> list[Path]:
     os.chmod(directory, PRIVATE_DIR)
     passwords = {user: secrets.token_urlsafe(PASSWORD_BYTES) for user in (ROUTER_USER, *ROLES)}
     written = []
+    link: dict = {}
+    if tls_hosts:
+        pems = certificates.make((*tls_hosts, *(h for h in certificates.DEFAULT_HOSTS if h not in tls_hosts)))
+        for name, pem in pems.items():
+            _write_private(directory / name, pem.decode())
+            written.append(directory / name)
+        link = {"link": {"tls": {"root_ca_certificate_base64":
+                                 base64.b64encode(pems[certificates.CA_FILE]).decode()}}}
     for role in ROLES:
         path = role_file(str(directory), role)
-        body = {"transport": {"auth": {"usrpwd": {"user": role, "password": passwords[role]}}}}
+        body = {"transport": {"auth": {"usrpwd": {"user": role, "password": passwords[role]}}, **link}}
         _write_private(path, json.dumps(body, indent=2) + "\n")
         written.append(path)
     _write_private(dictionary, "".join(f"{user}:{password}\n" for user, password in passwords.items()))
@@ -53,12 +65,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     make = which.add_parser("init", help="write users.txt and a credential file per role into DIR (mode 0600)")
     make.add_argument("directory", type=Path)
     make.add_argument("--force", action="store_true", help="replace existing credentials")
+    make.add_argument("--tls", nargs="+", default=(), metavar="HOST",
+                      help="also a CA and a router certificate for these names or addresses, for tls/ endpoints")
     make.set_defaults(func=_cmd_init)
 
 
 def _cmd_init(args: argparse.Namespace) -> int:
     try:
-        init(args.directory, args.force)
+        init(args.directory, args.force, tuple(args.tls))
     except (FileExistsError, OSError) as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 1

@@ -55,9 +55,10 @@ def host_port(endpoint: str) -> tuple[str, int]:
 
 def local_endpoint(listen: str) -> str:
     """Where a process on this host reaches a router listening on `listen` (any address: loopback)."""
+    protocol = listen.split("/", 1)[0]
     host, port = host_port(listen)
     host = {"0.0.0.0": "127.0.0.1", "::": "::1"}.get(host, host)
-    return f"tcp/[{host}]:{port}" if ":" in host else f"tcp/{host}:{port}"
+    return f"{protocol}/[{host}]:{port}" if ":" in host else f"{protocol}/{host}:{port}"
 
 
 def wait_for_port(endpoint: str, timeout_s: float, process: subprocess.Popen | None = None) -> None:

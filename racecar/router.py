@@ -15,9 +15,11 @@ import json
 import logging
 import os
 import time
+from pathlib import Path
 
 import zenoh
 
+from racecar.certificates import router_tls
 from runtime.access import CredentialsError, check_exposure, router_acl, router_auth
 from runtime.bus import DEFAULT_ENDPOINT, Shutdown, setup_logging, zenoh_config
 
@@ -46,7 +48,11 @@ def main(argv: list[str] | None = None) -> int:
     except CredentialsError as exc:
         log.error("%s", exc)
         return BAD_USAGE
-    config = zenoh_config("router", listen=listen, base_file=args.zenoh_config, auth=auth)
+    tls = router_tls(Path(args.credentials)) if args.credentials else None
+    if any(e.startswith("tls/") for e in listen) and tls is None:
+        log.error("a tls/ endpoint needs the router's certificate: racecar credentials init DIR --tls HOST")
+        return BAD_USAGE
+    config = zenoh_config("router", listen=listen, base_file=args.zenoh_config, auth=auth, tls=tls)
     if auth is not None:
         config.insert_json5("access_control", json.dumps(router_acl(args.namespace.strip("/"))))
     shutdown = Shutdown().install()

@@ -135,6 +135,21 @@ def role_file(credentials: str, role: str) -> Path:
     return path / f"{role}.json5" if path.is_dir() else path
 
 
+TLS_CLIENT_KEYS = ("root_ca_certificate_base64",)  # what a role file may set under transport/link/tls
+
+
+def client_tls(credentials: str, role: str) -> dict[str, str]:
+    """The `transport/link/tls` settings a role file carries (the CA its router is checked against), if any."""
+    path = role_file(credentials, role)
+    try:
+        section = json.loads(path.read_text()).get("transport", {}).get("link", {}).get("tls", {})
+    except (OSError, ValueError, AttributeError) as exc:
+        raise CredentialsError(f"{path} is not a credential file: {exc}") from None
+    if not isinstance(section, dict) or not all(isinstance(section.get(k, ""), str) for k in TLS_CLIENT_KEYS):
+        raise CredentialsError(f"{path}: transport.link.tls must map {', '.join(TLS_CLIENT_KEYS)} to text")
+    return {k: section[k] for k in TLS_CLIENT_KEYS if section.get(k)}
+
+
 def client_auth(credentials: str, role: str) -> dict:
     """The `transport/auth/usrpwd` section for a client of `role`."""
     path = role_file(credentials, role)

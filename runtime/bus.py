@@ -88,11 +88,14 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def zenoh_config(mode: str, connect: tuple[str, ...] = (), listen: tuple[str, ...] = (),
-                 base_file: str | None = None, auth: dict | None = None) -> zenoh.Config:
+                 base_file: str | None = None, auth: dict | None = None,
+                 tls: dict[str, str] | None = None) -> zenoh.Config:
     config = zenoh.Config.from_file(base_file) if base_file else zenoh.Config()
     config.insert_json5("mode", json.dumps(mode))
     if auth is not None:
         config.insert_json5("transport/auth/usrpwd", json.dumps(auth))
+    for name, value in (tls or {}).items():
+        config.insert_json5(f"transport/link/tls/{name}", json.dumps(value))
     if connect:
         config.insert_json5("connect/endpoints", json.dumps(list(connect)))
         config.insert_json5("connect/retry", json.dumps(RECONNECT_RETRY))
@@ -248,7 +251,8 @@ class Node:
         self._declared: list = []
         role = bus.role or name
         auth = access.client_auth(bus.credentials, role) if bus.credentials else None
-        config = zenoh_config(bus.mode, connect=bus.connect, base_file=bus.zenoh_config, auth=auth)
+        tls = access.client_tls(bus.credentials, role) if bus.credentials else None
+        config = zenoh_config(bus.mode, connect=bus.connect, base_file=bus.zenoh_config, auth=auth, tls=tls)
         try:
             self.session = open_session(config, bus.open_timeout_s, self.shutdown)
         except ConnectionError as exc:

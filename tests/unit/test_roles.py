@@ -1,6 +1,7 @@
 """Credentials, exposure and the role table (runtime/access.py, racecar/credentials.py)."""
 from __future__ import annotations
 
+import base64
 import json
 import stat
 
@@ -16,6 +17,7 @@ from runtime.access import (
     CredentialsError,
     check_exposure,
     client_auth,
+    client_tls,
     grants,
     is_loopback,
     router_acl,
@@ -101,3 +103,20 @@ def test_the_acl_denies_by_default_and_scopes_to_the_namespace():
     assert all(e.startswith("car1/") for e in exprs)
     assert "car1/health/sim" in exprs and "car1/alive/*" in exprs
     assert set(SERVICES) < set(ROLES)
+
+
+def test_tls_credentials_carry_a_ca_that_signed_the_routers_certificate(tmp_path):
+    x509 = pytest.importorskip("cryptography.x509")
+    from cryptography.hazmat.primitives.asymmetric import ec
+
+    init(tmp_path, tls_hosts=("10.0.0.1", "car.local"))
+    for name in ("ca.key", "router.key", "ca.pem", "router.pem"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o600
+    ca = x509.load_pem_x509_certificate((tmp_path / "ca.pem").read_bytes())
+    router = x509.load_pem_x509_certificate((tmp_path / "router.pem").read_bytes())
+    ca.public_key().verify(router.signature, router.tbs_certificate_bytes, ec.ECDSA(router.signature_hash_algorithm))
+    assert router.issuer == ca.subject != router.subject  # not its own CA: Zenoh refuses that
+    names = router.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
+    assert {str(n.value) for n in names} == {"10.0.0.1", "car.local", "localhost", "127.0.0.1"}
+    tls = client_tls(str(tmp_path), OPERATOR)
+    assert base64.b64decode(tls["root_ca_certificate_base64"]) == (tmp_path / "ca.pem").read_bytes()
