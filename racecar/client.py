@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
-from runtime.access import MONITOR, ROLES
-from runtime.bus import BusConfig, add_bus_arguments
+from runtime.access import MONITOR, ROLES, CredentialsError
+from runtime.bus import BusConfig, Node, Shutdown, add_bus_arguments, setup_logging
 
 CLIENT_OPEN_TIMEOUT_S = 10.0  # a person is waiting: fail sooner than a service would
 
@@ -23,3 +24,15 @@ def client_bus(args: argparse.Namespace) -> BusConfig:
     bus = BusConfig.from_args(args)
     return BusConfig(bus.connect, bus.namespace, bus.mode, bus.zenoh_config, bus.open_timeout_s, bus.credentials,
                      args.role)
+
+
+def open_tool(args: argparse.Namespace, name: str) -> tuple[Node, Shutdown] | int:
+    """The tool's node (reporting no health: a tool is no part of the car) and its installed
+    shutdown; or, the reason printed, the exit code: 2 for bad credentials, 1 for no router."""
+    setup_logging()
+    shutdown = Shutdown().install()
+    try:
+        return Node(name, client_bus(args), shutdown, health=False), shutdown
+    except (CredentialsError, ConnectionError) as exc:
+        print(f"racecar {args.command}: {exc}", file=sys.stderr)
+        return 2 if isinstance(exc, CredentialsError) else 1

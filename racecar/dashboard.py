@@ -22,9 +22,9 @@ from typing import Any
 import zenoh
 from pydantic import BaseModel
 
-from racecar.client import add_client_arguments, client_bus
+from racecar.client import add_client_arguments, open_tool
 from runtime import access, keys
-from runtime.bus import Node, Shutdown, setup_logging
+from runtime.bus import Node
 from schemas import FollowerStatus, MuxStatus, NodeHealth, SafetyStatus, SimStatus, VehicleState
 
 REFRESH_HZ = 4.0  # screen and --json refreshes per wall second
@@ -179,13 +179,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_monitor(args: argparse.Namespace) -> int:
-    setup_logging()
-    shutdown = Shutdown().install()
-    try:
-        node = Node("dashboard", client_bus(args), shutdown, health=False)
-    except (access.CredentialsError, ConnectionError) as exc:
-        print(f"racecar monitor: {exc}", file=sys.stderr)
-        return 2 if isinstance(exc, access.CredentialsError) else 1
+    opened = open_tool(args, "dashboard")
+    if isinstance(opened, int):
+        return opened
+    node, shutdown = opened
     with node:
         dashboard = Dashboard(node)
         period = 1.0 / args.rate

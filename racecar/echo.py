@@ -7,13 +7,11 @@ from __future__ import annotations
 import argparse
 import json
 import queue
-import sys
 
 import zenoh
 
-from racecar.client import add_client_arguments, client_bus
-from runtime import access, keys
-from runtime.bus import Node, Shutdown, setup_logging
+from racecar.client import add_client_arguments, open_tool
+from runtime import keys
 from schemas import WireError, decode
 
 INBOX_DEPTH = 1024  # messages waiting to be printed; beyond that the oldest are dropped and counted
@@ -43,13 +41,10 @@ def render(key: str, payload: bytes, field: str | None, with_key: bool) -> str:
 
 
 def cmd_echo(args: argparse.Namespace) -> int:
-    setup_logging()
-    shutdown = Shutdown().install()
-    try:
-        node = Node("echo", client_bus(args), shutdown, health=False)
-    except (access.CredentialsError, ConnectionError) as exc:
-        print(f"racecar echo: {exc}", file=sys.stderr)
-        return 2 if isinstance(exc, access.CredentialsError) else 1
+    opened = open_tool(args, "echo")
+    if isinstance(opened, int):
+        return opened
+    node, shutdown = opened
     inbox: queue.Queue[tuple[str, bytes]] = queue.Queue(INBOX_DEPTH)
     prefix = node.key("")
     with_key = "*" in args.key

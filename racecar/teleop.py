@@ -28,9 +28,9 @@ from dataclasses import dataclass
 
 import zenoh
 
-from racecar.client import add_client_arguments, client_bus
+from racecar.client import add_client_arguments, open_tool
 from runtime import access, keys
-from runtime.bus import Node, Shutdown, setup_logging
+from runtime.bus import Node
 from runtime.params import CarParams, TeleopParams, load
 from schemas import Clock, DriveCommand, MuxStatus, SimStatus
 
@@ -178,14 +178,11 @@ def cmd_teleop(args: argparse.Namespace) -> int:
     if not os.isatty(sys.stdin.fileno()):
         print("racecar teleop: needs a terminal to read keys from", file=sys.stderr)
         return 2
-    setup_logging()
     params, car = load(TeleopParams, args.params), load(CarParams, args.car_params)
-    shutdown = Shutdown().install()
-    try:
-        node = Node("teleop", client_bus(args), shutdown, health=False)
-    except (access.CredentialsError, ConnectionError) as exc:
-        print(f"racecar teleop: {exc}", file=sys.stderr)
-        return 2 if isinstance(exc, access.CredentialsError) else 1
+    opened = open_tool(args, "teleop")
+    if isinstance(opened, int):
+        return opened
+    node, shutdown = opened
     saved = termios.tcgetattr(sys.stdin.fileno())
     with node:
         teleop = Teleop(node, params, car)
