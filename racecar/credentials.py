@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from racecar import certificates
-from runtime.access import DICTIONARY_FILE, ROLES, ROUTER_USER, role_file
+from runtime.access import DICTIONARY_FILE, ROLES, ROUTER_USER, role_file, router_acl
 
 PASSWORD_BYTES = 24  # 192 bits from the OS's CSPRNG, URL-safe text
 PRIVATE_FILE = 0o600
@@ -28,7 +28,30 @@ def _write_private(path: Path, text: str) -> None:
     os.chmod(path, PRIVATE_FILE)  # O_CREAT's mode does not change an existing file's
 
 
-def init(directory: Path, force: bool = False, tls_hosts: tuple[str, ...] = ()) -> list[Path]:
+ZENOHD_FILE = "zenohd.json5"
+CONTAINER_DIR = "/credentials"  # where docker-compose.yml mounts the credentials directory
+COMPOSE_LISTEN = "tcp/0.0.0.0:7447"
+
+
+def zenohd_config(password: str, tls: bool, namespace: str = "") -> dict:
+    """A zenohd configuration for the compose router (the eclipse/zenoh image): the same
+    authentication and roles as `python -m racecar.router --credentials`, its files at CONTAINER_DIR."""
+    config: dict = {
+        "mode": "router",
+        "listen": {"endpoints": [COMPOSE_LISTEN]},
+        "scouting": {"multicast": {"enabled": False}},
+        "transport": {"auth": {"usrpwd": {"user": ROUTER_USER, "password": password,
+                                          "dictionary_file": f"{CONTAINER_DIR}/{DICTIONARY_FILE}"}}},
+        "access_control": router_acl(namespace),
+    }
+    if tls:
+        config["transport"]["link"] = {"tls": {
+            "listen_certificate": f"{CONTAINER_DIR}/{certificates.ROUTER_CERT_FILE}",
+            "listen_private_key": f"{CONTAINER_DIR}/{certificates.ROUTER_KEY_FILE}"}}
+    return config
+
+
+def init(directory: Path, force: bool = False, tls_hosts: tuple[str, ...] = (), namespace: str = "") -> list[Path]:
     """Write fresh credentials into `directory`; refuses to replace existing ones unless `force`.
     With `tls_hosts`, also a CA and the router's certificate for those names (and loopback), and
     every role file carries the CA."""
@@ -55,6 +78,10 @@ def init(directory: Path, force: bool = False, tls_hosts: tuple[str, ...] = ()) 
         written.append(path)
     _write_private(dictionary, "".join(f"{user}:{password}\n" for user, password in passwords.items()))
     written.append(dictionary)
+    zenohd = directory / ZENOHD_FILE
+    config = zenohd_config(passwords[ROUTER_USER], bool(tls_hosts), namespace)
+    _write_private(zenohd, json.dumps(config, indent=2) + "\n")
+    written.append(zenohd)
     return written
 
 
@@ -67,12 +94,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     make.add_argument("--force", action="store_true", help="replace existing credentials")
     make.add_argument("--tls", nargs="+", default=(), metavar="HOST",
                       help="also a CA and a router certificate for these names or addresses, for tls/ endpoints")
+    make.add_argument("--namespace", default="", help="the car's key prefix, for the compose router's roles")
     make.set_defaults(func=_cmd_init)
 
 
 def _cmd_init(args: argparse.Namespace) -> int:
     try:
-        init(args.directory, args.force, tuple(args.tls))
+        init(args.directory, args.force, tuple(args.tls), args.namespace.strip("/"))
     except (FileExistsError, OSError) as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 1

@@ -59,6 +59,18 @@ def test_compose_runs_the_zenoh_router_image_and_every_service(compose):
         assert services[name]["build"]["context"]
 
 
+def test_compose_runs_authenticated(compose):
+    """Every service signs in with its role (RACECAR_CREDENTIALS), the router enforces the roles."""
+    services = compose["services"]
+    assert services["router"]["command"] == ["-c", "/credentials/zenohd.json5"]
+    for name in ("router", *SERVICES):
+        mounts = [v if isinstance(v, str) else f"{v['source']}:{v['target']}{':ro' if v.get('read_only') else ''}"
+                  for v in services[name]["volumes"]]  # docker-compose v1 renders the short form
+        assert any(m.endswith(":/credentials:ro") for m in mounts), name
+    for name in SERVICES:
+        assert services[name]["environment"]["RACECAR_CREDENTIALS"] == "/credentials"
+
+
 @pytest.mark.parametrize("name", SERVICES)
 def test_compose_command_is_a_real_entry_point(compose, name):
     command = compose["services"][name]["command"]

@@ -6,6 +6,7 @@ import json
 import stat
 
 import pytest
+import zenoh
 
 from racecar.credentials import init
 from runtime import keys
@@ -120,3 +121,14 @@ def test_tls_credentials_carry_a_ca_that_signed_the_routers_certificate(tmp_path
     assert {str(n.value) for n in names} == {"10.0.0.1", "car.local", "localhost", "127.0.0.1"}
     tls = client_tls(str(tmp_path), OPERATOR)
     assert base64.b64decode(tls["root_ca_certificate_base64"]) == (tmp_path / "ca.pem").read_bytes()
+
+
+def test_the_compose_routers_config_is_a_valid_zenoh_config_with_the_roles(tmp_path):
+    init(tmp_path, namespace="car1")
+    path = tmp_path / "zenohd.json5"
+    assert stat.S_IMODE(path.stat().st_mode) == 0o600
+    zenoh.Config.from_file(str(path))  # zenohd's own schema: a typo in a key or a message kind fails here
+    config = json.loads(path.read_text())
+    assert config["transport"]["auth"]["usrpwd"]["dictionary_file"] == "/credentials/users.txt"
+    assert config["access_control"] == router_acl("car1")
+    assert config["transport"]["auth"]["usrpwd"]["password"] == router_auth(str(tmp_path))["password"]
