@@ -24,7 +24,7 @@ from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags, f
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
 from racecar.runner import RunFailed, run_scenario
-from racecar.scenario import ScenarioError, load_scenario
+from racecar.scenario import DEFAULT_LIDAR, ScenarioError, load_scenario
 from runtime import keys
 from runtime.access import CredentialsError, check_exposure
 from runtime.bus import Shutdown, setup_logging
@@ -32,6 +32,8 @@ from runtime.params import SimParams, WallFollowerParams, load
 from schemas import MuxStatus, SafetyStatus, VehicleState
 
 STATUS_PERIOD_S = 0.25  # wall seconds between status line refreshes
+LIDAR_HELP = ("a LiDAR parameter file, or a packaged profile: realistic (the default: mixed pixels, lost returns "
+              "at grazing incidence, datasheet noise, scan latency) or packaged (lidar.yaml's clean sensor)")
 
 
 def _add_up(sub: argparse._SubParsersAction) -> None:
@@ -184,8 +186,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     t1.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
     t1.add_argument("--car-params", type=Path, help="a car parameter file for every service (e.g. a longer "
                                                       "command_delay, to see how the controllers cope with latency)")
-    t1.add_argument("--lidar-params", help="a LiDAR parameter file, or a packaged profile: realistic (mixed pixels, "
-                                           "lost returns at grazing incidence, datasheet noise, scan latency)")
+    t1.add_argument("--lidar-params", default=DEFAULT_LIDAR, help=LIDAR_HELP)
     t1.set_defaults(func=cmd_experiment)
     t2 = which.add_parser("table2",
                           help="a cone ahead: the seed's threshold stop over 0.4..1.2 m vs the predictive stop")
@@ -196,6 +197,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     t2.add_argument("--velocities", type=float, nargs="*",
                     help="the predictive controller's speeds, instead of 0.5 1.0 ... 4.0")
     t2.add_argument("--thresholds", type=float, nargs="*", help="the seed controller's, instead of 0.4 0.5 ... 1.2")
+    t2.add_argument("--lidar-params", default=DEFAULT_LIDAR, help=LIDAR_HELP)
     t2.set_defaults(func=cmd_experiment)
     bd = which.add_parser("buildings", help="wall following in buildings (Levine Hall, a closed loop, a dead end, "
                                             "generated floors), "

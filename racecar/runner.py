@@ -55,8 +55,7 @@ def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path,
             sim += flags(obstacle=f"{o.x},{o.y},{o.radius}")
     if time_scale is not None:
         sim += flags(time_scale=time_scale)
-    if loaded.lidar_spec is not None:
-        sim += flags(lidar_params=loaded.lidar_spec)
+    sim += flags(lidar_params=loaded.lidar_spec)
     follower = flags(params=follower_file)
     safety = flags(params=safety_file)
     perception: list[str] = []

@@ -9,7 +9,8 @@ safety parameters, obstacles, end zone, time limit, seed).
     end: {x: 5.0, y: -5.0, radius: 1.0}             # optional
     time_limit: 120                # simulated seconds
     seed: 0
-    lidar: realistic               # optional: a LiDAR parameter file, or a packaged profile (lidar_realistic.yaml)
+    lidar: realistic               # optional, the default: lidar_realistic.yaml; `packaged`: lidar.yaml's
+                                   #   clean sensor; or a LiDAR parameter file of your own
 
 A built-in course's own obstacles are used unless `obstacles` is given.
 """
@@ -25,6 +26,8 @@ from schemas.validation import first_error
 from services.sim.courses import COURSES
 from services.sim.maps import builtin_name
 
+# Experiments and scenarios see the sensor as it behaves unless they ask for the clean one (issue 10).
+DEFAULT_LIDAR = "realistic"
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 
@@ -65,8 +68,10 @@ class Scenario(_Strict):
     end: Optional[Circle] = None
     time_limit: Positive
     seed: int = Field(0, ge=0)
-    lidar: Optional[str] = Field(None, min_length=1, description="a LiDAR parameter file (relative to the scenario) "
-                                                                  "or a packaged profile, e.g. realistic")
+    lidar: str = Field(DEFAULT_LIDAR, min_length=1,
+                       description="a LiDAR parameter file (relative to the scenario) or a packaged profile: "
+                                   "realistic (the default: the sensor as it behaves), packaged (lidar.yaml's "
+                                   "clean sensor)")
 
 
 class LoadedScenario:
@@ -79,9 +84,9 @@ class LoadedScenario:
         self.safety = safety
 
     @property
-    def lidar_spec(self) -> str | None:
+    def lidar_spec(self) -> str:
         """The LiDAR parameters as the sim takes them: a profile name, or an absolute path."""
-        return _beside(self.path, self.scenario.lidar) if self.scenario.lidar is not None else None
+        return _beside(self.path, self.scenario.lidar)
 
     @property
     def map_spec(self) -> str:
@@ -112,11 +117,10 @@ def load_scenario(path: str | Path) -> LoadedScenario:
         if course not in COURSES:
             raise ScenarioError(f"{name}: map: unknown built-in course {course!r}; "
                                 f"built-in courses: {', '.join(sorted(COURSES))}")
-    if scenario.lidar is not None:
-        try:
-            load(LidarParams, _beside(path, scenario.lidar))
-        except ParamError as exc:
-            raise ScenarioError(f"{name}: lidar: {exc}") from None
+    try:
+        load(LidarParams, _beside(path, scenario.lidar))
+    except ParamError as exc:
+        raise ScenarioError(f"{name}: lidar: {exc}") from None
     follower = _params(name, "follower", WallFollowerParams, scenario.follower.model_dump(exclude_none=True))
     safety = _params(name, "safety", SafetyParams, scenario.safety)
     return LoadedScenario(path, scenario, follower, safety)

@@ -7,3 +7,4 @@ follower: {side: 1, velocity: 1.0, desired_distance: 1.0}
 end: {x: 9.7, y: 5.0, radius: 1.0}
 time_limit: 40
 seed: 0
+lidar: packaged   # the clean sensor of lidar.yaml (the default is the realistic one)

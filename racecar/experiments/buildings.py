@@ -27,7 +27,7 @@ import numpy as np
 from racecar import floors
 from racecar.metrics import reached
 from racecar.runner import RunRecord, run_scenario
-from racecar.scenario import LoadedScenario, Scenario
+from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.tables import cell, markdown_table, write_csv
 from runtime.params import SafetyParams, WallFollowerParams, load
 from schemas import VehicleState
@@ -38,7 +38,7 @@ FLOOR_SEEDS = (1, 2)  # generated floors in the set
 LEVINE = Path(__file__).resolve().parents[2] / "maps" / "levine.yaml"
 VELOCITIES = (1.0, 2.0, 3.0, 4.0)
 CONTROLLERS = ("seed", "pursuit")
-LIDAR = "realistic"
+LIDAR = DEFAULT_LIDAR
 DESIRED_M = 1.0
 STUCK_WINDOW_S = 5.0  # the bound: no progress for more than 5 s is stuck
 PROGRESS_M = 0.1  # odometry over the window that counts as progress

@@ -17,7 +17,7 @@ import numpy as np
 
 from racecar.metrics import settle_time, wall_error_series
 from racecar.runner import RunRecord, run_scenario
-from racecar.scenario import LoadedScenario, Scenario
+from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.tables import cell, markdown_table
 from runtime.params import SafetyParams, WallFollowerParams, load
 from services.sim.courses import u_course
@@ -49,7 +49,7 @@ class Row:
     late_commands: int | None  # scans whose command came late: a slow machine, not a bad controller
 
 
-def scenario(controller: str, velocity: float, lidar: str | None = None) -> LoadedScenario:
+def scenario(controller: str, velocity: float, lidar: str = DEFAULT_LIDAR) -> LoadedScenario:
     """One run of the protocol: a pass of the U-course on the right (outer) wall at `velocity`."""
     course = u_course()
     start = course.starts["right"]
@@ -78,7 +78,7 @@ def row(controller: str, velocity: float, record: RunRecord, desired: float = 1.
 
 def run(out: Path | None, time_scale: float | None, velocities=VELOCITIES, controllers=CONTROLLERS,
         progress: bool = True, car_params: Path | None = None,
-        lidar: str | None = None) -> tuple[list[Row], dict[tuple[str, float], RunRecord]]:
+        lidar: str = DEFAULT_LIDAR) -> tuple[list[Row], dict[tuple[str, float], RunRecord]]:
     from tqdm import tqdm
 
     rows, records = [], {}

@@ -21,7 +21,7 @@ from pathlib import Path
 from racecar.launch import flags
 from racecar.monitor import Monitor
 from racecar.runner import RunRecord, run_scenario
-from racecar.scenario import LoadedScenario, Scenario
+from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.tables import cell, markdown_table, write_csv
 from runtime import keys
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
@@ -60,13 +60,14 @@ def cone_x(velocity: float) -> float:
     return velocity * velocity / (2 * car.max_acceleration) + CRUISE_M + 2.5  # speed reached, then cruising
 
 
-def scenario(velocity: float, cone: tuple[float, float] | None, time_limit: float) -> LoadedScenario:
+def scenario(velocity: float, cone: tuple[float, float] | None, time_limit: float,
+             lidar: str = DEFAULT_LIDAR) -> LoadedScenario:
     follower = load(WallFollowerParams, overrides={"controller": "pursuit", "side": -1, "velocity": velocity,
                                                    "desired_distance": 1.0, "pursuit": {"obstacle_braking": False}})
     s = Scenario(map=builtin("straight_wall"), start={"x": 0.0, "y": LANE_Y, "yaw": 0.0},
                  follower={"side": -1, "velocity": velocity, "desired_distance": 1.0},
                  obstacles=[{"x": cone[0], "y": cone[1], "radius": CONE_RADIUS}] if cone else [],
-                 time_limit=time_limit, seed=0)
+                 time_limit=time_limit, seed=0, lidar=lidar)
     return LoadedScenario(Path("table2.yaml"), s, follower, load(SafetyParams))
 
 
@@ -79,7 +80,7 @@ def stopped_for(monitor: Monitor, hold: float) -> bool:
 
 
 def run_case(controller: str, velocity: float, threshold: float | None, obstacle: str, time_scale: float | None,
-             log_dir: Path | None) -> tuple[Row, RunRecord]:
+             log_dir: Path | None, lidar: str = DEFAULT_LIDAR) -> tuple[Row, RunRecord]:
     x = cone_x(velocity)
     car = load(CarParams)
     safety_args = flags(controller=controller, threshold=threshold)
@@ -87,7 +88,7 @@ def run_case(controller: str, velocity: float, threshold: float | None, obstacle
     until = lambda m: stopped_for(m, HOLD_S)  # noqa: E731
     if obstacle.startswith("enters"):
         gap = float(obstacle.split()[2])
-        loaded = scenario(velocity, None, time_limit)
+        loaded = scenario(velocity, None, time_limit, lidar)
         dropped = []
 
         def until(m: Monitor) -> bool:  # noqa: F811 - drop the cone in when the bumper is `gap` from it
@@ -97,7 +98,7 @@ def run_case(controller: str, velocity: float, threshold: float | None, obstacle
             return bool(dropped) and stopped_for(m, HOLD_S)
     else:
         y = LANE_Y + (OFFSET_Y if obstacle == "offset" else 0.0)
-        loaded = scenario(velocity, (x, y), time_limit)
+        loaded = scenario(velocity, (x, y), time_limit, lidar)
     record = run_scenario(loaded, time_scale, log_dir, extra_args={"safety": safety_args}, until=until)
     running = [st for st in record.states if not st.paused]
     last = running[-1]
@@ -126,7 +127,7 @@ def cases(seed_velocities=SEED_VELOCITIES, new_velocities=NEW_VELOCITIES, thresh
 
 
 def run(out: Path | None, time_scale: float | None, seed_velocities, new_velocities, thresholds=THRESHOLDS,
-        progress: bool = True):
+        progress: bool = True, lidar: str = DEFAULT_LIDAR):
     from tqdm import tqdm
 
     rows = []
@@ -135,7 +136,7 @@ def run(out: Path | None, time_scale: float | None, seed_velocities, new_velocit
     for controller, v, t, obstacle in bar:
         bar.set_postfix_str(f"{controller} {v:g} m/s {obstacle} T={t}")
         name = f"{controller}_{v:g}_{t}_{obstacle.replace(' ', '_')}"
-        row, _ = run_case(controller, v, t, obstacle, time_scale, (out / "logs" / name) if out else None)
+        row, _ = run_case(controller, v, t, obstacle, time_scale, (out / "logs" / name) if out else None, lidar)
         rows.append(row)
     return rows
 
@@ -200,7 +201,7 @@ def main(args) -> int:
     seed_v = tuple(args.seed_velocities) if args.seed_velocities is not None else SEED_VELOCITIES
     new_v = tuple(args.velocities) if args.velocities is not None else NEW_VELOCITIES
     thresholds = tuple(args.thresholds) if args.thresholds is not None else THRESHOLDS
-    rows = run(args.out, args.time_scale, seed_v, new_v, thresholds, progress=not args.json)
+    rows = run(args.out, args.time_scale, seed_v, new_v, thresholds, progress=not args.json, lidar=args.lidar_params)
     if args.out:
         write_outputs(rows, args.out)
     if args.json:

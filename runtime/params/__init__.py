@@ -322,12 +322,17 @@ def names_a_file(spec: str | Path) -> bool:
     return "/" in text or Path(text).suffix.lower() in YAML_SUFFIXES
 
 
+PACKAGED_PROFILE = "packaged"  # the name of the packaged file itself, as a profile (`lidar: packaged`)
+
+
 def profile(model: type[Params], path: str | Path) -> Path:
     """A parameter file: a path, or the name of a packaged profile (`realistic` is
-    lidar_realistic.yaml beside lidar.yaml)."""
+    lidar_realistic.yaml beside lidar.yaml; `packaged` the packaged file itself)."""
     text = str(path)
     if names_a_file(text):
         return Path(path)
+    if text == PACKAGED_PROFILE:
+        return PARAM_DIR / FILES[model]
     stem = Path(FILES[model]).stem
     packaged = PARAM_DIR / f"{stem}_{text}.yaml"
     if not packaged.is_file():

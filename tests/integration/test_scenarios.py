@@ -25,7 +25,9 @@ def racecar(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_scenario_on_a_builtin_course_prints_its_metrics_as_json():
-    result = racecar("scenario", str(ROOT / "scenarios/u_course_right.yaml"), "--json", "--time-scale", "2")
+    # At real time: the realistic LiDAR (the scenarios' default) at twice real time overloads these 2 cores
+    # (hundreds of late commands), and a late command is a reason for the safety controller to stop.
+    result = racecar("scenario", str(ROOT / "scenarios/u_course_right.yaml"), "--json", "--time-scale", "1")
     assert result.returncode == 0, result.stderr
     metrics = json.loads(result.stdout)
     print(f"\n{metrics}")

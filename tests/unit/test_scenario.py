@@ -396,3 +396,12 @@ def test_reached():
     assert not reached(state(0.0, x=5.0 + 0.31, y=1.0 - 0.4), end)
     assert not reached(state(0.0, x=0.0, y=0.0), end)
     assert not reached(state(0.0, x=5.0, y=1.0 + 0.5 + 1e-9), end)
+
+
+def test_scenarios_see_the_realistic_lidar_unless_they_ask_for_the_packaged_one(tmp_path):
+    from runtime.params import LidarParams, load
+    assert load_scenario(write(tmp_path, MINIMAL)).lidar_spec == "realistic"
+    clean = load_scenario(write(tmp_path, MINIMAL + "lidar: packaged\n", "clean.yaml"))
+    assert clean.lidar_spec == "packaged"
+    assert load(LidarParams, clean.lidar_spec) == load(LidarParams)
+    assert load(LidarParams, "realistic") != load(LidarParams)
