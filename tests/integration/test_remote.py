@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -88,6 +89,10 @@ def teleop_there(host, proxy, credentials) -> Terminal:
                     socket=f"rc-op-{os.getpid()}", prefix=host.command())
 
 
+NEEDS_TMUX = pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed (.ci/run installs it)")
+
+
+@NEEDS_TMUX
 def test_teleop_from_the_other_host_over_a_slow_lossy_link(remote):
     host, proxy, stack, mon, credentials = remote
     proxy.delay, proxy.loss = DELAY_S, LOSS
@@ -106,6 +111,7 @@ def test_teleop_from_the_other_host_over_a_slow_lossy_link(remote):
         proxy.delay, proxy.loss = 0.0, 0.0
 
 
+@NEEDS_TMUX
 def test_a_partition_mid_drive_brings_the_car_to_rest_and_the_backlog_is_not_executed(remote):
     host, proxy, stack, mon, credentials = remote
     assert mon.query(keys.FOLLOWER_PARAMS, FollowerParamsUpdate(velocity=0.0), ParamsReply).ok  # manual driving
