@@ -10,6 +10,7 @@ from runtime.params import LidarParams, SafetyParams, load
 from schemas import Clock, DriveCommand, LaserScan
 
 TIMEOUT_S = 30.0
+RESEND_S = 1.0  # wall seconds before a scan not yet handled is sent again
 SAFETY = load(SafetyParams)
 
 
@@ -36,12 +37,19 @@ def test_when_scans_stop_the_car_is_stopped_after_the_stale_timeout(tmp_path):
                 t = round(t + 0.005, 3)
                 clock.put(Clock(stamp=t))
                 if round(t * 1000) % 25 == 0:
-                    scans.put(empty_scan(t))
-                    nav(t, 1.0, 0.0)
                     last_scan = t
-                    # sim time moves on only once the safety node has handled this scan
-                    mon.wait_for(lambda: mon.safety and mon.safety[-1].stamp >= last_scan, TIMEOUT_S,
-                                 f"the scan at {last_scan} handled")
+                    # Sim time moves on only once the safety node has handled this scan (re-sent, as the
+                    # clock below, in case one is shed: the node keeps only the newest of each input).
+                    deadline = time.monotonic() + TIMEOUT_S
+                    while not (mon.safety and mon.safety[-1].stamp >= last_scan):
+                        assert time.monotonic() < deadline, f"the scan at {last_scan} never handled"
+                        scans.put(empty_scan(t))
+                        nav(t, 1.0, 0.0)
+                        try:
+                            mon.wait_for(lambda: mon.safety and mon.safety[-1].stamp >= last_scan, RESEND_S,
+                                         f"the scan at {last_scan} handled")
+                        except TimeoutError:
+                            pass
             assert not any(s.engaged for s in mon.safety), "an empty world must not stop the car"
             # The scans stop; the clock goes on (re-sent until the stop is seen, in case a tick is shed).
             deadline = time.monotonic() + TIMEOUT_S
