@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from racecar import credentials, dashboard, echo, param, runner, teleop
+from racecar import credentials, dashboard, echo, param, record, runner, teleop
 from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
@@ -278,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
     _add_experiment(sub)
     _add_faults(sub)
     _add_floor(sub)
-    for tool in (credentials, echo, param, dashboard, teleop):
+    for tool in (credentials, echo, param, dashboard, teleop, record):
         tool.register(sub)
     args = parser.parse_args(argv)
     return args.func(args)

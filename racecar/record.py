@@ -1,0 +1,148 @@
+"""`racecar record OUT.mcap`: keep what the car saw and did, like `ros2 bag
+record`, in MCAP, the file Foxglove opens. Every message is written as it came
+off the bus (JSON) on a channel named by its key, with its JSON Schema from
+`schemas/` (the encoding Foxglove reads for JSON channels); the parameters in
+effect are written as metadata. Read-only: the monitor role suffices.
+
+    racecar record run.mcap                       # every key of the stack, until Ctrl-C
+    racecar record run.mcap --duration 60 --keys scan odom 'drive/*'
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import queue
+import sys
+import time
+from pathlib import Path
+
+import zenoh
+
+from racecar.client import add_client_arguments, open_tool
+from runtime import access, keys
+from schemas import ParamsReply, WireError, decode
+from schemas.export import rendered
+
+INBOX_DEPTH = 65536  # samples waiting to be written; beyond that the newest are dropped and counted
+PROGRESS_PERIOD_S = 1.0
+PARAMS_TIMEOUT_S = 2.0
+NS_PER_S = 1_000_000_000
+
+
+def recorded_keys() -> list[str]:
+    """Every published key of the stack (runtime/keys.py), templates as wildcards."""
+    return [info.key.replace("{service}", "*") for info in keys.KEYS
+            if info.message is not None and "queryable" not in info.publisher]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser("record", help="record the bus to an MCAP file (like ros2 bag record; opens in Foxglove)",
+                            description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("out", type=Path, help="the .mcap file to write")
+    parser.add_argument("--keys", nargs="+", metavar="KEY", help="only these keys (wildcards allowed)")
+    parser.add_argument("--duration", type=float, help="stop after this many wall seconds (default: on Ctrl-C)")
+    add_client_arguments(parser, access.MONITOR)
+    parser.set_defaults(func=cmd_record)
+
+
+class Recording:
+    """The MCAP side: a schema per message type, a channel per key, messages in arrival order (pure file work)."""
+
+    def __init__(self, out) -> None:
+        from mcap.writer import Writer
+
+        self.writer = Writer(out)
+        self.writer.start(profile="", library="racecar-zenoh")
+        self.schemas = rendered()
+        self._schema_ids: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self.messages = 0
+        self.bytes = 0
+        self.unknown = 0
+
+    def _channel(self, key: str) -> int | None:
+        if key not in self._channels:
+            try:
+                model = keys.message_type(key)
+            except KeyError:
+                return None
+            name = model.__name__
+            if name not in self._schema_ids:
+                self._schema_ids[name] = self.writer.register_schema(
+                    name=name, encoding="jsonschema", data=self.schemas[f"{name}.schema.json"].encode())
+            self._channels[key] = self.writer.register_channel(topic=key, message_encoding="json",
+                                                               schema_id=self._schema_ids[name])
+        return self._channels[key]
+
+    def add(self, key: str, payload: bytes, received_ns: int) -> None:
+        channel = self._channel(key)
+        if channel is None:
+            self.unknown += 1  # not one of the stack's keys: nothing to check it against
+            return
+        self.writer.add_message(channel_id=channel, log_time=received_ns, data=payload, publish_time=received_ns,
+                                sequence=self.messages)
+        self.messages += 1
+        self.bytes += len(payload)
+
+    def metadata(self, name: str, values: dict) -> None:
+        self.writer.add_metadata(name=name, data={k: json.dumps(v) for k, v in values.items()})
+
+    def finish(self) -> None:
+        self.writer.finish()
+
+
+def _parameters(node, recording: Recording) -> None:
+    """The parameters in effect, as metadata `params/<service>` (services that do not answer are skipped)."""
+    for service in keys.PARAMETERISED:
+        for reply in node.session.get(node.key(keys.PARAMS_GET.format(service=service)), timeout=PARAMS_TIMEOUT_S):
+            if reply.ok is not None:
+                try:
+                    recording.metadata(f"params/{service}", decode(ParamsReply, reply.ok.payload.to_bytes()).params)
+                except WireError:
+                    pass
+                break
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    opened = open_tool(args, "record")
+    if isinstance(opened, int):
+        return opened
+    node, shutdown = opened
+    inbox: queue.Queue[tuple[str, bytes, int]] = queue.Queue(INBOX_DEPTH)
+    prefix = node.key("")
+    dropped = 0
+
+    def on_sample(sample: zenoh.Sample) -> None:  # a Zenoh thread: hand over, never block
+        nonlocal dropped
+        try:
+            inbox.put_nowait((str(sample.key_expr)[len(prefix):], sample.payload.to_bytes(), time.time_ns()))
+        except queue.Full:
+            dropped += 1
+
+    with node, open(args.out, "wb") as out:
+        recording = Recording(out)
+        subscribers = [node.session.declare_subscriber(node.key(k), on_sample) for k in args.keys or recorded_keys()]
+        _parameters(node, recording)
+        started = time.monotonic()
+        next_progress = started + PROGRESS_PERIOD_S
+        try:
+            while not shutdown.requested and (args.duration is None or time.monotonic() - started < args.duration):
+                try:
+                    recording.add(*inbox.get(timeout=0.1))
+                except queue.Empty:
+                    pass
+                if time.monotonic() >= next_progress:
+                    next_progress += PROGRESS_PERIOD_S
+                    print(f"\rrecording {args.out}: {recording.messages} messages, {recording.bytes / 1e6:.1f} MB, "
+                          f"{time.monotonic() - started:.0f} s", end="", file=sys.stderr, flush=True)
+        finally:
+            for subscriber in subscribers:
+                subscriber.undeclare()
+            while not inbox.empty():  # what arrived before the subscribers went
+                recording.add(*inbox.get_nowait())
+            recording.finish()
+            elapsed = max(time.monotonic() - started, 1e-9)
+            print(f"\rrecorded {args.out}: {recording.messages} messages in {elapsed:.1f} s "
+                  f"({recording.messages / elapsed:.0f}/s, {recording.bytes / 1e6 / elapsed * 60:.1f} MB/min "
+                  f"of JSON), {dropped} dropped, {recording.unknown} on unknown keys", file=sys.stderr)
+    return 0
