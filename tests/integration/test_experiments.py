@@ -34,9 +34,12 @@ def test_table1_reproduces_the_protocol_and_the_new_controller_meets_its_targets
 
 def test_table2_the_seed_threshold_crashes_where_the_report_did_and_the_predictive_stop_never_does(tmp_path):
     out = tmp_path / "table2"
+    # The clean sensor: with the realistic one (the default) the seed's T = 0.4 at 1.25 m/s is a hair's breadth
+    # either way (crashed, or 4 mm short), and the predictive stop's figures are the README's realistic table.
     result = subprocess.run([sys.executable, "-m", "racecar.cli", "experiment", "table2", "--seed-velocities", "1.25",
                              "--thresholds", "0.4", "0.7", "--velocities", "3.0", "--json", "--time-scale", "2",
-                             "--out", str(out)], capture_output=True, text=True, timeout=RUN_TIMEOUT_S, cwd=ROOT)
+                             "--lidar-params", "packaged", "--out", str(out)], capture_output=True, text=True,
+                            timeout=RUN_TIMEOUT_S, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     rows = json.loads(result.stdout)
     print(f"\n{rows}")
@@ -49,9 +52,7 @@ def test_table2_the_seed_threshold_crashes_where_the_report_did_and_the_predicti
     assert {r["obstacle"] for r in new} == {"ahead", "offset", "enters at 1 m", "enters at 2 m"}
     for r in new:
         assert r["threshold"] is None and not r["crashed"], r
-        # The target is 0.3 +- 0.1 m from the bumper; the realistic LiDAR (the default) costs up to 0.16 m of
-        # it at speed off axis (0.136-0.281 m over the whole table, README): stopped, with room to spare.
-        assert 0.1 <= r["stopped_distance_m"] <= 0.4, r
+        assert 0.2 <= r["stopped_distance_m"] <= 0.4, r  # the target: 0.3 +- 0.1 m from the bumper
     for name in ("table2.csv", "table2.md", "stopped_distance.png"):
         assert (out / name).stat().st_size > 0, name
 
