@@ -17,10 +17,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from runtime.access import OPERATOR
+from runtime.access import OPERATOR, SERVICES
 from runtime.bus import BusConfig
 
-SERVICES = ("sim", "perception", "wall_follower", "safety", "mux")
 STOP_TIMEOUT_S = 10.0  # SIGTERM grace before SIGKILL
 ROUTER_START_TIMEOUT_S = 15.0
 LOG_TAIL_LINES = 10  # of a process that died, shown to the user

@@ -20,8 +20,8 @@ import zenoh
 from pydantic import BaseModel
 
 from racecar.launch import SERVICES
-from runtime import keys
-from runtime.params import MuxParams, WallFollowerParams, load
+from runtime import access, keys
+from runtime.params import WallFollowerParams, load
 from schemas import LaserScan, VehicleState, WireError, decode
 
 MESSAGES_PER_TARGET = 10_000
@@ -56,16 +56,10 @@ FOLLOWER = load(WallFollowerParams)
 
 # ------------------------------------------------------------------ targets
 def subscriptions() -> dict[str, tuple[str, ...]]:
-    """Every subscribed key and who subscribes to it (services/*/node.py; the mux's
-    inputs and locks come from mux.yaml)."""
-    mux = load(MuxParams)
-    subscribed = {
-        "sim": [keys.DRIVE_OUT],
-        "perception": [keys.SCAN, keys.ODOM],
-        "wall_follower": [keys.WALL, keys.MUX_STATUS],
-        "safety": [keys.SCAN, keys.ODOM, keys.DRIVE_NAV, keys.CLOCK],
-        "mux": [keys.CLOCK, *(i.key for i in mux.inputs), *(lock.key for lock in mux.locks)],
-    }
+    """Every subscribed key and who subscribes to it: the services' grants (runtime/access.py,
+    the mux's inputs and locks from mux.yaml), which the router enforces on what they declare."""
+    table = access.grants()
+    subscribed = {service: table[service].subscribes for service in access.SERVICES}
     by_key: dict[str, list[str]] = {}
     for service, service_keys in subscribed.items():
         for key in service_keys:

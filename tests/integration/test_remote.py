@@ -14,7 +14,7 @@ import sys
 import pytest
 
 from racecar.credentials import init
-from racecar.launch import free_port
+from racecar.launch import SERVICES, free_port
 from runtime import keys
 from runtime.params import CarParams, MuxParams, load
 from schemas import FollowerParamsUpdate, ParamsReply, Pose2D
@@ -75,7 +75,7 @@ def test_the_monitor_works_from_the_other_host_and_shows_the_link_delay(remote):
     for lines in (clean, slow):
         last = lines[-1]
         assert last["sim_time"] is not None and last["sim_time"] > lines[0]["sim_time"]
-        assert all(last["nodes"][name]["alive"] for name in ("sim", "perception", "wall_follower", "safety", "mux"))
+        assert all(last["nodes"][name]["alive"] for name in SERVICES)
         assert last["mux_active"] == "nav_0" and abs(last["speed"] - 1.0) < 0.2
     added = link_delay(slow) - link_delay(clean)
     print(f"\nmonitor link delay: {link_delay(clean) * 1000:.0f} ms clean, {link_delay(slow) * 1000:.0f} ms with "
