@@ -4,6 +4,7 @@ config they make."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 
@@ -21,9 +22,7 @@ def add_client_arguments(parser: argparse.ArgumentParser, role: str = MONITOR) -
 
 
 def client_bus(args: argparse.Namespace) -> BusConfig:
-    bus = BusConfig.from_args(args)
-    return BusConfig(bus.connect, bus.namespace, bus.mode, bus.zenoh_config, bus.open_timeout_s, bus.credentials,
-                     args.role)
+    return dataclasses.replace(BusConfig.from_args(args), role=args.role)
 
 
 def open_tool(args: argparse.Namespace, name: str) -> tuple[Node, Shutdown] | int:

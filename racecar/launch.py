@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from runtime.access import OPERATOR, SERVICES
+from runtime.access import OPERATOR, SERVICES, split_endpoint
 from runtime.bus import BusConfig
 
 STOP_TIMEOUT_S = 10.0  # SIGTERM grace before SIGKILL
@@ -46,10 +46,9 @@ def free_port() -> int:
 
 
 def host_port(endpoint: str) -> tuple[str, int]:
-    """The host and port of a TCP endpoint (`tcp/10.0.0.1:7447`), brackets of an IPv6 host removed."""
-    address = endpoint.split("/", 1)[-1].split("#", 1)[0]
-    host, _, port = address.rpartition(":")
-    return host.strip("[]"), int(port)
+    """The host and port of a TCP or TLS endpoint (`tcp/10.0.0.1:7447`)."""
+    host, port = split_endpoint(endpoint)
+    return host, int(port)
 
 
 def local_endpoint(listen: str) -> str:

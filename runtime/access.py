@@ -138,32 +138,25 @@ def role_file(credentials: str, role: str) -> Path:
 TLS_CLIENT_KEYS = ("root_ca_certificate_base64",)  # what a role file may set under transport/link/tls
 
 
-def client_tls(credentials: str, role: str) -> dict[str, str]:
-    """The `transport/link/tls` settings a role file carries (the CA its router is checked against), if any."""
+def client_credentials(credentials: str, role: str) -> tuple[dict, dict[str, str]]:
+    """A client of `role`'s `transport/auth/usrpwd` section, and the `transport/link/tls` settings
+    its file carries (the CA its router is checked against; empty without TLS), from one read."""
     path = role_file(credentials, role)
     try:
-        section = json.loads(path.read_text()).get("transport", {}).get("link", {}).get("tls", {})
-    except (OSError, ValueError, AttributeError) as exc:
-        raise CredentialsError(f"{path} is not a credential file: {exc}") from None
-    if not isinstance(section, dict) or not all(isinstance(section.get(k, ""), str) for k in TLS_CLIENT_KEYS):
-        raise CredentialsError(f"{path}: transport.link.tls must map {', '.join(TLS_CLIENT_KEYS)} to text")
-    return {k: section[k] for k in TLS_CLIENT_KEYS if section.get(k)}
-
-
-def client_auth(credentials: str, role: str) -> dict:
-    """The `transport/auth/usrpwd` section for a client of `role`."""
-    path = role_file(credentials, role)
-    try:
-        section = json.loads(path.read_text())["transport"]["auth"]["usrpwd"]
+        transport = json.loads(path.read_text())["transport"]
+        section = transport["auth"]["usrpwd"]
         user, password = section["user"], section["password"]
+        tls = transport.get("link", {}).get("tls", {})
     except FileNotFoundError:
         raise CredentialsError(f"no credential for role {role!r}: {path} does not exist "
                                "(create them with `racecar credentials init DIR`)") from None
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         raise CredentialsError(f"{path} is not a credential file: {exc}") from None
     if not isinstance(user, str) or not isinstance(password, str) or not user or not password:
         raise CredentialsError(f"{path}: user and password must be non-empty strings")
-    return {"user": user, "password": password}
+    if not isinstance(tls, dict) or not all(isinstance(tls.get(k, ""), str) for k in TLS_CLIENT_KEYS):
+        raise CredentialsError(f"{path}: transport.link.tls must map {', '.join(TLS_CLIENT_KEYS)} to text")
+    return {"user": user, "password": password}, {k: tls[k] for k in TLS_CLIENT_KEYS if tls.get(k)}
 
 
 def router_auth(credentials: str) -> dict:
@@ -181,17 +174,24 @@ def router_auth(credentials: str) -> dict:
 
 
 # ------------------------------------------------------------- exposure
-LOOPBACK_HOSTS = ("localhost", "::1", "[::1]")
+LOOPBACK_HOSTS = ("localhost",)  # addresses are judged by ipaddress
+
+
+def split_endpoint(endpoint: str) -> tuple[str, str]:
+    """The host (an IPv6 one without its brackets) and the port text of a Zenoh endpoint
+    (`tcp/10.0.0.1:7447`, `tls/[::1]:7447#iface=lo`)."""
+    address = endpoint.split("/", 1)[-1].split("#", 1)[0]
+    host, _, port = address.rpartition(":") if ":" in address else (address, "", "")
+    return host.strip("[]"), port
 
 
 def is_loopback(endpoint: str) -> bool:
     """Whether a Zenoh endpoint (`tcp/127.0.0.1:7447`, `tcp/[::1]:7447`) listens on this host only."""
-    address = endpoint.split("/", 1)[-1].split("#", 1)[0]
-    host = address.rsplit(":", 1)[0] if ":" in address else address
+    host, _ = split_endpoint(endpoint)
     if host in LOOPBACK_HOSTS:
         return True
     try:
-        return ipaddress.ip_address(host.strip("[]")).is_loopback
+        return ipaddress.ip_address(host).is_loopback
     except ValueError:
         return False  # a host name other than localhost, or an interface: reachable from outside
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import os
 import signal
 import threading
@@ -79,7 +78,7 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--mode", choices=("client", "peer"), default=os.environ.get("RACECAR_MODE", "client"),
                        help="Zenoh session mode (env RACECAR_MODE, default %(default)s)")
     group.add_argument("--zenoh-config", default=os.environ.get("RACECAR_ZENOH_CONFIG"),
-                       help="JSON5 Zenoh config file, e.g. for router credentials (env RACECAR_ZENOH_CONFIG)")
+                       help="JSON5 Zenoh config file, for settings no flag covers (env RACECAR_ZENOH_CONFIG)")
     group.add_argument("--credentials", default=os.environ.get("RACECAR_CREDENTIALS"),
                        help="credentials directory (`racecar credentials init DIR`) or one role's file; "
                             "required by a router that authenticates (env RACECAR_CREDENTIALS)")
@@ -250,8 +249,7 @@ class Node:
         self._warn_lock = threading.Lock()
         self._declared: list = []
         role = bus.role or name
-        auth = access.client_auth(bus.credentials, role) if bus.credentials else None
-        tls = access.client_tls(bus.credentials, role) if bus.credentials else None
+        auth, tls = access.client_credentials(bus.credentials, role) if bus.credentials else (None, None)
         config = zenoh_config(bus.mode, connect=bus.connect, base_file=bus.zenoh_config, auth=auth, tls=tls)
         try:
             self.session = open_session(config, bus.open_timeout_s, self.shutdown)
@@ -260,7 +258,7 @@ class Node:
                 " (or it requires credentials: --credentials DIR)"
             raise ConnectionError(f"{exc}{hint}") from None
         self._health = self.publisher(keys.HEALTH.format(service=name), NodeHealth) if health else None
-        self._next_health = 0.0 if health else math.inf
+        self._next_health = 0.0
         self.router_connected = True  # open_session succeeded, so a router (or peer) answered
         self._token: zenoh.LivelinessToken | None = None
         self._closed = False
@@ -387,7 +385,7 @@ class Node:
 
     def _publish_health(self) -> None:
         now = time.monotonic()
-        if now >= self._next_health and self._health is not None:
+        if self._health is not None and now >= self._next_health:
             self._next_health = now + HEALTH_PERIOD_S
             self._check_router()
             self._health.put(NodeHealth(service=self.name, wall_time=time.time(),

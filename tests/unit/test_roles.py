@@ -17,8 +17,7 @@ from runtime.access import (
     SERVICES,
     CredentialsError,
     check_exposure,
-    client_auth,
-    client_tls,
+    client_credentials,
     grants,
     is_loopback,
     router_acl,
@@ -32,18 +31,18 @@ def test_init_writes_a_private_credential_per_role_and_refuses_to_overwrite(tmp_
     assert stat.S_IMODE(directory.stat().st_mode) == 0o700
     for path in directory.iterdir():
         assert stat.S_IMODE(path.stat().st_mode) == 0o600, path
-    passwords = {role: client_auth(str(directory), role)["password"] for role in ROLES}
+    passwords = {role: client_credentials(str(directory), role)[0]["password"] for role in ROLES}
     assert len(set(passwords.values())) == len(ROLES)  # one secret each
     assert router_auth(str(directory))["dictionary_file"].endswith("users.txt")
     with pytest.raises(FileExistsError):
         init(directory)
     init(directory, force=True)
-    assert client_auth(str(directory), OPERATOR)["password"] != passwords[OPERATOR]
+    assert client_credentials(str(directory), OPERATOR)[0]["password"] != passwords[OPERATOR]
 
 
 def test_a_single_role_file_is_a_credential_too(tmp_path):
     init(tmp_path)
-    assert client_auth(str(tmp_path / "operator.json5"), "ignored")["user"] == OPERATOR
+    assert client_credentials(str(tmp_path / "operator.json5"), "ignored")[0]["user"] == OPERATOR
 
 
 @pytest.mark.parametrize("text", ["", "{", json.dumps({"transport": {}}),
@@ -52,12 +51,12 @@ def test_malformed_credentials_are_a_clear_error(tmp_path, text):
     path = tmp_path / "operator.json5"
     path.write_text(text)
     with pytest.raises(CredentialsError, match="operator.json5"):
-        client_auth(str(path), OPERATOR)
+        client_credentials(str(path), OPERATOR)[0]
 
 
 def test_a_missing_credential_says_how_to_make_one(tmp_path):
     with pytest.raises(CredentialsError, match="racecar credentials init"):
-        client_auth(str(tmp_path), OPERATOR)
+        client_credentials(str(tmp_path), OPERATOR)[0]
     with pytest.raises(CredentialsError, match="racecar credentials init"):
         router_auth(str(tmp_path))
 
@@ -119,7 +118,7 @@ def test_tls_credentials_carry_a_ca_that_signed_the_routers_certificate(tmp_path
     assert router.issuer == ca.subject != router.subject  # not its own CA: Zenoh refuses that
     names = router.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
     assert {str(n.value) for n in names} == {"10.0.0.1", "car.local", "localhost", "127.0.0.1"}
-    tls = client_tls(str(tmp_path), OPERATOR)
+    tls = client_credentials(str(tmp_path), OPERATOR)[1]
     assert base64.b64decode(tls["root_ca_certificate_base64"]) == (tmp_path / "ca.pem").read_bytes()
 
 
