@@ -6,11 +6,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import queue
+import sys
 
-import zenoh
-
-from racecar.client import add_client_arguments, open_tool
+from racecar.client import RawTap, add_client_arguments, open_tool
 from runtime import keys
 from schemas import WireError, decode
 
@@ -45,29 +43,20 @@ def cmd_echo(args: argparse.Namespace) -> int:
     if isinstance(opened, int):
         return opened
     node, shutdown = opened
-    inbox: queue.Queue[tuple[str, bytes]] = queue.Queue(INBOX_DEPTH)
-    prefix = node.key("")
     with_key = "*" in args.key
-
-    def on_sample(sample: zenoh.Sample) -> None:  # a Zenoh thread: hand over, never block
-        try:
-            inbox.put_nowait((str(sample.key_expr)[len(prefix):], sample.payload.to_bytes()))
-        except queue.Full:
-            node.counters.add("echo.dropped")
-
     with node:
-        subscriber = node.session.declare_subscriber(node.key(args.key), on_sample)
+        tap = RawTap(node, [args.key], INBOX_DEPTH)
         printed = 0
         try:
             while not shutdown.requested and (args.count is None or printed < args.count):
-                try:
-                    key, payload = inbox.get(timeout=0.1)
-                except queue.Empty:
-                    continue
-                print(render(key, payload, args.field, with_key), flush=True)
-                printed += 1
+                sample = tap.get(timeout=0.1)
+                if sample is not None:
+                    print(render(*sample[:2], args.field, with_key), flush=True)
+                    printed += 1
         except BrokenPipeError:  # `racecar echo ... | head`
             pass
         finally:
-            subscriber.undeclare()
+            tap.close()  # the unread rest is not printed: the count or Ctrl-C said stop
+        if tap.dropped:
+            print(f"racecar echo: {tap.dropped} messages dropped (printing fell behind)", file=sys.stderr)
     return 0

@@ -21,8 +21,6 @@ from schemas import (
     SimControlReply,
     SimStatus,
     VehicleState,
-    decode,
-    encode,
 )
 
 T = TypeVar("T")
@@ -107,11 +105,10 @@ class Monitor:
     # ------------------------------------------------------------ control
     def query(self, key: str, request: BaseModel | None, reply_type: type[T], timeout_s: float = 5.0) -> T:
         """Query a queryable (sim/reset, wall_follower/params, ...) and return its decoded reply."""
-        payload = encode(request) if request is not None else None
-        for reply in self.node.session.get(self.node.key(key), payload=payload, timeout=timeout_s):
-            if reply.ok is not None:
-                return decode(reply_type, reply.ok.payload.to_bytes())
-        raise TimeoutError(f"no reply on {self.node.key(key)} within {timeout_s} s")
+        reply = self.node.ask(key, request, reply_type, timeout_s)
+        if reply is None:
+            raise TimeoutError(f"no reply on {self.node.key(key)} within {timeout_s} s")
+        return reply
 
     def sim_control(self, key: str, request: BaseModel | None = None, timeout_s: float = 5.0) -> SimControlReply:
         return self.query(key, request, SimControlReply, timeout_s)

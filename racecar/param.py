@@ -17,10 +17,9 @@ from typing import Any
 
 import yaml
 
-from racecar.client import add_client_arguments, client_bus
+from racecar.client import add_client_arguments, open_tool
 from runtime import access, keys
-from runtime.bus import Node, Shutdown, setup_logging
-from schemas import ParamsReply, ParamsUpdate, WireError, decode, encode
+from schemas import ParamsReply, ParamsUpdate, WireError
 
 QUERY_TIMEOUT_S = 5.0
 REFUSED = 1
@@ -83,20 +82,18 @@ def pick(params: dict[str, Any], names: list[str]) -> dict[str, Any]:
     return out
 
 
-def _ask(args: argparse.Namespace, key: str, request: ParamsUpdate | None) -> ParamsReply:
-    setup_logging()
-    with Node(f"param_{args.action}", client_bus(args), Shutdown().install(), health=False) as node:
-        payload = encode(request) if request is not None else None
-        for reply in node.session.get(node.key(key.format(service=args.service)), payload=payload,
-                                      timeout=QUERY_TIMEOUT_S):
-            if reply.ok is not None:
-                return decode(ParamsReply, reply.ok.payload.to_bytes())
-    raise TimeoutError(f"no answer from {args.service}: is it running, and may role {args.role!r} ask it?")
-
-
 def _run(args: argparse.Namespace, key: str, request: ParamsUpdate | None, names: list[str]) -> int:
+    opened = open_tool(args, f"param_{args.action}")
+    if isinstance(opened, int):
+        return opened
+    node, _ = opened
     try:
-        reply = _ask(args, key, request)
+        with node:
+            reply = node.ask(key.format(service=args.service), request, ParamsReply, QUERY_TIMEOUT_S)
+        if reply is None:
+            print(f"racecar param: no answer from {args.service}: is it running, and may role {args.role!r} "
+                  "ask it?", file=sys.stderr)
+            return REFUSED
         if not reply.ok:
             print(f"racecar param: {args.service} refused: {reply.message}", file=sys.stderr)
             return REFUSED
@@ -104,10 +101,7 @@ def _run(args: argparse.Namespace, key: str, request: ParamsUpdate | None, names
     except UsageError as exc:
         print(f"racecar param: {exc}", file=sys.stderr)
         return BAD_USAGE
-    except access.CredentialsError as exc:
-        print(f"racecar param: {exc}", file=sys.stderr)
-        return BAD_USAGE
-    except (ConnectionError, TimeoutError, WireError) as exc:
+    except WireError as exc:
         print(f"racecar param: {exc}", file=sys.stderr)
         return REFUSED
     return 0

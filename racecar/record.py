@@ -11,16 +11,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import queue
 import sys
 import time
 from pathlib import Path
 
-import zenoh
-
-from racecar.client import add_client_arguments, open_tool
+from racecar.client import RawTap, add_client_arguments, open_tool
 from runtime import access, keys
-from schemas import ParamsReply, WireError, decode
+from schemas import ParamsReply, WireError
 from schemas.export import rendered
 
 INBOX_DEPTH = 65536  # samples waiting to be written; beyond that the newest are dropped and counted
@@ -94,13 +91,12 @@ class Recording:
 def _parameters(node, recording: Recording) -> None:
     """The parameters in effect, as metadata `params/<service>` (services that do not answer are skipped)."""
     for service in keys.PARAMETERISED:
-        for reply in node.session.get(node.key(keys.PARAMS_GET.format(service=service)), timeout=PARAMS_TIMEOUT_S):
-            if reply.ok is not None:
-                try:
-                    recording.metadata(f"params/{service}", decode(ParamsReply, reply.ok.payload.to_bytes()).params)
-                except WireError:
-                    pass
-                break
+        try:
+            reply = node.ask(keys.PARAMS_GET.format(service=service), None, ParamsReply, PARAMS_TIMEOUT_S)
+        except WireError:
+            continue
+        if reply is not None:
+            recording.metadata(f"params/{service}", reply.params)
 
 
 def cmd_record(args: argparse.Namespace) -> int:
@@ -108,41 +104,27 @@ def cmd_record(args: argparse.Namespace) -> int:
     if isinstance(opened, int):
         return opened
     node, shutdown = opened
-    inbox: queue.Queue[tuple[str, bytes, int]] = queue.Queue(INBOX_DEPTH)
-    prefix = node.key("")
-    dropped = 0
-
-    def on_sample(sample: zenoh.Sample) -> None:  # a Zenoh thread: hand over, never block
-        nonlocal dropped
-        try:
-            inbox.put_nowait((str(sample.key_expr)[len(prefix):], sample.payload.to_bytes(), time.time_ns()))
-        except queue.Full:
-            dropped += 1
-
     with node, open(args.out, "wb") as out:
         recording = Recording(out)
-        subscribers = [node.session.declare_subscriber(node.key(k), on_sample) for k in args.keys or recorded_keys()]
+        tap = RawTap(node, args.keys or recorded_keys(), INBOX_DEPTH)
         _parameters(node, recording)
         started = time.monotonic()
         next_progress = started + PROGRESS_PERIOD_S
         try:
             while not shutdown.requested and (args.duration is None or time.monotonic() - started < args.duration):
-                try:
-                    recording.add(*inbox.get(timeout=0.1))
-                except queue.Empty:
-                    pass
+                sample = tap.get(timeout=0.1)
+                if sample is not None:
+                    recording.add(*sample)
                 if time.monotonic() >= next_progress:
                     next_progress += PROGRESS_PERIOD_S
                     print(f"\rrecording {args.out}: {recording.messages} messages, {recording.bytes / 1e6:.1f} MB, "
                           f"{time.monotonic() - started:.0f} s", end="", file=sys.stderr, flush=True)
         finally:
-            for subscriber in subscribers:
-                subscriber.undeclare()
-            while not inbox.empty():  # what arrived before the subscribers went
-                recording.add(*inbox.get_nowait())
+            for sample in tap.close():  # what arrived before the subscribers went
+                recording.add(*sample)
             recording.finish()
             elapsed = max(time.monotonic() - started, 1e-9)
             print(f"\rrecorded {args.out}: {recording.messages} messages in {elapsed:.1f} s "
                   f"({recording.messages / elapsed:.0f}/s, {recording.bytes / 1e6 / elapsed * 60:.1f} MB/min "
-                  f"of JSON), {dropped} dropped, {recording.unknown} on unknown keys", file=sys.stderr)
+                  f"of JSON), {tap.dropped} dropped, {recording.unknown} on unknown keys", file=sys.stderr)
     return 0

@@ -32,7 +32,7 @@ from racecar.client import add_client_arguments, open_tool
 from runtime import access, keys
 from runtime.bus import Node
 from runtime.params import CarParams, TeleopParams, load
-from schemas import Clock, DriveCommand, MuxStatus, SimStatus
+from schemas import Clock, DriveCommand, MuxStatus, ParamsReply, SimStatus, WireError
 
 FASTER, SLOWER, LEFT, RIGHT = ("w", "\x1b[A"), ("s", "\x1b[B"), ("a", "\x1b[D"), ("d", "\x1b[C")
 STOP, CENTRE, QUIT = (" ",), ("c",), ("q",)
@@ -135,14 +135,16 @@ class Teleop:
 
     def _measure_rtt(self) -> None:
         """A query to the mux and back, every rtt_period (its own thread: a query blocks)."""
-        key = self.node.key(keys.PARAMS_GET.format(service="mux"))
+        key = keys.PARAMS_GET.format(service="mux")
         while self.node.running:
             started = time.monotonic()
             try:
-                replies = list(self.node.session.get(key, timeout=RTT_TIMEOUT_S))
+                answered = self.node.ask(key, None, ParamsReply, RTT_TIMEOUT_S) is not None
             except zenoh.ZError:  # the session closed under us: teleop is quitting
                 return
-            if any(r.ok is not None for r in replies):
+            except WireError:  # an answer, if not a good one: the round trip is what counts
+                answered = True
+            if answered:
                 self.clock.rtt = time.monotonic() - started
             time.sleep(max(0.0, self.params.rtt_period - (time.monotonic() - started)))  # the period, not a wait
 

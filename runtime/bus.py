@@ -331,6 +331,16 @@ class Node:
         queryable = self.session.declare_queryable(self.key(key), lambda query: self._inbox.push(source, query))
         self._declared.append(queryable)
 
+    def ask(self, key: str, request: BaseModel | None, reply_type: type[M], timeout_s: float) -> M | None:
+        """Query `key` (relative) with `request` (None: no payload); the first good reply, decoded, or
+        None if nothing answered within `timeout_s` (no such queryable, or the router forbids asking).
+        WireError if the reply is not a `reply_type`. Blocks: not for a handler."""
+        payload = encode(request) if request is not None else None
+        for reply in self.session.get(self.key(key), payload=payload, timeout=timeout_s):
+            if reply.ok is not None:
+                return decode(reply_type, reply.ok.payload.to_bytes())
+        return None
+
     def announce(self) -> None:
         """Declare this node's liveliness token: call once its subscriptions
         exist, so whoever waits on `alive/<name>` knows the node is listening."""
