@@ -53,8 +53,9 @@ class FollowerService:
         self.time = SimTime()
         node.subscribe(keys.WALL, WallEstimate, self.on_wall)
         node.subscribe(keys.MUX_STATUS, MuxStatus, self.on_mux)
-        node.queryable(keys.FOLLOWER_PARAMS, FollowerParamsUpdate, self.on_params, self.refuse, optional=True)
-        ParamServer(node, lambda: self.params, self.put_in_force)
+        self.param_server = ParamServer(node, lambda: self.params, self.put_in_force)
+        node.queryable(keys.FOLLOWER_PARAMS, FollowerParamsUpdate, self.on_params, self.param_server.refuse,
+                       optional=True)
 
     def on_wall(self, estimate: WallEstimate) -> None:
         if self.time.update(estimate.stamp):
@@ -72,7 +73,7 @@ class FollowerService:
     def on_params(self, update: FollowerParamsUpdate | None) -> ParamsReply:
         """Read (empty payload) or change the parameters; a change takes effect on the next scan."""
         if update is None:
-            return ParamsReply(ok=True, message="current parameters", params=self.params.model_dump())
+            return self.param_server.get()
         self.put_in_force(updated(self.params, update))
         changed = ", ".join(f"{k}={v}" for k, v in update.model_dump(exclude_none=True).items())
         self.node.log.info("parameters changed: %s", changed)
@@ -87,8 +88,6 @@ class FollowerService:
             self.follower.params = params  # same controller: it keeps its state (integral, last command)
         self.params = params
 
-    def refuse(self, reason: str) -> ParamsReply:
-        return ParamsReply(ok=False, message=reason, params=self.params.model_dump())
 
 
 def run(node: Node, config: FollowerConfig) -> None:
