@@ -65,9 +65,14 @@ def make(hosts: tuple[str, ...]) -> dict[str, bytes]:
             ROUTER_CERT_FILE: router.public_bytes(serialization.Encoding.PEM), ROUTER_KEY_FILE: key_pem(router_key)}
 
 
+def listen_files(directory: str) -> dict[str, str]:
+    """The `transport/link/tls` settings of a router whose certificate and key are in `directory`."""
+    return {"listen_certificate": f"{directory}/{ROUTER_CERT_FILE}",
+            "listen_private_key": f"{directory}/{ROUTER_KEY_FILE}"}
+
+
 def router_tls(directory: Path) -> dict | None:
     """The router's `transport/link/tls` section, if the directory has its certificate."""
-    cert, key = directory / ROUTER_CERT_FILE, directory / ROUTER_KEY_FILE
-    if not cert.is_file():
+    if not (directory / ROUTER_CERT_FILE).is_file():
         return None
-    return {"listen_certificate": str(cert.resolve()), "listen_private_key": str(key.resolve())}
+    return listen_files(str(directory.resolve()))

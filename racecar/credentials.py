@@ -45,9 +45,7 @@ def zenohd_config(password: str, tls: bool, namespace: str = "") -> dict:
         "access_control": router_acl(namespace),
     }
     if tls:
-        config["transport"]["link"] = {"tls": {
-            "listen_certificate": f"{CONTAINER_DIR}/{certificates.ROUTER_CERT_FILE}",
-            "listen_private_key": f"{CONTAINER_DIR}/{certificates.ROUTER_KEY_FILE}"}}
+        config["transport"]["link"] = {"tls": certificates.listen_files(CONTAINER_DIR)}
     return config
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import ipaddress
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from runtime import keys
@@ -58,9 +58,8 @@ def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
         MONITOR: Grants(subscribes=(EVERYTHING,), queries=params_get),
     }
     for service in keys.PARAMETERISED:  # each answers its own parameter services
-        g = table[service]
         own = (keys.PARAMS_GET.format(service=service), keys.PARAMS_SET.format(service=service))
-        table[service] = Grants(g.publishes, g.subscribes, (*g.answers, *own), g.queries)
+        table[service] = replace(table[service], answers=(*table[service].answers, *own))
     return table
 
 
