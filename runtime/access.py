@@ -7,7 +7,7 @@ router. Every role is a username; nothing unauthenticated gets a session.
   token), subscribes only to its inputs, and answers only its own queries;
 - `operator` drives (`drive/teleop`), sets parameters and controls the sim,
   and reads everything;
-- `monitor` reads everything and reads parameters, nothing else.
+- `monitor` reads everything, parameters and the map, nothing else.
 
 `grants()` is the table; `router_acl()` turns it into the router's config."""
 from __future__ import annotations
@@ -45,7 +45,7 @@ def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
     params_set = tuple(keys.PARAMS_SET.format(service=s) for s in keys.PARAMETERISED)
     table = {
         "sim": Grants(publishes=(keys.SCAN, keys.CLOCK, keys.SIM_STATE, keys.ODOM, keys.SIM_STATUS),
-                      subscribes=(keys.DRIVE_OUT,), answers=sim_controls),
+                      subscribes=(keys.DRIVE_OUT,), answers=(*sim_controls, keys.SIM_MAP)),
         "perception": Grants(publishes=(keys.WALL,), subscribes=(keys.SCAN, keys.ODOM)),
         "wall_follower": Grants(publishes=(keys.DRIVE_NAV, keys.FOLLOWER_STATUS),
                                 subscribes=(keys.WALL, keys.MUX_STATUS), answers=(keys.FOLLOWER_PARAMS,)),
@@ -54,8 +54,8 @@ def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
         "mux": Grants(publishes=(keys.DRIVE_OUT, keys.MUX_STATUS),
                       subscribes=(keys.CLOCK, *(i.key for i in mux.inputs), *(lock.key for lock in mux.locks))),
         OPERATOR: Grants(publishes=(keys.DRIVE_TELEOP,), subscribes=(EVERYTHING,),
-                         queries=(*sim_controls, keys.FOLLOWER_PARAMS, *params_get, *params_set)),
-        MONITOR: Grants(subscribes=(EVERYTHING,), queries=params_get),
+                         queries=(*sim_controls, keys.SIM_MAP, keys.FOLLOWER_PARAMS, *params_get, *params_set)),
+        MONITOR: Grants(subscribes=(EVERYTHING,), queries=(keys.SIM_MAP, *params_get)),
     }
     for service in keys.PARAMETERISED:  # each answers its own parameter services
         own = (keys.PARAMS_GET.format(service=service), keys.PARAMS_SET.format(service=service))

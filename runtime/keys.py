@@ -17,6 +17,7 @@ from schemas import (
     NodeHealth,
     Obstacle,
     ObstacleId,
+    OccupancyMap,
     Odometry,
     ParamsReply,
     ParamsUpdate,
@@ -38,6 +39,7 @@ SIM_RESUME = "sim/resume"
 SIM_RESET = "sim/reset"
 SIM_OBSTACLE_ADD = "sim/obstacles/add"
 SIM_OBSTACLE_REMOVE = "sim/obstacles/remove"
+SIM_MAP = "sim/map"
 WALL = "perception/wall"
 FOLLOWER_STATUS = "wall_follower/status"
 FOLLOWER_PARAMS = "wall_follower/params"
@@ -95,6 +97,7 @@ KEYS: tuple[KeyInfo, ...] = (
     KeyInfo(SIM_OBSTACLE_ADD, Obstacle, "sim (queryable)", "add a round obstacle; the reply carries its id",
             SimControlReply),
     KeyInfo(SIM_OBSTACLE_REMOVE, ObstacleId, "sim (queryable)", "remove an obstacle by id", SimControlReply),
+    KeyInfo(SIM_MAP, None, "sim (queryable)", "the map as an occupancy grid (like map_server's /map)", OccupancyMap),
     KeyInfo(WALL, WallEstimate, "perception", "fitted left and right walls and the front-cone minimum range, per scan"),
     KeyInfo(FOLLOWER_STATUS, FollowerStatus, "wall_follower", "estimate, command and mode, per scan"),
     KeyInfo(FOLLOWER_PARAMS, FollowerParamsUpdate, "wall_follower (queryable)",

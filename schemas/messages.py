@@ -335,6 +335,18 @@ class SimStatus(Message):
     obstacles: list[PlacedObstacle]
 
 
+class OccupancyMap(Message):
+    """The map the sim drives in, as ROS map_server serves it (nav_msgs/OccupancyGrid's
+    geometry), the cells as a PNG: `sim/map`'s reply, for views and recordings."""
+
+    name: str
+    resolution: Annotated[float, Field(gt=0.0, allow_inf_nan=False, description="m per cell")]
+    origin: Pose2D = Field(description="map-frame pose of the lower-left corner of cell (0, 0)")
+    width: Annotated[int, Field(ge=1, description="cells per row")]
+    height: Annotated[int, Field(ge=1, description="rows")]
+    png: str = Field(description="base64 8-bit grey PNG, top row first as in a map_server image: 0 occupied, 255 free")
+
+
 MESSAGE_TYPES: tuple[type[Message], ...] = (
     Clock,
     LaserScan,
@@ -357,5 +369,6 @@ MESSAGE_TYPES: tuple[type[Message], ...] = (
     PlacedObstacle,
     SimControlReply,
     SimStatus,
+    OccupancyMap,
 )
 

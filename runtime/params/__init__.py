@@ -246,6 +246,7 @@ class SimParams(Params):
     physics_dt: Positive
     clock_period: Positive
     map: str
+    map_view_resolution: Positive
     demo_map: str
     time_scale: Positive
     truth_fan_beams: Annotated[int, Field(ge=3)]

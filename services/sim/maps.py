@@ -20,11 +20,13 @@ import yaml
 from PIL import Image, UnidentifiedImageError
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from runtime.occupancy import encode_grid
 from runtime.params import names_a_file
+from schemas import OccupancyMap, Pose2D
 from schemas.validation import first_error
 from services.sim.courses import Course, get_course
 from services.sim.geometry import Pose
-from services.sim.grid import GridMap
+from services.sim.grid import GridMap, rasterize
 from services.sim.world import StaticMap, World
 
 BUILTIN = "builtin:"
@@ -135,3 +137,10 @@ def builtin(name: str) -> str:
 def builtin_name(spec: str) -> str | None:
     """The course a `builtin:NAME` spec names, or None for a map file."""
     return spec[len(BUILTIN):] if spec.startswith(BUILTIN) else None
+
+
+def occupancy_message(name: str, static: StaticMap, resolution: float) -> OccupancyMap:
+    """The map as `sim/map` serves it: a grid map as it is, wall segments drawn at `resolution`."""
+    grid = static if isinstance(static, GridMap) else rasterize(static.walls, resolution)
+    return encode_grid(name, grid.occupied, grid.resolution, Pose2D(x=grid.origin.x, y=grid.origin.y,
+                                                                    yaw=grid.origin.yaw))

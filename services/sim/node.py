@@ -19,6 +19,7 @@ from schemas import (
     LaserScan,
     Obstacle,
     ObstacleId,
+    OccupancyMap,
     Odometry,
     PlacedObstacle,
     Pose2D,
@@ -28,7 +29,7 @@ from schemas import (
 )
 from services.sim.courses import COURSES
 from services.sim.geometry import Pose
-from services.sim.maps import load_map
+from services.sim.maps import load_map, occupancy_message
 from services.sim.simulator import Simulator
 
 DESCRIPTION = "Racecar simulator: publishes scan, clock and sim/state; drives on drive/out."
@@ -43,6 +44,7 @@ class SimConfig:
     map_name: str
     simulator: Simulator  # built here so a bad map, start pose or obstacle fails before the bus opens
     paused: bool
+    occupancy: OccupancyMap  # the map as `sim/map` serves it, drawn once
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -90,7 +92,8 @@ def configure(args: argparse.Namespace) -> SimConfig:
     for obstacle in args.obstacle:
         world.add_obstacle(*parse_floats(obstacle, 3, "--obstacle"))
     car, lidar = load(CarParams, args.car_params), load(LidarParams, args.lidar_params)
-    return SimConfig(car, lidar, sim, loaded.name, Simulator(world, car, lidar, start, args.seed), args.paused)
+    return SimConfig(car, lidar, sim, loaded.name, Simulator(world, car, lidar, start, args.seed), args.paused,
+                     occupancy_message(loaded.name, loaded.static, sim.map_view_resolution))
 
 
 class SimService:
@@ -125,6 +128,7 @@ class SimService:
         node.queryable(keys.SIM_RESET, Pose2D, self.reset, self.refuse)
         node.queryable(keys.SIM_OBSTACLE_ADD, Obstacle, self.add_obstacle, self.refuse)
         node.queryable(keys.SIM_OBSTACLE_REMOVE, ObstacleId, self.remove_obstacle, self.refuse)
+        node.queryable(keys.SIM_MAP, None, lambda: config.occupancy, self.refuse)
 
     # ---------------------------------------------------------- inputs
     def on_drive(self, command: DriveCommand) -> None:

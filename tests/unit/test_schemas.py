@@ -21,6 +21,7 @@ from schemas import (
     NodeHealth,
     Obstacle,
     ObstacleId,
+    OccupancyMap,
     Odometry,
     ParamsReply,
     ParamsUpdate,
@@ -77,6 +78,8 @@ SAMPLES = {
     SimStatus: SimStatus(stamp=8.0, map="builtin:u_course", paused=False, time_scale=2.0, realtime_factor=1.97,
                          scans=320, late_commands=1, overruns=0,
                          obstacles=[PlacedObstacle(id=0, x=3.0, y=1.0, radius=0.15)]),
+    OccupancyMap: OccupancyMap(name="builtin:loop", resolution=0.05, origin=Pose2D(x=-1.0, y=-1.0), width=2,
+                               height=1, png="iVBORw0KGgoAAAANSUhEUgAAAAIAAAABCAAAAAA="),
 }
 
 
