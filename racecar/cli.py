@@ -25,6 +25,7 @@ from racecar.metrics import summarize
 from racecar.monitor import Monitor
 from racecar.runner import RunFailed, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, ScenarioError, load_scenario
+from racecar.view import command as view_command
 from runtime import keys
 from runtime.access import CredentialsError, check_exposure
 from runtime.bus import Shutdown, setup_logging
@@ -278,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
     _add_experiment(sub)
     _add_faults(sub)
     _add_floor(sub)
-    for tool in (credentials, echo, param, dashboard, teleop, record):
+    for tool in (credentials, echo, param, dashboard, teleop, record, view_command):
         tool.register(sub)
     args = parser.parse_args(argv)
     return args.func(args)

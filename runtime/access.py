@@ -186,7 +186,11 @@ def split_endpoint(endpoint: str) -> tuple[str, str]:
 
 def is_loopback(endpoint: str) -> bool:
     """Whether a Zenoh endpoint (`tcp/127.0.0.1:7447`, `tcp/[::1]:7447`) listens on this host only."""
-    host, _ = split_endpoint(endpoint)
+    return host_is_loopback(split_endpoint(endpoint)[0])
+
+
+def host_is_loopback(host: str) -> bool:
+    """Whether a listening address (`127.0.0.1`, `::1`, `localhost`) is reachable from this host only."""
     if host in LOOPBACK_HOSTS:
         return True
     try:

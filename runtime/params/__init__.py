@@ -269,6 +269,15 @@ class TeleopParams(Params):
     rtt_period: Positive
 
 
+Port = Annotated[int, Field(ge=0, le=65535)]
+
+
+class ViewParams(Params):
+    host: str
+    foxglove_port: Port
+    web_port: Port
+
+
 FILES: dict[type[Params], str] = {
     CarParams: "car.yaml",
     LidarParams: "lidar.yaml",
@@ -278,6 +287,7 @@ FILES: dict[type[Params], str] = {
     MuxParams: "mux.yaml",
     SimParams: "sim.yaml",
     TeleopParams: "teleop.yaml",
+    ViewParams: "view.yaml",
 }
 
 P = TypeVar("P", bound=Params)

@@ -1,0 +1,71 @@
+"""`racecar view`: the car live in Foxglove and in a browser, from one read-only
+process (the monitor role suffices):
+
+    racecar view                                   # ws://127.0.0.1:8765 and http://127.0.0.1:8080/
+    racecar view --connect tcp/CAR:7447 --credentials monitor.json5 --host 0.0.0.0
+
+Foxglove: Open connection → Foxglove WebSocket → ws://HOST:8765, then import
+the layout racecar/view/layout.json. The web page needs nothing installed.
+The views themselves take no credentials (like a Foxglove bridge): anyone who
+reaches their ports sees the car, nobody can drive it. They listen on loopback
+unless --host says otherwise."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from racecar.client import add_client_arguments, open_tool
+from racecar.view.feed import ViewFeed
+from runtime import access
+from runtime.access import host_is_loopback
+from runtime.params import ViewParams, load
+
+SPIN_PERIOD_S = 0.2  # how often the loop looks at the shutdown request
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    view = load(ViewParams)
+    parser = sub.add_parser("view", help="watch the car live: a Foxglove WebSocket server and a web page (read-only)",
+                            description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--host", default=view.host, help="address the views listen on (default %(default)s)")
+    parser.add_argument("--foxglove-port", type=int, default=view.foxglove_port,
+                        help="Foxglove WebSocket port (default %(default)s; 0: no Foxglove server)")
+    parser.add_argument("--web-port", type=int, default=view.web_port,
+                        help="web page port (default %(default)s; 0: no web page)")
+    add_client_arguments(parser, access.MONITOR)
+    parser.set_defaults(func=cmd_view)
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from racecar.view.foxglove_live import FoxgloveLive
+    from racecar.view.web import WebView
+
+    opened = open_tool(args, "view")
+    if isinstance(opened, int):
+        return opened
+    node, shutdown = opened
+    with node:
+        feed = ViewFeed(node)
+        try:
+            if args.foxglove_port:
+                foxglove = FoxgloveLive(args.host, args.foxglove_port)
+                feed.add(foxglove)
+                print(f"Foxglove: {foxglove.url} (Foxglove: Open connection → Foxglove WebSocket)", flush=True)
+            if args.web_port:
+                web = WebView(args.host, args.web_port, feed.dashboard)
+                feed.add(web)
+                print(f"web page: {web.url}", flush=True)
+        except OSError as exc:
+            feed.close()
+            print(f"racecar view: cannot listen on {args.host}: {exc}", file=sys.stderr)
+            return 1
+        if not host_is_loopback(args.host):
+            print(f"racecar view: listening on {args.host} without credentials: whoever reaches it sees the car "
+                  "(read-only)", file=sys.stderr)
+        try:
+            while not shutdown.requested:
+                node.spin_until(time.monotonic() + SPIN_PERIOD_S)
+        finally:
+            feed.close()
+    return 0
