@@ -2,7 +2,8 @@
 record`, in MCAP, the file Foxglove opens. Every message is written as it came
 off the bus (JSON) on a channel named by its key, with its JSON Schema from
 `schemas/` (the encoding Foxglove reads for JSON channels); the parameters in
-effect are written as metadata. Read-only: the monitor role suffices.
+effect are written as metadata, and the map the sim drives in (`sim/map`) as the
+first message of its channel. Read-only: the monitor role suffices.
 
     racecar record run.mcap                       # every key of the stack, until Ctrl-C
     racecar record run.mcap --duration 60 --keys scan odom 'drive/*'
@@ -17,7 +18,7 @@ from pathlib import Path
 
 from racecar.client import RawTap, add_client_arguments, open_tool
 from runtime import access, keys
-from schemas import ParamsReply, WireError
+from schemas import OccupancyMap, ParamsReply, WireError, encode
 from schemas.export import rendered
 
 INBOX_DEPTH = 65536  # samples waiting to be written; beyond that the newest are dropped and counted
@@ -57,10 +58,10 @@ class Recording:
         self.bytes = 0
         self.unknown = 0
 
-    def _channel(self, key: str) -> int | None:
+    def _channel(self, key: str, model: type | None = None) -> int | None:
         if key not in self._channels:
             try:
-                model = keys.message_type(key)
+                model = model or keys.message_type(key)
             except KeyError:
                 return None
             name = model.__name__
@@ -71,8 +72,9 @@ class Recording:
                                                                schema_id=self._schema_ids[name])
         return self._channels[key]
 
-    def add(self, key: str, payload: bytes, received_ns: int) -> None:
-        channel = self._channel(key)
+    def add(self, key: str, payload: bytes, received_ns: int, model: type | None = None) -> None:
+        """A message as it came off the bus; `model` for a key that is not published (a query's reply)."""
+        channel = self._channel(key, model)
         if channel is None:
             self.unknown += 1  # not one of the stack's keys: nothing to check it against
             return
@@ -99,6 +101,17 @@ def _parameters(node, recording: Recording) -> None:
             recording.metadata(f"params/{service}", reply.params)
 
 
+def _map(node, recording: Recording) -> bool:
+    """The sim's map on channel `sim/map`; False if no sim answered."""
+    try:
+        occupancy = node.ask(keys.SIM_MAP, None, OccupancyMap, PARAMS_TIMEOUT_S)
+    except WireError:
+        return False
+    if occupancy is not None:
+        recording.add(keys.SIM_MAP, encode(occupancy), time.time_ns(), OccupancyMap)
+    return occupancy is not None
+
+
 def cmd_record(args: argparse.Namespace) -> int:
     opened = open_tool(args, "record")
     if isinstance(opened, int):
@@ -108,6 +121,8 @@ def cmd_record(args: argparse.Namespace) -> int:
         recording = Recording(out)
         tap = RawTap(node, args.keys or recorded_keys(), INBOX_DEPTH)
         _parameters(node, recording)
+        if not _map(node, recording):
+            print(f"racecar record: no map: the sim did not answer {keys.SIM_MAP}", file=sys.stderr)
         started = time.monotonic()
         next_progress = started + PROGRESS_PERIOD_S
         try:

@@ -12,7 +12,7 @@ import pytest
 
 from runtime import keys
 from runtime.params import LidarParams, load
-from schemas import decode
+from schemas import OccupancyMap, decode
 
 mcap_reader = pytest.importorskip("mcap.reader")
 
@@ -31,7 +31,7 @@ def test_a_recording_of_the_running_car_validates_against_its_schemas(stack_fact
         reader = mcap_reader.make_reader(f)
         counts: Counter = Counter()
         for schema, channel, message in reader.iter_messages():
-            model = keys.message_type(channel.topic)
+            model = OccupancyMap if channel.topic == keys.SIM_MAP else keys.message_type(channel.topic)
             assert schema.name == model.__name__ and schema.encoding == "jsonschema"
             assert json.loads(schema.data)["title"] == model.__name__
             decode(model, message.data)  # raises if a message does not match its schema
@@ -40,6 +40,7 @@ def test_a_recording_of_the_running_car_validates_against_its_schemas(stack_fact
     rate = load(LidarParams).rate_hz
     assert counts[keys.SCAN] >= 0.5 * rate * DURATION_S  # at real time, about rate * duration
     assert {keys.ODOM, keys.DRIVE_OUT, keys.MUX_STATUS, keys.FOLLOWER_STATUS} <= set(counts)
+    assert counts[keys.SIM_MAP] == 1
     assert any(topic.startswith("health/") for topic in counts)
     assert json.loads(metadata["params/wall_follower"]["velocity"]) == 1.0
     assert set(metadata) == {f"params/{s}" for s in keys.PARAMETERISED}
