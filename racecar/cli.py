@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from racecar import credentials, dashboard, echo, param, record, runner, teleop
-from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags, free_port
+from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, VIEW, Stack, StackSpec, flags, free_port, wait_for_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
 from racecar.runner import RunFailed, run_scenario
@@ -29,7 +29,7 @@ from racecar.view import command as view_command
 from runtime import keys
 from runtime.access import CredentialsError, check_exposure
 from runtime.bus import Shutdown, setup_logging
-from runtime.params import SimParams, WallFollowerParams, load
+from runtime.params import SimParams, ViewParams, WallFollowerParams, load
 from schemas import MuxStatus, SafetyStatus, VehicleState
 
 STATUS_PERIOD_S = 0.25  # wall seconds between status line refreshes
@@ -59,7 +59,23 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
     up.add_argument("--desired-distance", type=float, help="m")
     up.add_argument("--threshold", type=float, help="safety stop threshold, m")
     up.add_argument("--log-dir", type=Path, help="where each process writes its log (default: a temp dir)")
+    view = load(ViewParams)
+    up.add_argument("--view", action="store_true",
+                    help="also run the live view (racecar view): a Foxglove WebSocket server and a web page")
+    up.add_argument("--view-host", default=view.host, help="address the view listens on (default %(default)s)")
+    up.add_argument("--foxglove-port", type=int, default=view.foxglove_port, help="(default %(default)s)")
+    up.add_argument("--web-port", type=int, default=view.web_port, help="(default %(default)s)")
     up.set_defaults(func=cmd_up)
+
+
+def view_addresses(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """What `racecar up --view` serves: (what, address) for each view that runs."""
+    out = []
+    if args.foxglove_port:
+        out.append(("Foxglove", f"ws://{args.view_host}:{args.foxglove_port}"))
+    if args.web_port:
+        out.append(("web page", f"http://{args.view_host}:{args.web_port}/"))
+    return out
 
 
 def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerParams]:
@@ -79,6 +95,8 @@ def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerPar
                                     desired_distance=follower.desired_distance),
             "safety": flags(threshold=args.threshold),
         },
+        view=(flags(host=args.view_host, foxglove_port=args.foxglove_port, web_port=args.web_port)
+              if args.view else None),
     )
     return spec, follower
 
@@ -112,6 +130,12 @@ def cmd_up(args: argparse.Namespace) -> int:
         stack.start()
         monitor = Monitor(spec.bus(), name="racecar_up")
         monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
+        if args.view:
+            for port in (args.foxglove_port, args.web_port):
+                if port:
+                    wait_for_port(f"tcp/{args.view_host}:{port}", ALIVE_TIMEOUT_S, stack.processes[VIEW])
+            for what, address in view_addresses(args):
+                print(f"racecar: {what} {address}", file=sys.stderr)
         monitor.sim_control(keys.SIM_RESUME)
         interactive = args.duration is None and sys.stdout.isatty()
         while not shutdown.requested:

@@ -17,9 +17,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from runtime.access import OPERATOR, SERVICES, split_endpoint
+from runtime.access import MONITOR, OPERATOR, SERVICES, split_endpoint
 from runtime.bus import BusConfig
 
+VIEW = "view"  # the live view's process name (racecar/view)
 STOP_TIMEOUT_S = 10.0  # SIGTERM grace before SIGKILL
 ROUTER_START_TIMEOUT_S = 15.0
 LOG_TAIL_LINES = 10  # of a process that died, shown to the user
@@ -64,7 +65,7 @@ def wait_for_port(endpoint: str, timeout_s: float, process: subprocess.Popen | N
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if process is not None and process.poll() is not None:
-            raise RuntimeError(f"router exited with code {process.returncode} before listening")
+            raise RuntimeError(f"exited with code {process.returncode} before listening on {endpoint}")
         try:
             with socket.create_connection((host, port), timeout=0.2):
                 return
@@ -85,6 +86,7 @@ class StackSpec:
     start_router: bool = True
     listen: str | None = None  # the router's endpoint, default loopback at `port`
     credentials: str | None = None  # a credentials directory: authenticate everyone, enforce the roles
+    view: list[str] | None = None  # `racecar view` flags (--host, ports): run the live view too; None: no view
 
     def __post_init__(self) -> None:
         if self.listen is not None:
@@ -119,6 +121,8 @@ class Stack:
             self.start_router()
         for name in self.spec.services:
             self.start_service(name)
+        if self.spec.view is not None:
+            self.start_view()
         return self
 
     def start_router(self) -> None:
@@ -133,6 +137,14 @@ class Stack:
                                                                      credentials=self.spec.credentials),
                    *self.spec.args.get(name, [])]
         return self._spawn(name, command)
+
+    def start_view(self) -> subprocess.Popen:
+        """`racecar view`, a tool not a service: it signs in with the read-only monitor role."""
+        return self._spawn(VIEW, [sys.executable, "-m", "racecar.cli", "view",
+                                  *flags(connect=self.spec.endpoint, namespace=self.spec.namespace,
+                                         credentials=self.spec.credentials,
+                                         role=MONITOR if self.spec.credentials else None),
+                                  *self.spec.view])
 
     def _spawn(self, name: str, command: list[str]) -> subprocess.Popen:
         if name in self.processes and self.processes[name].poll() is None:
@@ -171,6 +183,8 @@ class Stack:
         self.killed.discard(name)
         if name == "router":
             self.start_router()
+        elif name == VIEW:
+            self.start_view()
         else:
             self.start_service(name)
 
