@@ -29,7 +29,7 @@ def _write_private(path: Path, text: str) -> None:
 
 
 ZENOHD_FILE = "zenohd.json5"
-CONTAINER_DIR = "/credentials"  # where docker-compose.yml mounts the credentials directory
+CONTAINER_DIR = "/run/secrets"  # where docker-compose.yml mounts the router's credentials (its secrets)
 COMPOSE_LISTEN = "tcp/0.0.0.0:7447"
 
 

@@ -57,6 +57,9 @@ def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
                          queries=(*sim_controls, keys.SIM_MAP, keys.FOLLOWER_PARAMS, *params_get, *params_set)),
         MONITOR: Grants(subscribes=(EVERYTHING,), queries=(keys.SIM_MAP, *params_get)),
     }
+    for service in SERVICES:  # each may hear its own health report: its container's health check does
+        table[service] = replace(table[service], subscribes=(*table[service].subscribes,
+                                                             keys.HEALTH.format(service=service)))
     for service in keys.PARAMETERISED:  # each answers its own parameter services
         own = (keys.PARAMS_GET.format(service=service), keys.PARAMS_SET.format(service=service))
         table[service] = replace(table[service], answers=(*table[service].answers, *own))

@@ -11,8 +11,10 @@ from typing import get_args
 import pytest
 import yaml
 
-from racecar.launch import SERVICES
+from racecar.credentials import CONTAINER_DIR, ZENOHD_FILE
+from racecar.launch import SERVICES, VIEW
 from runtime import keys
+from runtime.access import DICTIONARY_FILE, MONITOR
 from runtime.keys import KEYS
 from runtime.params import CarParams, MuxParams, SafetyParams, WallFollowerParams, load
 from schemas import DriveInput
@@ -39,36 +41,65 @@ def test_readme_key_table_lists_every_key_with_its_schema():
                 assert model.__name__ in row, f"README row of {info.key} does not name {model.__name__}"
 
 
-@pytest.fixture(scope="module")
-def compose() -> dict:
+def _compose_config(*files: str) -> dict:
     exe = shutil.which("docker-compose")
     if exe is None:
         pytest.skip("docker-compose is not installed (.ci/run installs Debian's docker-compose)")
-    result = subprocess.run([exe, "-f", str(ROOT / "docker-compose.yml"), "config"], capture_output=True,
-                            text=True, timeout=60, cwd=ROOT)
+    result = subprocess.run([exe, *(a for f in files for a in ("-f", str(ROOT / f))), "config"],
+                            capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     return yaml.safe_load(result.stdout)
+
+
+@pytest.fixture(scope="module")
+def compose() -> dict:
+    return _compose_config("docker-compose.yml")
+
+
+@pytest.fixture(scope="module")
+def compose_offline() -> dict:
+    return _compose_config("docker-compose.yml", "docker-compose.offline.yml")
 
 
 def test_compose_runs_the_zenoh_router_image_and_every_service(compose):
     services = compose["services"]
     assert services["router"]["image"].startswith("eclipse/zenoh:")
-    assert set(services) == {"router", *SERVICES}
-    for name in SERVICES:
+    assert "tcp/0.0.0.0:7447" in services["router"]["command"]  # zenohd's default tcp/[::] needs IPv6
+    assert set(services) == {"router", *SERVICES, VIEW}
+    for name in (*SERVICES, VIEW):
         assert services[name]["environment"]["RACECAR_CONNECT"] == "tcp/router:7447"
         assert services[name]["build"]["context"]
-
-
-def test_compose_runs_authenticated(compose):
-    """Every service signs in with its role (RACECAR_CREDENTIALS), the router enforces the roles."""
-    services = compose["services"]
-    assert services["router"]["command"] == ["-c", "/credentials/zenohd.json5"]
-    for name in ("router", *SERVICES):
-        mounts = [v if isinstance(v, str) else f"{v['source']}:{v['target']}{':ro' if v.get('read_only') else ''}"
-                  for v in services[name]["volumes"]]  # docker-compose v1 renders the short form
-        assert any(m.endswith(":/credentials:ro") for m in mounts), name
+        assert services[name]["restart"] == "unless-stopped"
     for name in SERVICES:
-        assert services[name]["environment"]["RACECAR_CREDENTIALS"] == "/credentials"
+        assert services[name]["healthcheck"]["test"] == ["CMD", "python", "-m", "racecar.healthcheck", name]
+    # the sim, which moves the car, starts after what commands and stops it is healthy
+    assert {name: dep["condition"] for name, dep in services["sim"]["depends_on"].items()} == \
+        {"router": "service_started", **{name: "service_healthy" for name in SERVICES if name != "sim"}}
+
+
+def _secret_files(compose: dict, service: dict) -> dict[str, str]:
+    return {s["source"]: compose["secrets"][s["source"]]["file"] for s in service["secrets"]}
+
+
+def test_compose_runs_authenticated_each_service_given_only_its_own_credential(compose):
+    """Every service signs in with its role (RACECAR_CREDENTIALS, a secret of its own), the router
+    enforces the roles from zenohd.json5."""
+    services = compose["services"]
+    assert services["router"]["command"][:2] == ["-c", f"{CONTAINER_DIR}/{ZENOHD_FILE}"]
+    assert set(_secret_files(compose, services["router"])) == {ZENOHD_FILE, DICTIONARY_FILE}
+    for name, role in (*((s, s) for s in SERVICES), (VIEW, MONITOR)):
+        secrets = _secret_files(compose, services[name])
+        assert list(secrets) == [f"{role}.json5"], name
+        assert secrets[f"{role}.json5"].endswith(f"/credentials/{role}.json5")
+        assert services[name]["environment"]["RACECAR_CREDENTIALS"] == f"{CONTAINER_DIR}/{role}.json5"
+    assert services[VIEW]["environment"]["RACECAR_ROLE"] == MONITOR
+
+
+def test_the_offline_file_swaps_in_the_projects_router(compose_offline):
+    router = compose_offline["services"]["router"]
+    assert router["image"] == compose_offline["services"]["sim"]["image"]
+    assert router["command"][:3] == ["python", "-m", "racecar.router"]
+    assert "--credentials=/run/secrets" in router["command"]
 
 
 @pytest.mark.parametrize("name", SERVICES)
