@@ -65,17 +65,19 @@ def wait_until(predicate, timeout_s: float, what: str, period_s: float = 0.5):
     raise TimeoutError(f"timed out after {timeout_s:g} s waiting for {what}")
 
 
-def daemon_answers() -> bool:
-    return subprocess.run(["docker", "info"], capture_output=True, timeout=30).returncode == 0
+def daemon_version() -> str | None:
+    result = subprocess.run(["docker", "version", "-f", "{{.Server.Version}}"], capture_output=True, text=True,
+                            timeout=30)
+    return result.stdout.strip() if result.returncode == 0 else None
 
 
 @pytest.fixture(scope="module")
 def docker():
-    """A Docker daemon: the running one, or one started here (and stopped at the end)."""
+    """A Docker daemon, its version: the running one, or one started here (and stopped at the end)."""
     if shutil.which("docker") is None:
         pytest.skip("no docker client: .ci/run installs Debian's docker.io")
-    if daemon_answers():
-        yield
+    if daemon_version():
+        yield daemon_version()
         return
     if shutil.which("dockerd") is None or os.geteuid() != 0:
         pytest.skip("no Docker daemon running and none can be started here (needs dockerd and root)")
@@ -84,10 +86,10 @@ def docker():
     daemon = subprocess.Popen(["dockerd", "--storage-driver=vfs"], stdout=log, stderr=subprocess.STDOUT,
                               start_new_session=True)
     try:
-        wait_until(lambda: daemon.poll() is not None or daemon_answers(), DAEMON_START_S, "dockerd")
+        wait_until(lambda: daemon.poll() is not None or daemon_version(), DAEMON_START_S, "dockerd")
         if daemon.poll() is not None:
             pytest.skip(f"dockerd cannot run here (exit {daemon.returncode}; see {log.name})")
-        yield
+        yield f"{daemon_version()} (started here)"
     finally:
         daemon.send_signal(signal.SIGTERM)
         daemon.wait(DAEMON_START_S)
@@ -101,6 +103,7 @@ def image_exists(name: str) -> bool:
 @pytest.fixture(scope="module")
 def image(docker):
     """The stack's image, on the offline base (built once per machine), from wheels built now."""
+    print(f"\nDocker daemon {docker}")
     timings = {}
     started = time.monotonic()
     if not image_exists(BASE_IMAGE):
@@ -240,7 +243,8 @@ def test_a_service_swapped_for_another_implementation_keeps_the_car_driving(depl
     assert {s: deployment.inspect(s)["State"]["StartedAt"] for s in others} == others, "other services restarted"
 
 
-def test_down_stops_every_container_cleanly_and_leaves_nothing(deployment, monitor):
+@pytest.mark.usefixtures("monitor")  # still connected while the router goes
+def test_down_stops_every_container_cleanly_and_leaves_nothing(deployment):
     containers = {s: deployment.container(s) for s in (*SERVICES, VIEW, "router")}
     started = time.monotonic()
     deployment.compose("stop", "--timeout", "10", timeout=DOWN_S)
