@@ -43,6 +43,8 @@ STOP_S = 30.0  # the car at rest after a crash: the mux's or the sim watchdog's 
 RESTART_S = 120.0
 DRIVE_ON_M = 3.0  # metres driven to count as "driving on"
 DOWN_S = 60.0  # compose down: every container within its 10 s grace, and then some for vfs
+CRUISING_MPS = 0.5  # the follower drives at 1 m/s: above this it is driving
+AT_REST_MPS = 0.05
 CRASHED = "mux"  # the one crashed: with it gone nothing reaches the car, whose watchdog must stop it
 SWAPPED = "wall_follower"
 
@@ -213,11 +215,15 @@ def test_every_service_comes_up_healthy_and_the_car_drives(deployment, monitor):
 def test_a_crashed_service_stops_the_car_and_its_restart_policy_brings_it_back(deployment, monitor):
     """SIGKILL of the container's process, from the host: a crash. (`docker kill` is not one:
     Docker counts it as a stop on purpose and leaves the container stopped.)"""
+    monitor.wait_for(lambda: monitor.states[-1].speed > CRUISING_MPS, MOTION_S, "the car driving before the crash")
     before = deployment.inspect(CRASHED)
     os.kill(before["State"]["Pid"], signal.SIGKILL)
     crashed = time.monotonic()
-    monitor.wait_for(lambda: monitor.states and monitor.states[-1].stamp > 0 and abs(monitor.states[-1].speed) < 0.05,
-                     STOP_S, f"the car at rest after {CRASHED} crashed")
+    crash_stamp = monitor.states[-1].stamp
+    at_rest = monitor.wait_for(lambda: next((s for s in monitor.states[-1:] if s.stamp > crash_stamp and
+                                             abs(s.speed) < AT_REST_MPS), None),
+                               STOP_S, f"the car at rest after {CRASHED} crashed")
+    print(f"\n{CRASHED} crashed at sim time {crash_stamp:.2f} s; the car at rest at {at_rest.stamp:.2f} s")
     deployment.timings[f"{CRASHED} crash to car at rest"] = time.monotonic() - crashed
     wait_until(lambda: deployment.inspect(CRASHED).get("RestartCount", 0) > before["RestartCount"], RESTART_S,
                f"{CRASHED} restarted by its policy")
