@@ -276,6 +276,10 @@ class ViewParams(Params):
     host: str
     foxglove_port: Port
     web_port: Port
+    web_rate_hz: Positive
+    web_status_hz: Positive
+    web_scan_beams: Annotated[int, Field(ge=2)]
+    web_trail_poses: Annotated[int, Field(ge=1)]
 
 
 FILES: dict[type[Params], str] = {
