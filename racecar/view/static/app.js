@@ -48,6 +48,7 @@ const state = {
 
 let socket = null;
 let retryMs = RECONNECT_FIRST_MS;
+let everConnected = false;
 
 function setConnection(connected, text) {
   connection.dataset.state = connected ? "connected" : "disconnected";
@@ -57,10 +58,11 @@ function setConnection(connected, text) {
 function connect() {
   const url = new URL("ws", window.location.href);
   url.protocol = url.protocol === "https:" ? "wss:" : "ws:";
-  setConnection(false, "connecting…");
+  setConnection(false, everConnected ? "disconnected, reconnecting…" : "connecting…");
   socket = new WebSocket(url);
   socket.onopen = () => {
     retryMs = RECONNECT_FIRST_MS;
+    everConnected = true;
     setConnection(true, "connected");
   };
   socket.onmessage = (event) => {
@@ -186,9 +188,10 @@ function showStatus(s) {
   show("ittc", s.ittc, " s");
   rows(document.querySelector("#nodes tbody"), Object.entries(s.nodes).map(([name, n]) => {
     const silent = n.health_age_s === null || n.health_age_s > NODE_SILENT_S;
-    const counters = Object.entries(n.counters).map(([k, v]) => `${k} ${v}`).join(", ");
+    const counters = Object.entries(n.counters).map(([k, v]) => `${k} ${v}`).join("\n");
     return [name, [[name], [n.alive ? "yes" : "NO", n.alive ? "ok" : "bad"],
-      [fmt(n.health_age_s, " s") + (silent ? " SILENT" : ""), silent ? "warn" : ""], [counters, counters ? "warn" : ""]]];
+      [fmt(n.health_age_s, " s") + (silent ? " SILENT" : ""), silent ? "warn" : ""],
+      [counters, counters ? "counters warn" : "counters"]]];
   }));
   const web = s.web || {};
   document.getElementById("web-stats").textContent = `${web.clients ?? "?"} browser(s) watching`;
