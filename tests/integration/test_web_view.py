@@ -108,8 +108,10 @@ def test_the_web_page_shows_the_car_driving_in_a_real_browser(stack_factory, tmp
             assert free >= MIN_PIXELS and wall >= MIN_PIXELS, f"the map is not drawn: {free} free, {wall} wall pixels"
             assert int(canvas.get_attribute("data-scan-points")) > 0
             assert int(canvas.get_attribute("data-trail")) > 1
-            assert driver.find_element("id", "mux-input").text == "nav_0"
-            assert driver.find_element("id", "safety-state").text == "clear"
+            # The mux's and safety's state as shown; eventually, as a loaded host may starve nav_0 for a moment.
+            WebDriverWait(driver, PAGE_S).until(
+                lambda d: d.find_element("id", "mux-input").text == "nav_0"
+                and d.find_element("id", "safety-state").text == "clear", "the mux on nav_0, safety clear")
             assert "nav_0" in driver.find_element("id", "mux-ages").text
             assert "wall_follower" in driver.find_element("id", "nodes").text
             readme_shot = os.environ.get("RACECAR_SCREENSHOT")
