@@ -61,6 +61,7 @@ def _browser():
     for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
                  f"--window-size={WINDOW}"):
         options.add_argument(flag)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})  # the page's console, for its errors
     return webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
 
 
@@ -114,6 +115,8 @@ def test_the_web_page_shows_the_car_driving_in_a_real_browser(stack_factory, tmp
                 and d.find_element("id", "safety-state").text == "clear", "the mux on nav_0, safety clear")
             assert "nav_0" in driver.find_element("id", "mux-ages").text
             assert "wall_follower" in driver.find_element("id", "nodes").text
+            errors = [entry for entry in driver.get_log("browser") if entry["level"] == "SEVERE"]
+            assert not errors, f"the page's console: {errors}"  # a script error, a refused load (CSP), a 404
             readme_shot = os.environ.get("RACECAR_SCREENSHOT")
             if readme_shot:
                 WebDriverWait(driver, README_SHOT_SIM_S * 2).until(

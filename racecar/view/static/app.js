@@ -194,7 +194,9 @@ function showStatus(s) {
       [counters, counters ? "counters warn" : "counters"]]];
   }));
   const web = s.web || {};
-  document.getElementById("web-stats").textContent = `${web.clients ?? "?"} browser(s) watching`;
+  const ignored = web["ws.ignored"] || 0;
+  document.getElementById("web-stats").textContent = `${web.clients ?? "?"} browser(s) watching` +
+    (ignored ? `, ${ignored} frame(s) from browsers ignored` : "");
 }
 
 window.setInterval(() => {
