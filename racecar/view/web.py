@@ -59,6 +59,9 @@ RANGE_DIGITS = 3  # mm: finer than any LiDAR's accuracy; shortens the JSON
 POSE_DIGITS = 4  # 0.1 mm and 0.1 mrad: a smooth trail at any zoom
 
 log = logging.getLogger(__name__)
+# websockets logs every HTTP request and connection at INFO (a page load is several): its warnings are enough.
+server_log = logging.getLogger(f"{__name__}.server")
+server_log.setLevel(logging.WARNING)
 
 
 class StatusSource(Protocol):
@@ -254,7 +257,7 @@ class WebView:
     async def _start(self, host: str, port: int) -> tuple[Server, asyncio.Task]:
         server = await serve(self._serve, host, port, process_request=self._http,
                              max_size=MAX_CLIENT_MESSAGE_BYTES, max_queue=MAX_CLIENT_QUEUE,
-                             close_timeout=CLOSE_TIMEOUT_S, logger=log)
+                             close_timeout=CLOSE_TIMEOUT_S, logger=server_log)
         return server, asyncio.get_running_loop().create_task(self._tick_status())
 
     async def _shutdown(self) -> None:
