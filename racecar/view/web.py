@@ -236,7 +236,7 @@ class WebView:
 
     def _stop_loop(self) -> None:
         self._closed = True
-        if self._loop.is_running():
+        if not self._loop.is_closed():  # running, or about to: stop() is then its first callback
             self._loop.call_soon_threadsafe(self._loop.stop)
         self._thread.join(CLOSE_TIMEOUT_S * 2)
 
