@@ -38,9 +38,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from racecar.view.foxglove_live import FoxgloveLive
-    from racecar.view.web import WebView
-
     opened = open_tool(args, "view")
     if isinstance(opened, int):
         return opened
@@ -49,10 +46,14 @@ def cmd_view(args: argparse.Namespace) -> int:
         feed = ViewFeed(node)
         try:
             if args.foxglove_port:
+                from racecar.view.foxglove_live import FoxgloveLive  # foxglove-sdk only when Foxglove is served
+
                 foxglove = FoxgloveLive(args.host, args.foxglove_port)
                 feed.add(foxglove)
                 print(f"Foxglove: {foxglove.url} (Foxglove: Open connection → Foxglove WebSocket)", flush=True)
             if args.web_port:
+                from racecar.view.web import WebView
+
                 web = WebView(args.host, args.web_port, feed.dashboard)
                 feed.add(web)
                 print(f"web page: {web.url}", flush=True)
