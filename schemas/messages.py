@@ -24,6 +24,7 @@ def beam_angles(angle_min: float, angle_increment: float, count: int) -> np.ndar
     return angle_min + angle_increment * np.arange(count)
 
 
+MAX_PATH_POINTS = 256  # FollowerStatus.path: ours reports about 25 (6 m at 0.25 m), a denser planner fits
 MAX_BEAMS = 16384  # beams a scan may have: ours has 1081, 2-D scanners on the market up to a few thousand
 
 
@@ -217,6 +218,11 @@ class FollowerStatus(Message):
     speed: Finite
     steering_angle: Finite
     mode: str = Field(description="seed; or pursuit's follow, corner, centre, other_wall, blind")
+    path: Optional[list[tuple[Finite, Finite]]] = Field(
+        None, max_length=MAX_PATH_POINTS,
+        description="pursuit: the planned path, a point every few decimetres from the car's foot point on, in the "
+                    "base_link frame (rear axle, x forward) of the scan's time, m; None: no path (seed, blind, "
+                    "a manoeuvre)")
 
 
 class FollowerParamsUpdate(Message):

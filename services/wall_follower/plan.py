@@ -23,12 +23,14 @@ class Plan:
     # "blind"; the supervisor's "turn_round", "trapped"
     target: tuple[float, float] | None = None  # pursuit: look-ahead point in the predicted rear-axle frame
     curvature: float = 0.0  # of the arc steered, 1/m
+    path: tuple[tuple[float, float], ...] | None = None  # pursuit: the planned path, rear-axle frame, for views
 
     def status(self, params: WallFollowerParams, stamp: float) -> FollowerStatus:
         """The plan as the follower reports it on wall_follower/status."""
         return FollowerStatus(stamp=stamp, controller=params.controller, side=params.side,
                               desired_distance=params.desired_distance, estimated_distance=self.estimated_distance,
-                              speed=self.speed, steering_angle=self.steering_angle, mode=self.mode)
+                              speed=self.speed, steering_angle=self.steering_angle, mode=self.mode,
+                              path=list(self.path) if self.path is not None else None)
 
 
 class WallFollower(Protocol):

@@ -27,13 +27,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime.frames import arc_poses, rotate
+from runtime.frames import arc_poses, from_frame, rotate
 from runtime.lines import forward_direction, forward_end, line_angle
 from runtime.params import CarParams, PursuitParams, WallFollowerParams
 from schemas import LineFeature, WallEstimate
 from services.wall_follower.plan import Plan
 
 Vec = np.ndarray
+# The path as reported on wall_follower/status (for views, not for control): a point every 25 cm
+# draws the 1 m fillet round a corner in 6 segments, and 6 m of path is 25 points, about 1 KB of JSON.
+REPORTED_PATH_SPACING_M = 0.25
+REPORTED_PATH_DECIMALS = 3  # mm: finer is noise on a drawing and only lengthens the JSON
 
 
 @dataclass(frozen=True)
@@ -179,7 +183,14 @@ class Pursuit:
         error = p.desired_distance - ours.distance if ours is not None else None
         self.last = (speed, steering)
         return Plan(speed, steering, error, ours.distance if ours is not None else None, mode,
-                    (float(target[0]), float(target[1])), curvature)
+                    (float(target[0]), float(target[1])), curvature, self._reported(path, origin, yaw))
+
+    def _reported(self, path: Vec, origin: Vec, yaw: float) -> tuple[tuple[float, float], ...]:
+        """The path in the rear-axle frame of the scan (it was planned in the predicted one), thinned."""
+        every = max(1, round(REPORTED_PATH_SPACING_M / self.tuning.path_step))
+        x, y = from_frame(path[::every, 0], path[::every, 1], origin[0], origin[1], yaw)
+        return tuple((round(float(a), REPORTED_PATH_DECIMALS), round(float(b), REPORTED_PATH_DECIMALS))
+                     for a, b in zip(x, y))
 
     def _closed(self, front: LineFeature, beyond: LineFeature | None, turn: int) -> bool:
         """Whether the wall on the side the corner turns to runs on up to the

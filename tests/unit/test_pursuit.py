@@ -490,3 +490,14 @@ def test_no_walls_is_blind(velocity):
 
 def test_blind_with_a_wall_right_ahead_stops():
     assert plan(estimate(free_ahead=0.3), params(velocity=2.0)).speed == 0.0
+
+
+def test_the_reported_path_is_in_the_rear_axle_frame_of_the_scan_not_the_predicted_one():
+    follower = Pursuit(WF, CAR)
+    follower.last = (2.0, 0.3)  # turning hard: the predicted frame is well off the scan's
+    plan = follower.update(estimate(right(D + 0.3)))
+    path = np.array(plan.path)
+    assert len(path) >= 10
+    np.testing.assert_allclose(path[:, 1], -0.3, atol=1e-3)  # D off the wall at y = -(D + 0.3)
+    np.testing.assert_allclose(np.diff(path[:, 0]), 0.25, atol=1e-3)
+    assert plan.status(WF, 0.0).path == [tuple(p) for p in plan.path]
