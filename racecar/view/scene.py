@@ -133,7 +133,8 @@ def sweep_chains(car: CarParams, curvature: float, length: float,
     (base_link, + left), as its left and right edges, each (samples + 2, 2), from the rear
     bumper to the front bumper of the last pose: on the side the arc turns to, the edge is
     traced by the rear axle's end (the nearest point of the car to the turn's centre), on the
-    other by the front corner (the farthest); straight, both are the car's sides."""
+    other by the front corner (the farthest); straight, both are the car's sides. Left out: the
+    rear's swing outward as the turn begins, b^2 / 2(R + w/2) at most (6 mm at full lock)."""
     back, front, half = -car.rear_axle_to_back, car.rear_axle_to_front, car.width / 2
     s = np.linspace(0.0, max(length, 0.0), samples)
     px, py, yaw = arc_poses(curvature, s)
