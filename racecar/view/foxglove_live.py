@@ -48,7 +48,9 @@ from schemas.export import rendered
 log = logging.getLogger("racecar.view.foxglove")
 
 SERVER_NAME = "racecar"
-MAP_TOPIC = "/map"
+MAP_TOPIC, SCAN_TOPIC, TF_TOPIC = "/map", "/" + keys.SCAN, "/tf"
+CAR_TOPIC, WALLS_TOPIC, PATH_TOPIC, SWEEP_TOPIC = "/car", "/walls", "/path", "/safety/sweep"
+ERRORS_TOPIC = "/view/errors"
 # Keys sent only as drawn (their topic is the well-known message's): the scan as JSON would be 1081
 # numbers again at 40 Hz, beside the LaserScan of the same numbers.
 DRAWN_ONLY = frozenset({keys.SCAN})
@@ -58,6 +60,13 @@ LATCH_JOIN_S = 2.0  # closing waits this long for the map resender (it only ever
 def topic(key: str) -> str:
     """A bus key as a Foxglove topic (ROS style: a leading slash)."""
     return "/" + key
+
+
+def json_schemas() -> dict[str, dict]:
+    """The keys sent as they came, each with its JSON Schema (schemas/json, as `racecar record` writes them)."""
+    schemas = rendered()
+    return {key: json.loads(schemas[f"{model.__name__}.schema.json"]) for key, model in VIEWED
+            if key not in DRAWN_ONLY}
 
 
 class _Listener:
@@ -91,16 +100,15 @@ class FoxgloveLive:
         self.steering = 0.0  # the command the car executes (drive/out), for the safety sweep
         c = self.context
         self.map_channel = GridChannel(MAP_TOPIC, context=c)
-        self.scan_channel = LaserScanChannel(topic(keys.SCAN), context=c)
-        self.tf_channel = FrameTransformsChannel("/tf", context=c)
-        self.car_channel = SceneUpdateChannel("/car", context=c)
-        self.walls_channel = SceneUpdateChannel("/walls", context=c)
-        self.path_channel = SceneUpdateChannel("/path", context=c)
-        self.sweep_channel = SceneUpdateChannel("/safety/sweep", context=c)
-        schemas = rendered()
-        self.json_channels = {key: Channel(topic(key), schema=json.loads(schemas[f"{model.__name__}.schema.json"]),
-                                           context=c) for key, model in VIEWED if key not in DRAWN_ONLY}
-        self.errors_channel = Channel("/view/errors", schema=scene.ERRORS_SCHEMA, context=c)
+        self.scan_channel = LaserScanChannel(SCAN_TOPIC, context=c)
+        self.tf_channel = FrameTransformsChannel(TF_TOPIC, context=c)
+        self.car_channel = SceneUpdateChannel(CAR_TOPIC, context=c)
+        self.walls_channel = SceneUpdateChannel(WALLS_TOPIC, context=c)
+        self.path_channel = SceneUpdateChannel(PATH_TOPIC, context=c)
+        self.sweep_channel = SceneUpdateChannel(SWEEP_TOPIC, context=c)
+        self.json_channels = {key: Channel(topic(key), schema=schema, context=c)
+                              for key, schema in json_schemas().items()}
+        self.errors_channel = Channel(ERRORS_TOPIC, schema=scene.ERRORS_SCHEMA, context=c)
         self.server = foxglove.start_server(name=SERVER_NAME, host=host, port=port, context=c,
                                             capabilities=[Capability.Time],
                                             server_listener=_Listener(self._map_wanted.set))

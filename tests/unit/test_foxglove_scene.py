@@ -3,7 +3,9 @@ Foxglove message is encoded as the server sends it and decoded with its own
 protobuf schema, so what is checked is what the app receives."""
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,7 +22,8 @@ pytest.importorskip("foxglove")
 descriptor_pb2 = pytest.importorskip("google.protobuf.descriptor_pb2")
 from google.protobuf import descriptor_pool, message_factory  # noqa: E402 (after the skip)
 
-from racecar.view import scene  # noqa: E402 (needs foxglove)
+from racecar.view import foxglove_live as live  # noqa: E402 (needs foxglove)
+from racecar.view import scene  # noqa: E402
 
 CAR = load(CarParams)
 LIDAR = load(LidarParams)
@@ -218,3 +221,30 @@ def test_the_path_and_the_distance_error():
     assert errors["distance_error"] == pytest.approx(-0.1)  # true 0.9 - desired 1.0
     assert errors["estimate_error"] == pytest.approx(0.05)
     assert set(errors) == set(scene.ERRORS_SCHEMA["properties"])
+
+
+def test_the_layout_shows_only_topics_and_fields_the_view_publishes():
+    """racecar/view/layout.json (the Foxglove app's layout file): every topic its panels name is one
+    the live view publishes, every plotted or indicated field is in that topic's schema."""
+    layout = json.loads((Path(live.__file__).parent / "layout.json").read_text())
+    drawn = {live.MAP_TOPIC, live.SCAN_TOPIC, live.TF_TOPIC, live.CAR_TOPIC, live.WALLS_TOPIC, live.PATH_TOPIC,
+             live.SWEEP_TOPIC}
+    fields = {live.topic(key): set(schema["properties"]) for key, schema in live.json_schemas().items()}
+    fields[live.ERRORS_TOPIC] = set(scene.ERRORS_SCHEMA["properties"])
+    panels = layout["configById"]
+    three_d = [config for panel, config in panels.items() if panel.startswith("3D!")]
+    assert three_d and all(set(config["topics"]) <= drawn for config in three_d)
+    assert drawn - {live.TF_TOPIC} <= set(three_d[0]["topics"])  # all drawn (transforms need no entry)
+    paths = [series["value"] for panel, config in panels.items() if panel.startswith("Plot!")
+             for series in config["paths"]]
+    paths += [config["path"] for panel, config in panels.items() if panel.startswith("Indicator!")]
+    raw = [config["topicPath"] for panel, config in panels.items() if panel.startswith("RawMessages!")]
+    assert paths and raw
+    for path in paths:
+        topic, field = path.split(".", 1)
+        assert field in fields.get(topic, set()), f"{path}: no such field published"
+    assert set(raw) <= set(fields)
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+    assert sorted(leaves(layout["layout"])) == sorted(panels)  # every panel placed, once
