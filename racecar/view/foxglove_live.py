@@ -109,9 +109,12 @@ class FoxgloveLive:
         self.json_channels = {key: Channel(topic(key), schema=schema, context=c)
                               for key, schema in json_schemas().items()}
         self.errors_channel = Channel(ERRORS_TOPIC, schema=scene.ERRORS_SCHEMA, context=c)
-        self.server = foxglove.start_server(name=SERVER_NAME, host=host, port=port, context=c,
-                                            capabilities=[Capability.Time],
-                                            server_listener=_Listener(self._map_wanted.set))
+        try:
+            self.server = foxglove.start_server(name=SERVER_NAME, host=host, port=port, context=c,
+                                                capabilities=[Capability.Time],
+                                                server_listener=_Listener(self._map_wanted.set))
+        except RuntimeError as exc:  # the sdk's FoxgloveError: a port taken, an address not ours
+            raise OSError(f"Foxglove server on port {port}: {exc}") from exc
         self.url = f"ws://{host}:{self.server.port}"
         self._latch = threading.Thread(target=self._resend_map, name="foxglove-map", daemon=True)
         self._latch.start()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import socket
 from pathlib import Path
 
 import numpy as np
@@ -248,3 +249,11 @@ def test_the_layout_shows_only_topics_and_fields_the_view_publishes():
     def leaves(node):
         return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
     assert sorted(leaves(layout["layout"])) == sorted(panels)  # every panel placed, once
+
+
+def test_a_port_already_taken_is_an_os_error_racecar_view_reports():
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        with pytest.raises(OSError, match="Address already in use"):
+            live.FoxgloveLive("127.0.0.1", taken.getsockname()[1])
