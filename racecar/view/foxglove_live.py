@@ -25,6 +25,7 @@ from typing import Callable
 import foxglove
 from foxglove import Channel, Context
 from foxglove.channels import FrameTransformsChannel, GridChannel, LaserScanChannel, SceneUpdateChannel
+from foxglove.messages import Grid
 from foxglove.websocket import Capability, ChannelView, Client
 from pydantic import BaseModel
 
@@ -89,12 +90,11 @@ class FoxgloveLive:
         self.car = car or load(CarParams)
         self.seed_reach = (perception or load(PerceptionParams)).max_fit_range
         self.context = Context()  # our own channels and server, not the sdk's global ones
-        self._lock = threading.Lock()  # the latest messages, between the node's and the map thread
+        self._lock = threading.Lock()  # the last map, between the feed's map thread and the resender
         self._map_wanted = threading.Event()
         self._stop = threading.Event()
         self.time = SimTime()
-        self.grid = None  # the last map as a Grid, for clients that subscribe later
-        self.state: VehicleState | None = None
+        self.grid: Grid | None = None  # the last map, for clients that subscribe later
         self.follower: FollowerStatus | None = None
         self.mux: MuxStatus | None = None
         self.steering = 0.0  # the command the car executes (drive/out), for the safety sweep
@@ -154,7 +154,6 @@ class FoxgloveLive:
             self.steering = message.steering_angle
 
     def _on_state(self, state: VehicleState, ns: int) -> None:
-        self.state = state
         self.server.broadcast_time(ns)  # the app's clock is the sim's
         if self.tf_channel.has_sinks():
             self.tf_channel.log(scene.transforms(state, self.car), log_time=ns)
