@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from racecar import credentials, dashboard, echo, param, record, runner, teleop
-from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, VIEW, Stack, StackSpec, flags, free_port, wait_for_port
+from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, VIEW, Stack, StackSpec, flags, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
 from racecar.runner import RunFailed, run_scenario
@@ -68,14 +68,17 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
     up.set_defaults(func=cmd_up)
 
 
-def view_addresses(args: argparse.Namespace) -> list[tuple[str, str]]:
-    """What `racecar up --view` serves: (what, address) for each view that runs."""
-    out = []
-    if args.foxglove_port:
-        out.append(("Foxglove", f"ws://{args.view_host}:{args.foxglove_port}"))
-    if args.web_port:
-        out.append(("web page", f"http://{args.view_host}:{args.web_port}/"))
-    return out
+def wait_for_view(stack: Stack) -> list[str]:
+    """The addresses the view announces once it listens (its own lines, so ports it picked are right);
+    probing its ports instead would log a failed handshake in the view."""
+    deadline = time.monotonic() + ALIVE_TIMEOUT_S
+    while time.monotonic() < deadline:
+        stack.check_running()
+        lines = [line for line in stack.log_text(VIEW).splitlines() if line.startswith(view_command.ANNOUNCES)]
+        if len(lines) == stack.spec.view_outputs:
+            return lines
+        time.sleep(STATUS_PERIOD_S)  # polling the view's log: there is nothing to block on
+    raise TimeoutError(f"the view did not announce its addresses within {ALIVE_TIMEOUT_S} s")
 
 
 def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerParams]:
@@ -97,6 +100,7 @@ def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerPar
         },
         view=(flags(host=args.view_host, foxglove_port=args.foxglove_port, web_port=args.web_port)
               if args.view else None),
+        view_outputs=bool(args.foxglove_port) + bool(args.web_port),
     )
     return spec, follower
 
@@ -131,11 +135,8 @@ def cmd_up(args: argparse.Namespace) -> int:
         monitor = Monitor(spec.bus(), name="racecar_up")
         monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
         if args.view:
-            for port in (args.foxglove_port, args.web_port):
-                if port:
-                    wait_for_port(f"tcp/{args.view_host}:{port}", ALIVE_TIMEOUT_S, stack.processes[VIEW])
-            for what, address in view_addresses(args):
-                print(f"racecar: {what} {address}", file=sys.stderr)
+            for line in wait_for_view(stack):
+                print(f"racecar: {line}", file=sys.stderr)
         monitor.sim_control(keys.SIM_RESUME)
         interactive = args.duration is None and sys.stdout.isatty()
         while not shutdown.requested:

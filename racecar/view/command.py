@@ -21,6 +21,7 @@ from runtime import access
 from runtime.access import host_is_loopback
 from runtime.params import ViewParams, load
 
+ANNOUNCES = ("Foxglove: ", "web page: ")  # how each view's address line begins, once it listens
 SPIN_PERIOD_S = 0.2  # how often the loop looks at the shutdown request
 
 
@@ -50,13 +51,13 @@ def cmd_view(args: argparse.Namespace) -> int:
 
                 foxglove = FoxgloveLive(args.host, args.foxglove_port)
                 feed.add(foxglove)
-                print(f"Foxglove: {foxglove.url} (Foxglove: Open connection → Foxglove WebSocket)", flush=True)
+                print(f"{ANNOUNCES[0]}{foxglove.url} (Foxglove: Open connection → Foxglove WebSocket)", flush=True)
             if args.web_port:
                 from racecar.view.web import WebView
 
                 web = WebView(args.host, args.web_port, feed.dashboard)
                 feed.add(web)
-                print(f"web page: {web.url}", flush=True)
+                print(f"{ANNOUNCES[1]}{web.url}", flush=True)
         except OSError as exc:
             feed.close()
             print(f"racecar view: cannot listen on {args.host}: {exc}", file=sys.stderr)
