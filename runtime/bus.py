@@ -9,6 +9,14 @@ oldest dropped and counted); the node's own thread drains the inbox in
 `spin()`/`spin_once()` and calls the handler. So a node's logic is
 single-threaded, a slow handler cannot stall Zenoh, a burst of input cannot
 grow memory, and a flood of garbage cannot push valid messages out of an inbox.
+
+Every stage a message passes through is timed into the node's health counters
+(sums of nanoseconds beside the message counts, so a reader divides the change
+of one by the change of the other over any window): per subscribed key
+`<key>.decode_ns` (Zenoh's thread), `<key>.queue_ns` (waiting in the inbox for
+the node's thread), `<key>.handle_ns` (the handler) of which `<key>.publish_ns`
+went to publishing, over `<key>.handled`; per published key `<key>.encode_ns`
+and `<key>.put_ns` over `<key>.sent`. `benchmarks/pipeline.py` reads them.
 """
 from __future__ import annotations
 
@@ -165,6 +173,12 @@ class Counters:
             self._counts[name] += count
             return self._counts[name]
 
+    def add_all(self, *pairs: tuple[str, int]) -> None:
+        """Several counters under one lock: the hot path's timings, a message at a time."""
+        with self._lock:
+            for name, count in pairs:
+                self._counts[name] += count
+
     def __getitem__(self, name: str) -> int:
         with self._lock:
             return self._counts[name]
@@ -224,12 +238,18 @@ class TypedPublisher(Generic[M]):
         self.model = model
         self._node = node
         self._publisher = publisher
+        self._sent, self._encode_ns, self._put_ns = f"{key}.sent", f"{key}.encode_ns", f"{key}.put_ns"
 
     def put(self, message: M) -> None:
         if not isinstance(message, self.model):
             raise TypeError(f"{self.key} carries {self.model.__name__}, not {type(message).__name__}")
-        self._publisher.put(encode(message))
-        self._node.counters.add(f"{self.key}.sent")
+        start = time.perf_counter_ns()
+        payload = encode(message)
+        encoded = time.perf_counter_ns()
+        self._publisher.put(payload)
+        done = time.perf_counter_ns()
+        self._node.counters.add_all((self._sent, 1), (self._encode_ns, encoded - start), (self._put_ns, done - encoded))
+        self._node.publish_ns += done - start
 
 
 class Node:
@@ -245,6 +265,7 @@ class Node:
         self.shutdown = shutdown or Shutdown()
         self.counters = Counters()
         self._inbox = _Inbox(self.counters)
+        self.publish_ns = 0  # time the node's thread spent publishing, for the handlers' timings
         self._warned: dict[str, float] = {}
         self._warn_lock = threading.Lock()
         self._declared: list = []
@@ -289,16 +310,33 @@ class Node:
         `depth` is how many unprocessed messages are kept (1: only the newest,
         right for sensor data). Invalid payloads are logged and counted."""
 
+        received, decode_ns = f"{key}.received", f"{key}.decode_ns"
+        queue_ns, handle_ns, publish_ns, handled = (f"{key}.queue_ns", f"{key}.handle_ns", f"{key}.publish_ns",
+                                                    f"{key}.handled")
+
         def on_sample(sample: zenoh.Sample) -> None:  # a Zenoh thread: decode, count, queue
+            start = time.perf_counter_ns()
             try:
                 message = decode(model, sample.payload.to_bytes())
             except WireError as exc:
                 self.invalid(key, f"dropped payload on {self.key(key)}: {exc}")
                 return
-            self.counters.add(f"{key}.received")
-            self._inbox.push(source, message)
+            decoded = time.perf_counter_ns()
+            self.counters.add_all((received, 1), (decode_ns, decoded - start))
+            self._inbox.push(source, (message, decoded))
 
-        source = _Source(key, depth, handler)
+        def dispatch(item: tuple[M, int]) -> None:  # the node's thread
+            message, queued = item
+            start = time.perf_counter_ns()
+            published = self.publish_ns
+            try:
+                handler(message)
+            finally:
+                done = time.perf_counter_ns()
+                self.counters.add_all((handled, 1), (queue_ns, start - queued), (handle_ns, done - start),
+                                      (publish_ns, self.publish_ns - published))
+
+        source = _Source(key, depth, dispatch)
         sub = self.session.declare_subscriber(self.key(key), on_sample)
         self._declared.append(sub)
 
