@@ -1,0 +1,78 @@
+"""One bare zenoh-python relay of `benchmarks.pipeline`'s floor: it forwards
+bytes and does nothing else, in Zenoh's callback (no decoding, no hand-off to
+another thread), with the publisher settings the stack's control loop uses
+(runtime/bus.py: client mode, interactive-high priority, express).
+
+    python -m benchmarks.bare_relay --connect EP --sub floor/scan --pub floor/perception/wall --size 1142
+    python -m benchmarks.bare_relay --connect EP --pub floor/scan --size 9032 --source-hz 40 --control floor/run
+
+A relay's output keeps the first 8 bytes of its input (the stamp, float64) and
+is padded to `--size`; a source (`--source-hz`) stamps its own, counting scan
+periods, while the last payload on `--control` was b"1".
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+import struct
+import threading
+import time
+
+import zenoh
+
+from runtime.bus import CONTROL_PRIORITY, zenoh_config
+
+STAMP = struct.Struct("<d")  # the stamp every floor payload starts with
+RUN = b"1"  # the control key's payload that starts the source; anything else stops it
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.bare_relay", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--connect", required=True)
+    parser.add_argument("--sub", action="append", default=[], help="key to forward from (repeatable)")
+    parser.add_argument("--listen", action="append", default=[], help="key subscribed to but not forwarded")
+    parser.add_argument("--pub", required=True)
+    parser.add_argument("--size", type=int, required=True, help="bytes of each payload published")
+    parser.add_argument("--source-hz", type=float, help="publish on our own at this rate instead of forwarding")
+    parser.add_argument("--control", help="the source runs while the last payload here was b'1'")
+    args = parser.parse_args(argv)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    session = zenoh.open(zenoh_config("client", connect=(args.connect,)))
+    publisher = session.declare_publisher(args.pub, priority=CONTROL_PRIORITY, express=True)
+    padding = bytes(max(0, args.size - STAMP.size))
+
+    def forward(sample: zenoh.Sample) -> None:
+        publisher.put(sample.payload.to_bytes()[:STAMP.size] + padding)
+
+    declared = [session.declare_subscriber(key, forward) for key in args.sub]
+    declared += [session.declare_subscriber(key, lambda _sample: None) for key in args.listen]
+    running = threading.Event()
+    if args.control:
+        declared.append(session.declare_subscriber(
+            args.control, lambda s: running.set() if s.payload.to_bytes() == RUN else running.clear()))
+    if args.source_hz:
+        period = 1.0 / args.source_hz
+        count = 0
+        due = time.perf_counter()
+        while not stop.is_set():
+            if not running.wait(0.1):
+                due = time.perf_counter()
+                continue
+            count += 1
+            publisher.put(STAMP.pack(count * period) + padding)
+            due += period
+            time.sleep(max(0.0, due - time.perf_counter()))
+    else:
+        stop.wait()
+    for entity in declared:
+        entity.undeclare()
+    publisher.undeclare()
+    session.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,391 @@
+"""Scan to actuation through the real stack, against the bare Zenoh floor of the same run.
+
+    python -m benchmarks.pipeline [--seconds S] [--blocks B] [--json]
+
+Starts a router on a free port and the five services (racecar.launch), driving
+the `loop` course at the wall follower's default 1 m/s, and a probe (this
+process) on the same router that notes the arrival of every `scan`,
+`perception/wall`, `drive/nav_0`, `drive/safety` and `drive/out`. A drive
+command's stamp is the stamp of the scan it answers (perception stamps its
+estimate with the scan's, the wall follower its command with the estimate's,
+safety its stop with the scan's, and the mux forwards a command with its
+stamp), so the latency of a scan is the first arrival of a command with its
+stamp minus the scan's arrival:
+  - scan -> drive/out while the wall follower drives (sim -> perception ->
+    wall_follower -> mux),
+  - scan -> drive/safety while the safety controller stops the car (switched
+    at run time to the seed's rule with a threshold beyond every wall, so it
+    stops on every scan).
+The floor is the same topology of bare zenoh-python relays that only forward
+bytes (benchmarks/bare_relay.py: a source at the LiDAR's rate, relays chained
+as sim -> perception -> wall_follower -> mux and sim -> safety, payloads of
+the sizes the stack sent), through the same router to the same probe. Stack
+and floor take turns in blocks (the sim paused while the floor runs), so both
+see the same load on the machine; the ratio of the two is the figure.
+
+Per stage, from the nodes' own timing counters (runtime/bus.py; means per
+message over the run): decode (on Zenoh's thread), the inbox hand-off to the
+node's thread, compute (the handler less its publishing), encode and put of
+the key the chain goes on; the hop at the probe less all of these is
+transport (and what the timers do not see: the Zenoh callback's hand-over,
+the router).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from racecar.launch import Stack, StackSpec
+from runtime import keys
+from runtime.access import SERVICES
+from runtime.bus import BusConfig, Node
+from runtime.params import LidarParams, SafetyParams, WallFollowerParams, load
+from schemas import DriveCommand, NodeHealth, ParamsReply, ParamsUpdate, SimControlReply, decode, encode
+
+FLOOR = "floor"  # the floor's keys: the stack's, under this prefix
+RUN, HALT = b"1", b"0"  # benchmarks/bare_relay.py's control payloads
+ALIVE_TIMEOUT_S = 60.0  # numba compiles the sim's ray caster at start; on a loaded 2-core machine, slowly
+QUERY_TIMEOUT_S = 5.0
+SETTLE_S = 1.0  # after a switch (resume, the source on, the safety rule), before counting: the chain refills
+STOP_SETTLE_S = 1.5  # the seed's rule engaging and the car braking to rest
+HEALTH_WAIT_S = 1.5  # a fresh NodeHealth from every node (they report every HEALTH_PERIOD_S = 1 s)
+WARM_UP_S = 3.0  # driving before the first block: caches, the pursuit's state, the car up to speed
+PERCENTILES = (50, 90, 99)
+# The safety controller switched to the seed's rule with a threshold past the LiDAR's range: every scan
+# of a walled course has a return within it, so every scan is answered by a stop on drive/safety.
+STOP_ALWAYS = {"controller": "seed", "threshold": 2 * load(LidarParams).range_max}
+# The chains, as (published key, the key it answers): each hop the probe times.
+NAV_CHAIN = (keys.SCAN, keys.WALL, keys.DRIVE_NAV, keys.DRIVE_OUT)
+SAFETY_CHAIN = (keys.SCAN, keys.DRIVE_SAFETY)
+# Who handles each hop of the chains, and on which key it receives.
+HOP_NODES = {keys.WALL: ("perception", keys.SCAN), keys.DRIVE_NAV: ("wall_follower", keys.WALL),
+             keys.DRIVE_OUT: ("mux", keys.DRIVE_NAV), keys.DRIVE_SAFETY: ("safety", keys.SCAN)}
+PROBED = (keys.SCAN, keys.WALL, keys.DRIVE_NAV, keys.DRIVE_SAFETY, keys.DRIVE_OUT)
+STAMP = struct.Struct("<d")  # the floor's payloads start with the stamp
+
+
+# ------------------------------------------------------------------ probe
+class Probe:
+    """Arrival times (perf_counter ns) and payloads of the probed keys, kept while recording; decoded later,
+    so the probe's Zenoh callbacks do nothing but note the time."""
+
+    def __init__(self, node: Node, prefix: str = "") -> None:
+        self.recording = False
+        self.arrivals: list[tuple[str, int, bytes]] = []
+        self._subs = [node.session.declare_subscriber(node.key(prefix + key), self._note(key)) for key in PROBED]
+
+    def _note(self, key: str):
+        def on_sample(sample) -> None:
+            if self.recording:
+                self.arrivals.append((key, time.perf_counter_ns(), sample.payload.to_bytes()))
+        return on_sample
+
+    def take(self) -> list[tuple[str, int, bytes]]:
+        taken, self.arrivals = self.arrivals, []
+        return taken
+
+    def close(self) -> None:
+        for sub in self._subs:
+            sub.undeclare()
+
+
+def stack_stamp(key: str, payload: bytes) -> float:
+    return decode(keys.message_type(key), payload).stamp
+
+
+def floor_stamp(_key: str, payload: bytes) -> float:
+    return STAMP.unpack_from(payload)[0]
+
+
+@dataclass
+class Timeline:
+    """First arrival (ns) of each stamp on each key, and payload sizes."""
+
+    first: dict[str, dict[float, int]] = field(default_factory=lambda: {k: {} for k in PROBED})
+    sizes: dict[str, list[int]] = field(default_factory=lambda: {k: [] for k in PROBED})
+    counters: dict[str, dict[str, int]] = field(default_factory=dict)  # the nodes' counters' change over it
+
+    def add(self, arrivals: list[tuple[str, int, bytes]], stamp_of) -> None:
+        for key, t, payload in arrivals:
+            self.sizes[key].append(len(payload))
+            self.first[key].setdefault(stamp_of(key, payload), t)
+
+    def latencies_ms(self, start: str, end: str) -> np.ndarray:
+        a, b = self.first[start], self.first[end]
+        return np.array([(b[s] - a[s]) / 1e6 for s in a if s in b and b[s] >= a[s]])
+
+    def answered(self, start: str, end: str) -> tuple[int, int]:
+        return sum(s in self.first[end] for s in self.first[start]), len(self.first[start])
+
+    def count(self, before: dict[str, dict[str, int]], after: dict[str, dict[str, int]]) -> None:
+        """Add the change of the nodes' counters from `before` to `after`."""
+        for service, counters in after.items():
+            mine = self.counters.setdefault(service, {})
+            for name, value in counters.items():
+                mine[name] = mine.get(name, 0) + value - before.get(service, {}).get(name, 0)
+
+    def size(self, key: str) -> int:
+        return int(np.median(self.sizes[key])) if self.sizes[key] else 0
+
+
+def percentiles(ms: np.ndarray) -> dict[str, float]:
+    if len(ms) == 0:
+        return {f"p{p}": float("nan") for p in PERCENTILES} | {"samples": 0}
+    return {f"p{p}": float(np.percentile(ms, p)) for p in PERCENTILES} | {"mean": float(ms.mean()),
+                                                                          "samples": int(len(ms))}
+
+
+# ----------------------------------------------------------------- stages
+def counters_of(health: dict[str, bytes]) -> dict[str, dict[str, int]]:
+    return {decode(NodeHealth, payload).service: decode(NodeHealth, payload).counters for payload in health.values()}
+
+
+def stage_means(timeline: Timeline, hops: tuple[str, ...]) -> dict[str, dict[str, float]]:
+    """Mean µs per message of each stage of the `hops` (published keys), from the change of the nodes'
+    counters over the timeline's blocks."""
+    out: dict[str, dict[str, float]] = {}
+    hop_ms = hop_means(timeline)
+
+    def per(service: str, total: str, count: str) -> float:
+        d_total = timeline.counters.get(service, {}).get(total, 0)
+        d_count = timeline.counters.get(service, {}).get(count, 0)
+        return d_total / d_count / 1000.0 if d_count > 0 else float("nan")
+
+    for published in hops:
+        service, received = HOP_NODES[published]
+        stages = {
+            "decode": per(service, f"{received}.decode_ns", f"{received}.received"),
+            "inbox": per(service, f"{received}.queue_ns", f"{received}.handled"),
+            "compute": per(service, f"{received}.handle_ns", f"{received}.handled")
+            - per(service, f"{received}.publish_ns", f"{received}.handled"),
+            "encode": per(service, f"{published}.encode_ns", f"{published}.sent"),
+            "put": per(service, f"{published}.put_ns", f"{published}.sent"),
+        }
+        in_node = sum(v for v in stages.values() if np.isfinite(v))
+        stages["transport"] = hop_ms.get(published, float("nan")) * 1000.0 - in_node
+        out[f"{service} ({received} -> {published})"] = stages
+    if keys.WALL in hops:  # the chain from the sim
+        out["sim (scan)"] = {"encode": per("sim", f"{keys.SCAN}.encode_ns", f"{keys.SCAN}.sent"),
+                             "put": per("sim", f"{keys.SCAN}.put_ns", f"{keys.SCAN}.sent")}
+    return out
+
+
+def hop_means(timeline: Timeline, chains: tuple[tuple[str, ...], ...] = (NAV_CHAIN, SAFETY_CHAIN)
+              ) -> dict[str, float]:
+    """Mean ms of each hop (its key's arrival minus the previous key's, same stamp) at the probe."""
+    hops = {}
+    for chain in chains:
+        for start, end in zip(chain, chain[1:]):
+            ms = timeline.latencies_ms(start, end)
+            hops[end] = float(ms.mean()) if len(ms) else float("nan")
+    return hops
+
+
+# ------------------------------------------------------------------- run
+class Bench:
+    def __init__(self, args: argparse.Namespace, log_dir: Path) -> None:
+        self.args = args
+        self.log_dir = log_dir
+        self.router = Stack(StackSpec(services=(), log_dir=log_dir))
+        spec = self.router.spec
+        follower = load(WallFollowerParams)
+        self.stack = Stack(StackSpec(port=spec.port, start_router=False, log_dir=log_dir, args={
+            "sim": ["--paused", f"--map={args.map}"], "wall_follower": [f"--velocity={follower.velocity}"]}))
+        self.relays: list[subprocess.Popen] = []
+        self.node: Node | None = None
+        self.health: dict[str, bytes] = {}
+
+    def start(self) -> None:
+        self.router.start()
+        self.stack.start()
+        self.node = Node("probe", BusConfig(connect=(self.router.spec.endpoint,)), health=False)
+        self.node.session.declare_subscriber(self.node.key(keys.HEALTH.format(service="*")),
+                                             lambda s: self.health.__setitem__(str(s.key_expr), s.payload.to_bytes()))
+        self.stack_probe = Probe(self.node)
+        self.floor_probe = Probe(self.node, f"{FLOOR}/")
+        deadline = time.monotonic() + ALIVE_TIMEOUT_S
+        prefix = self.node.key(keys.ALIVE.format(service=""))
+        while True:
+            self.stack.check_running()
+            replies = self.node.session.liveliness().get(self.node.key(keys.ALIVE.format(service="*")), timeout=2.0)
+            alive = {str(r.ok.key_expr)[len(prefix):] for r in replies if r.ok is not None}
+            if set(SERVICES) <= alive:
+                break
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"not alive after {ALIVE_TIMEOUT_S} s: {sorted(set(SERVICES) - alive)}")
+            time.sleep(0.2)
+
+    def start_relays(self, sizes: dict[str, int]) -> None:
+        """The floor: a source and four relays, one process each, like the stack's."""
+        endpoint = self.router.spec.endpoint
+
+        def floor(key: str) -> str:
+            return f"{FLOOR}/{key}"
+
+        roles = [
+            ["--pub", floor(keys.SCAN), "--size", sizes[keys.SCAN], "--source-hz", load(LidarParams).rate_hz,
+             "--control", floor("run")],
+            ["--sub", floor(keys.SCAN), "--pub", floor(keys.WALL), "--size", sizes[keys.WALL]],
+            ["--sub", floor(keys.WALL), "--pub", floor(keys.DRIVE_NAV), "--size", sizes[keys.DRIVE_NAV]],
+            ["--sub", floor(keys.DRIVE_NAV), "--listen", floor(keys.DRIVE_SAFETY), "--pub", floor(keys.DRIVE_OUT),
+             "--size", sizes[keys.DRIVE_OUT]],
+            ["--sub", floor(keys.SCAN), "--pub", floor(keys.DRIVE_SAFETY), "--size", sizes[keys.DRIVE_SAFETY]],
+        ]
+        for k, role in enumerate(roles):
+            log = open(self.log_dir / f"relay{k}.log", "ab")
+            self.relays.append(subprocess.Popen(
+                [sys.executable, "-m", "benchmarks.bare_relay", "--connect", endpoint, *map(str, role)],
+                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True))
+        self.run_control = self.node.session.declare_publisher(f"{FLOOR}/run")
+        time.sleep(SETTLE_S)  # the relays' sessions open and their subscriptions reach the router
+
+    def sim(self, key: str) -> None:
+        reply = self.node.ask(key, None, SimControlReply, QUERY_TIMEOUT_S)
+        if reply is None or not reply.ok:
+            raise RuntimeError(f"{key}: {reply.message if reply else 'no reply'}")
+
+    def safety(self, values: dict) -> None:
+        reply = self.node.ask(keys.PARAMS_SET.format(service="safety"), ParamsUpdate(values=values), ParamsReply,
+                              QUERY_TIMEOUT_S)
+        if reply is None or not reply.ok:
+            raise RuntimeError(f"safety/params/set: {reply.message if reply else 'no reply'}")
+
+    def record(self, probe: Probe, seconds: float) -> list[tuple[str, int, bytes]]:
+        probe.take()
+        probe.recording = True
+        time.sleep(seconds)
+        probe.recording = False
+        return probe.take()
+
+    def stack_block(self, timeline: Timeline, seconds: float, stopping: bool) -> None:
+        """A block of the stack running, between health reports of it paused: the change of the nodes'
+        counters over the block is all the block's (nothing flows while the sim is paused)."""
+        before = counters_of(self.health)
+        self.sim(keys.SIM_RESUME)
+        time.sleep(STOP_SETTLE_S if stopping else SETTLE_S)
+        arrivals = self.record(self.stack_probe, seconds)
+        self.sim(keys.SIM_PAUSE)
+        self.stack.check_running()
+        timeline.add(arrivals, stack_stamp)
+        time.sleep(HEALTH_WAIT_S)
+        timeline.count(before, counters_of(self.health))
+
+    def floor_block(self, timeline: Timeline, seconds: float) -> None:
+        self.run_control.put(RUN)
+        time.sleep(SETTLE_S)
+        arrivals = self.record(self.floor_probe, seconds)
+        self.run_control.put(HALT)
+        timeline.add(arrivals, floor_stamp)
+
+    def run(self) -> dict:
+        args = self.args
+        block_s = args.seconds / args.blocks
+        load_start = os.getloadavg()
+        self.sim(keys.SIM_RESUME)
+        time.sleep(WARM_UP_S)
+        self.sim(keys.SIM_PAUSE)
+        drive, stop, floor = Timeline(), Timeline(), Timeline()
+        time.sleep(HEALTH_WAIT_S)
+        for block in range(args.blocks):
+            if block > 0:
+                self.safety({"controller": load(SafetyParams).controller})  # back to driving
+            self.stack_block(drive, block_s, stopping=False)
+            if block == 0:  # the floor's payloads are the sizes the stack just sent
+                sizes = {key: drive.size(key) for key in NAV_CHAIN}
+                sizes[keys.DRIVE_SAFETY] = len(encode(DriveCommand(stamp=1.0, speed=0.0, steering_angle=0.0,
+                                                                   source="safety")))
+                self.start_relays(sizes)
+            self.floor_block(floor, block_s)
+            self.safety(STOP_ALWAYS)
+            self.stack_block(stop, block_s, stopping=True)
+            self.floor_block(floor, block_s)
+        load_end = os.getloadavg()
+        hops = hop_means(drive, (NAV_CHAIN,)) | hop_means(stop, (SAFETY_CHAIN,))
+        floor_hops = hop_means(floor, (NAV_CHAIN, SAFETY_CHAIN))
+        result = {"cores": os.cpu_count(), "load_average_start": load_start, "load_average_end": load_end,
+                  "seconds_per_kind": args.seconds, "blocks": args.blocks,
+                  "payload_bytes": {k: v for k, v in sizes.items()}, "paths": {}}
+        for name, (start, end), stack_line in (("scan -> drive/out", (keys.SCAN, keys.DRIVE_OUT), drive),
+                                                 ("scan -> drive/safety", (keys.SCAN, keys.DRIVE_SAFETY), stop)):
+            s, f = percentiles(stack_line.latencies_ms(start, end)), percentiles(floor.latencies_ms(start, end))
+            answered, scans = stack_line.answered(start, end)
+            result["paths"][name] = {"stack": s, "floor": f, "answered": answered, "scans": scans,
+                                     "ratio": {p: s[p] / f[p] for p in s if p != "samples" and f[p] > 0}}
+        result["hops_ms"] = {"stack": hops, "floor": floor_hops}
+        result["stages_us"] = stage_means(drive, NAV_CHAIN[1:]) | stage_means(stop, SAFETY_CHAIN[1:])
+        return result
+
+    def close(self) -> None:
+        for relay in self.relays:
+            relay.terminate()
+        for relay in self.relays:
+            try:
+                relay.wait(5.0)
+            except subprocess.TimeoutExpired:
+                relay.kill()
+        if self.node is not None:
+            self.node.close()
+        self.stack.stop()
+        self.router.stop()
+
+
+# ----------------------------------------------------------------- print
+def report(result: dict) -> str:
+    lines = [f"scan -> actuation through the stack, and the bare Zenoh floor (same router, same run, "
+             f"{result['blocks']} blocks of each)",
+             f"load average {' '.join(f'{v:.2f}' for v in result['load_average_start'])} at start, "
+             f"{' '.join(f'{v:.2f}' for v in result['load_average_end'])} at end, {result['cores']} cores",
+             "payloads: " + ", ".join(f"{k} {v} B" for k, v in result["payload_bytes"].items()), "",
+             f"{'':<24}{'p50':>9}{'p90':>9}{'p99':>9}{'samples':>9}  (ms)"]
+    for name, path in result["paths"].items():
+        for kind in ("stack", "floor"):
+            p = path[kind]
+            lines.append(f"{name + ' ' + kind if kind == 'stack' else '  floor':<24}"
+                         + "".join(f"{p[f'p{q}']:9.2f}" for q in PERCENTILES) + f"{p['samples']:9d}")
+        lines.append(f"{'  stack / floor':<24}" + "".join(f"{path['ratio'].get(f'p{q}', float('nan')):8.2f}x"
+                                                          for q in PERCENTILES)
+                     + f"   ({path['answered']} of {path['scans']} scans answered)")
+    lines += ["", "per hop at the probe (mean ms): stack / floor"]
+    for key, ms in result["hops_ms"]["stack"].items():
+        lines.append(f"  -> {key:<20}{ms:8.3f} / {result['hops_ms']['floor'].get(key, float('nan')):.3f}")
+    lines += ["", "per stage (mean us per message, the nodes' own timers; transport = the hop less the rest)",
+              f"  {'node':<46}" + "".join(f"{s:>10}" for s in ("decode", "inbox", "compute", "encode", "put",
+                                                                 "transport"))]
+    for node, stages in result["stages_us"].items():
+        lines.append(f"  {node:<46}" + "".join(f"{stages[s]:10.1f}" if s in stages else f"{'':>10}"
+                                               for s in ("decode", "inbox", "compute", "encode", "put", "transport")))
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.pipeline", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=20.0,
+                        help="seconds of each kind measured (stack driving, stack stopping; the floor twice "
+                             "that), split into blocks (default %(default)s)")
+    parser.add_argument("--blocks", type=int, default=4, help="turns of each kind (default %(default)s)")
+    parser.add_argument("--map", default="builtin:loop", help="the course driven (default %(default)s)")
+    parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    args = parser.parse_args(argv)
+    bench = Bench(args, Path(tempfile.mkdtemp(prefix="racecar-pipeline-")))
+    try:
+        bench.start()
+        result = bench.run()
+    finally:
+        bench.close()
+    print(json.dumps(result) if args.json else report(result))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
