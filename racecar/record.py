@@ -1,7 +1,9 @@
 """`racecar record OUT.mcap`: keep what the car saw and did, like `ros2 bag
 record`, in MCAP, the file Foxglove opens. Every message is written as it came
 off the bus (JSON) on a channel named by its key, with its JSON Schema from
-`schemas/` (the encoding Foxglove reads for JSON channels); the parameters in
+`schemas/` (the encoding Foxglove reads for JSON channels); a message type the
+bus carries as binary (the scan, schemas/wire.py) is written as its JSON, so
+every channel is what it says; the parameters in
 effect are written as metadata, and the map the sim drives in (`sim/map`) as the
 first message of its channel. Read-only: the monitor role suffices.
 
@@ -18,8 +20,9 @@ from pathlib import Path
 
 from racecar.client import RawTap, add_client_arguments, open_tool
 from runtime import access, keys
-from schemas import OccupancyMap, ParamsReply, WireError, encode
+from schemas import OccupancyMap, ParamsReply, WireError, decode, encode
 from schemas.export import rendered
+from schemas.wire import encode_json, is_binary
 
 INBOX_DEPTH = 65536  # samples waiting to be written; beyond that the newest are dropped and counted
 PROGRESS_PERIOD_S = 1.0
@@ -57,6 +60,8 @@ class Recording:
         self.messages = 0
         self.bytes = 0
         self.unknown = 0
+        self.invalid = 0  # binary payloads that did not decode, so have no JSON to write
+        self._models: dict[str, type] = {}
 
     def _channel(self, key: str, model: type | None = None) -> int | None:
         if key not in self._channels:
@@ -64,6 +69,7 @@ class Recording:
                 model = model or keys.message_type(key)
             except KeyError:
                 return None
+            self._models[key] = model
             name = model.__name__
             if name not in self._schema_ids:
                 self._schema_ids[name] = self.writer.register_schema(
@@ -78,6 +84,12 @@ class Recording:
         if channel is None:
             self.unknown += 1  # not one of the stack's keys: nothing to check it against
             return
+        if is_binary(self._models[key]):
+            try:
+                payload = encode_json(decode(self._models[key], payload))
+            except WireError:
+                self.invalid += 1
+                return
         self.writer.add_message(channel_id=channel, log_time=received_ns, data=payload, publish_time=received_ns,
                                 sequence=self.messages)
         self.messages += 1
@@ -141,5 +153,6 @@ def cmd_record(args: argparse.Namespace) -> int:
             elapsed = max(time.monotonic() - started, 1e-9)
             print(f"\rrecorded {args.out}: {recording.messages} messages in {elapsed:.1f} s "
                   f"({recording.messages / elapsed:.0f}/s, {recording.bytes / 1e6 / elapsed * 60:.1f} MB/min "
-                  f"of JSON), {tap.dropped} dropped, {recording.unknown} on unknown keys", file=sys.stderr)
+                  f"of JSON), {tap.dropped} dropped, {recording.unknown} on unknown keys"
+                  + (f", {recording.invalid} invalid" if recording.invalid else ""), file=sys.stderr)
     return 0

@@ -37,6 +37,7 @@ from pydantic import BaseModel
 from runtime import access, keys
 from runtime.params import ParamError
 from schemas import NodeHealth, WireError, decode, encode
+from schemas.wire import media_type
 
 M = TypeVar("M", bound=BaseModel)
 C = TypeVar("C")
@@ -301,7 +302,7 @@ class Node:
             priority = CONTROL_PRIORITY if key in keys.CONTROL_LOOP else zenoh.Priority.DATA
         full = self.key(key)
         zpub = self.session.declare_publisher(
-            full, encoding=zenoh.Encoding(f"application/json;{model.__name__}"), priority=priority, express=True)
+            full, encoding=zenoh.Encoding(media_type(model)), priority=priority, express=True)
         self._declared.append(zpub)
         return TypedPublisher(self, key, model, zpub)
 

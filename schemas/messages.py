@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Annotated, Any, ClassVar, Literal, Optional
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Stamp = Annotated[float, Field(ge=0.0, allow_inf_nan=False, description="simulated time, s")]
@@ -26,6 +26,21 @@ def beam_angles(angle_min: float, angle_increment: float, count: int) -> np.ndar
 
 MAX_PATH_POINTS = 256  # FollowerStatus.path: ours reports about 25 (6 m at 0.25 m), a denser planner fits
 MAX_BEAMS = 16384  # beams a scan may have: ours has 1081, 2-D scanners on the market up to a few thousand
+
+
+class _Derived:
+    """A value computed from a message's fields and kept beside them (never one of them): every
+    holder equals every other, so it takes no part in the message's equality."""
+
+    __slots__ = ("value",)
+
+    def __init__(self) -> None:
+        self.value: Any = None
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _Derived)
+
+    __hash__ = None  # type: ignore[assignment]
 
 
 class Message(BaseModel):
@@ -59,6 +74,7 @@ class LaserScan(Message):
     range_max: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
     # Checked while parsing, so a payload of 85,000 bad entries costs one error, not one per entry.
     ranges: list[Optional[float]] = Field(max_length=MAX_BEAMS)
+    _ranges_array: _Derived = PrivateAttr(default_factory=_Derived)  # ranges_array(), once computed
 
     @model_validator(mode="after")
     def _consistent(self) -> "LaserScan":
@@ -82,10 +98,18 @@ class LaserScan(Message):
 
     def ranges_array(self) -> np.ndarray:
         """Ranges as float64 with every invalid return (null, NaN, inf, out of
-        [range_min, range_max]) set to NaN, as REP 117 asks consumers to treat them."""
-        r = np.array(self.ranges, dtype=float)  # None -> nan
+        [range_min, range_max]) set to NaN, as REP 117 asks consumers to treat them
+        (a fresh array each call: the caller may change it)."""
+        if self._ranges_array.value is None:
+            self.keep_ranges_array(np.array(self.ranges, dtype=float))  # None -> nan
+        return self._ranges_array.value.copy()
+
+    def keep_ranges_array(self, ranges: np.ndarray) -> None:
+        """Take over `ranges` (a fresh float64 array, one per beam, as `ranges` holds them) for
+        ranges_array(); the binary decoder has them as an array already (schemas/wire.py)."""
+        r = np.asarray(ranges, dtype=float)
         r[~((r >= self.range_min) & (r <= self.range_max))] = np.nan
-        return r
+        self._ranges_array.value = r
 
 
 class DriveCommand(Message):

@@ -37,7 +37,9 @@ from schemas import (
     decode,
     encode,
 )
+from schemas.wire import encode_json, is_binary
 
+FLOAT32_EPS = float(np.finfo(np.float32).eps)  # the scan's ranges on the wire: float32
 LINE = WallLine(distance=1.1, slope=0.05, intercept=1.1, angle=math.atan(0.05), points=120, rms_residual=0.004)
 DRIVE = DriveCommand(stamp=1.25, speed=1.0, steering_angle=-0.1, source="nav_0")
 
@@ -85,7 +87,8 @@ SAMPLES = {
 
 
 def payload(model_sample, **changes) -> bytes:
-    data = json.loads(encode(model_sample))
+    """The sample's JSON form with `changes` (... deletes the field)."""
+    data = json.loads(encode_json(model_sample))
     for k, v in changes.items():
         if v is ...:
             del data[k]
@@ -107,10 +110,15 @@ def test_round_trip(model):
     msg = SAMPLES[model]
     data = encode(msg)
     assert isinstance(data, bytes)
-    json.loads(data)  # plain JSON
     back = decode(model, data)
     assert type(back) is model
-    assert back == msg
+    if is_binary(model):  # the scan: ranges as float32, null as NaN (schemas/wire.py)
+        assert back.model_dump(exclude={"ranges"}) == msg.model_dump(exclude={"ranges"})
+        np.testing.assert_allclose(back.ranges_array(), msg.ranges_array(), rtol=FLOAT32_EPS)
+        assert decode(model, encode_json(msg)) == msg  # and its JSON form still reads
+    else:
+        json.loads(data)  # plain JSON
+        assert back == msg
 
 
 def test_round_trip_of_nested_none_and_optional_fields():
@@ -233,7 +241,7 @@ def test_ranges_array_all_none():
 
 def test_inf_range_encodes_as_null_and_decodes_invalid():
     s = scan([1.0, math.inf, 3.0, -math.inf, math.nan])
-    data = encode(s)
+    data = encode_json(s)
     assert json.loads(data)["ranges"] == [1.0, None, 3.0, None, None]
     back = decode(LaserScan, data)
     assert back.ranges == [1.0, None, 3.0, None, None]
