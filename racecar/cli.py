@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from racecar import credentials, dashboard, echo, param, record, runner, teleop
+from racecar import credentials, dashboard, echo, param, record, replay, runner, teleop
 from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, VIEW, Stack, StackSpec, flags, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
@@ -304,7 +304,7 @@ def main(argv: list[str] | None = None) -> int:
     _add_experiment(sub)
     _add_faults(sub)
     _add_floor(sub)
-    for tool in (credentials, echo, param, dashboard, teleop, record, view_command):
+    for tool in (credentials, echo, param, dashboard, teleop, record, replay, view_command):
         tool.register(sub)
     args = parser.parse_args(argv)
     return args.func(args)

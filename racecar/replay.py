@@ -1,0 +1,249 @@
+"""`racecar replay FILE.mcap`: publish a recording's scans, odometry and clock back on the bus on
+their recorded timing, like `ros2 bag play`, so perception, the wall follower and safety run
+open-loop on recorded data. It stands in for the car, so it signs in as the sim. Reads our
+recordings (`racecar record`) and ROS 2 MCAP bags (LaserScan on /scan, Odometry on /odom or
+/vesc/odom; their stamps become seconds since the bag's first message, and a Clock at each
+scan's stamp stands in for our sim's).
+
+    racecar replay run.mcap                      # scan, odom and clock at the recorded pace
+    racecar replay run.mcap --rate 0.5 --keys scan odom
+    racecar replay run.mcap --compare            # offline: the current perception and safety vs the recorded
+
+--compare needs no bus: it runs the recorded inputs through the current perception and safety
+cores and reports where their outputs differ from the recorded ones; exit 1 if any do.
+A file that cannot be read exits 2 with the reason.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from collections import Counter, defaultdict, deque
+from pathlib import Path
+from typing import Callable, Iterable, Iterator
+
+from racecar import bags
+from racecar.client import add_client_arguments, open_tool
+from runtime import keys
+from runtime.bus import Node, Shutdown
+from runtime.params import CarParams, ParamError, load
+
+DEFAULT_KEYS = (keys.SCAN, keys.ODOM, keys.CLOCK)
+ROLE = "sim"  # whose credential: replay stands in for the car, publishing what the sim does
+PROGRESS_PERIOD_S = 1.0
+SUBSCRIBER_WAIT_S = 5.0  # for the bus to tell us of a subscriber before the first message (then: anyway)
+POLL_S = 0.05  # longest sleep between checks of Ctrl-C while waiting
+BAD_FILE = 2
+DIFFERENT = 1
+
+
+def positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser("replay", help="publish a recording (ours or a ROS 2 bag) back on the bus, "
+                                           "or --compare it with the current perception and safety",
+                            description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("file", type=Path, help="an MCAP file: `racecar record`'s or a ROS 2 bag")
+    parser.add_argument("--rate", type=positive, default=1.0, help="replay speed: recorded seconds per wall second")
+    parser.add_argument("--keys", nargs="+", metavar="KEY", default=list(DEFAULT_KEYS),
+                        help="which recorded keys to publish (default: %(default)s)")
+    parser.add_argument("--compare", action="store_true",
+                        help="offline: run the recorded inputs through the current perception and safety "
+                             "and report where their outputs differ from the recorded ones")
+    parser.add_argument("--perception-params", type=Path, help="--compare: a perception parameter file on top")
+    parser.add_argument("--safety-params", type=Path,
+                        help="--compare: a safety parameter file on top of the recording's")
+    parser.add_argument("--car-params", type=Path, help="a car parameter file (default: packaged car.yaml)")
+    add_client_arguments(parser, ROLE)
+    parser.set_defaults(func=cmd_replay)
+
+
+def fail(path: Path, reason: object) -> int:
+    print(f"racecar replay: {path}: {reason}", file=sys.stderr)
+    return BAD_FILE
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    try:
+        summary = bags.inspect(args.file)
+        car = load(CarParams, args.car_params)
+    except (bags.RecordingError, ParamError) as exc:
+        return fail(args.file, exc)
+    if args.compare:
+        return cmd_compare(args, summary)
+    unknown = [k for k in args.keys if not bags.is_ours(k)]
+    if unknown:
+        return fail(args.file, f"not keys the stack publishes: {' '.join(unknown)}")
+    opened = open_tool(args, "replay")
+    if isinstance(opened, int):
+        return opened
+    node, shutdown = opened
+    with node:
+        try:
+            return Player(summary, args.keys, args.rate, car).play(node, shutdown, args.file)
+        except bags.RecordingError as exc:  # the file changed under us
+            return fail(args.file, exc)
+
+
+def cmd_compare(args: argparse.Namespace, summary: bags.Summary) -> int:
+    from racecar import replay_compare
+
+    if not any(key in summary.topics for key in replay_compare.OUTPUTS):
+        return fail(args.file, f"no {' or '.join(replay_compare.OUTPUTS)} recorded: nothing to compare")
+    try:
+        config = replay_compare.configure(summary, args.perception_params, args.safety_params, args.car_params)
+        comparison = replay_compare.compare(summary, config)
+    except (bags.RecordingError, ParamError) as exc:
+        return fail(args.file, exc)
+    print(replay_compare.report(comparison, args.file))
+    return 0 if comparison.equal else DIFFERENT
+
+
+def perception_pairing(summary: bags.Summary) -> tuple[dict[float, deque], dict[float, bags.Entry]]:
+    """Which odometry the recorded perception handled each scan with (scan stamp -> odometry
+    stamps, None: none yet, in order: a stamp may recur), and the recorded odometry by stamp."""
+    pairing: dict[float, deque] = defaultdict(deque)
+    odometry: dict[float, bags.Entry] = {}
+    for entry in bags.messages(summary, (keys.WALL, keys.ODOM)):
+        if entry.message is None:
+            continue
+        if entry.key == keys.WALL:
+            used = entry.message.odometry
+            pairing[entry.message.stamp].append(used.stamp if used is not None else None)
+        else:
+            odometry.setdefault(entry.message.stamp, entry)
+    return pairing, odometry
+
+
+def in_pairing_order(entries: Iterable[bags.Entry], pairing: dict[float, deque],
+                     odometry: dict[float, bags.Entry]) -> Iterator[bags.Entry]:
+    """The entries with each odometry moved, if need be, so that the last one published before a
+    scan is the one the recorded perception handled it with. The sim publishes a scan and its
+    odometry in the same instant and a busy node handles them in either order; replayed in this
+    order, a node that keeps up pairs them as the recorded one did. An odometry moved earlier
+    takes the scan's log time; one the pairing needs again (a node far behind) is sent again."""
+    sent: set[float] = set()
+    last: float | None = None
+    stamps, next_unsent = sorted(odometry), 0  # the odometry in stamp order, and how far it is all out
+    for entry in entries:
+        message = entry.message
+        if entry.key == keys.ODOM and message is not None:
+            if message.stamp in sent:
+                continue  # went out early, before the scan that needed it
+            sent.add(message.stamp)
+            last = message.stamp
+            yield entry
+            continue
+        wanted = pairing.get(message.stamp) if entry.key == keys.SCAN and message is not None else None
+        if wanted:
+            used = wanted.popleft()
+            if used is not None and used != last and used in odometry:
+                while next_unsent < len(stamps) and stamps[next_unsent] < used:  # earlier ones first
+                    stamp = stamps[next_unsent]
+                    next_unsent += 1
+                    if stamp not in sent:
+                        sent.add(stamp)
+                        yield dataclasses.replace(odometry[stamp], log_time=entry.log_time)
+                sent.add(used)
+                last = used
+                yield dataclasses.replace(odometry[used], log_time=entry.log_time)
+        yield entry
+
+
+class Pacer:
+    """When each message is due on the wall clock: its log time after the first, divided by the
+    rate. Messages recorded out of order (a clock stepped back) are due at once."""
+
+    def __init__(self, rate: float, clock: Callable[[], float] = time.monotonic) -> None:
+        self.rate = rate
+        self.clock = clock
+        self.first_log: int | None = None
+        self.started = 0.0
+        self.last_log = 0
+
+    def due(self, log_time: int) -> float:
+        if self.first_log is None:
+            self.first_log, self.started = log_time, self.clock()
+        self.last_log = max(self.last_log, log_time)
+        return self.started + (log_time - self.first_log) / bags.NS_PER_S / self.rate
+
+    def achieved(self) -> float | None:
+        """Recorded seconds per wall second so far."""
+        elapsed = self.clock() - self.started
+        if self.first_log is None or elapsed <= 0:
+            return None
+        return (self.last_log - self.first_log) / bags.NS_PER_S / elapsed
+
+
+class Player:
+    """The bus side: a publisher per key, the recording paced onto them, a progress line."""
+
+    def __init__(self, summary: bags.Summary, wanted: list[str], rate: float, car: CarParams) -> None:
+        self.summary, self.rate, self.car = summary, rate, car
+        self.wanted = [k for k in wanted if k in summary.topics or (k == keys.CLOCK and summary.kind == bags.CDR)]
+        self.missing = [k for k in wanted if k not in self.wanted]
+        self.sent: Counter = Counter()
+        self.undecodable: Counter = Counter()
+
+    def play(self, node: Node, shutdown: Shutdown, path: Path) -> int:
+        publishers = {key: node.publisher(key, keys.message_type(key)) for key in self.wanted}
+        total = sum(self.summary.counts[k] for k in self.wanted if k in self.summary.topics)
+        if keys.CLOCK in self.wanted and not self.summary.has_clock:
+            total += self.summary.counts[keys.SCAN]
+        kind = "ROS 2 bag" if self.summary.kind == bags.CDR else "recording"
+        print(f"racecar replay: {path} ({kind}, {self.summary.duration_s:.1f} s): {' '.join(self.wanted)} "
+              f"at {self.rate:g}x" + (f"; not in the file: {' '.join(self.missing)}" if self.missing else ""),
+              file=sys.stderr)
+        entries: Iterable[bags.Entry] = bags.messages(self.summary, self.wanted, self.car, time_scale=self.rate)
+        if {keys.SCAN, keys.ODOM} <= set(self.wanted) and keys.WALL in self.summary.topics:
+            entries = in_pairing_order(entries, *perception_pairing(self.summary))
+        self._wait_for_subscribers(node, shutdown)
+        pacer = Pacer(self.rate)
+        next_progress = time.monotonic() + PROGRESS_PERIOD_S
+        for entry in entries:
+            due = pacer.due(entry.log_time)
+            while not shutdown.requested and time.monotonic() < due:
+                time.sleep(min(POLL_S, max(due - time.monotonic(), 0.0)))  # pacing, not synchronisation
+            if shutdown.requested:
+                break
+            if entry.message is None:
+                self.undecodable[entry.key] += 1
+            else:
+                publishers[entry.key].put(entry.message)
+                self.sent[entry.key] += 1
+            if time.monotonic() >= next_progress:
+                next_progress += PROGRESS_PERIOD_S
+                print(f"\rreplaying {path}: {sum(self.sent.values())}/{total} messages, "
+                      f"{(pacer.last_log - pacer.first_log) / bags.NS_PER_S:.1f}/{self.summary.duration_s:.1f} s "
+                      f"at {pacer.achieved() or 0.0:.2f}x", end="", file=sys.stderr, flush=True)
+        achieved = pacer.achieved()
+        counts = ", ".join(f"{k} {self.sent[k]}" for k in self.wanted)
+        bad = sum(self.undecodable.values())
+        print(f"\r{'stopped' if shutdown.requested else 'replayed'} {path}: {sum(self.sent.values())} of "
+              f"{total} messages ({counts}) at {achieved or 0.0:.2f}x (asked {self.rate:g}x), {bad} undecodable"
+              + (f" ({', '.join(f'{k} {n}' for k, n in sorted(self.undecodable.items()))})" if bad else ""),
+              file=sys.stderr)
+        return 0
+
+    def _wait_for_subscribers(self, node, shutdown) -> None:
+        """Zenoh sends only where it knows of a subscriber: let the router tell us of them first,
+        or the first messages go nowhere."""
+        probes = [node.session.declare_publisher(node.key(key)) for key in self.wanted]
+        deadline = time.monotonic() + SUBSCRIBER_WAIT_S
+        try:
+            while not shutdown.requested and time.monotonic() < deadline:
+                if all(probe.matching_status.matching for probe in probes):
+                    return
+                time.sleep(POLL_S)  # polling the bus's knowledge, with a deadline
+            waiting = [k for k, p in zip(self.wanted, probes) if not p.matching_status.matching]
+            if waiting:
+                print(f"racecar replay: no subscriber to {' '.join(waiting)} yet: replaying anyway", file=sys.stderr)
+        finally:
+            for probe in probes:
+                probe.undeclare()
