@@ -18,22 +18,33 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import threading
 import time
 from collections import Counter, defaultdict, deque
 from pathlib import Path
 from typing import Callable, Iterable, Iterator
+
+import zenoh
 
 from racecar import bags
 from racecar.client import add_client_arguments, open_tool
 from runtime import keys
 from runtime.bus import Node, Shutdown
 from runtime.params import CarParams, ParamError, load
+from schemas import WallEstimate, WireError, decode
 
 DEFAULT_KEYS = (keys.SCAN, keys.ODOM, keys.CLOCK)
 ROLE = "sim"  # whose credential: replay stands in for the car, publishing what the sim does
 PROGRESS_PERIOD_S = 1.0
 SUBSCRIBER_WAIT_S = 5.0  # for the bus to tell us of a subscriber before the first message (then: anyway)
 POLL_S = 0.05  # longest sleep between checks of Ctrl-C while waiting
+# --lockstep: how long perception may take over one scan before the replay goes on without its
+# answer (a dropped or undecodable scan is never answered); seconds of work on a loaded machine.
+LOCKSTEP_TIMEOUT_S = 2.0
+# Zenoh keeps the order of one key's messages but not across keys (a client's callbacks run on
+# several threads: measured, 195 of 2000 alternating puts on two keys arrived swapped), so the
+# odometry meant to precede a scan is sent at least this long before it: a few scheduling delays.
+ODOM_LEAD_S = 0.005
 BAD_FILE = 2
 DIFFERENT = 1
 
@@ -53,6 +64,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--rate", type=positive, default=1.0, help="replay speed: recorded seconds per wall second")
     parser.add_argument("--keys", nargs="+", metavar="KEY", default=list(DEFAULT_KEYS),
                         help="which recorded keys to publish (default: %(default)s)")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="after each scan, wait for perception's answer before going on: a replay that "
+                             "does not depend on how busy perception is (needs a role that reads perception/wall)")
     parser.add_argument("--compare", action="store_true",
                         help="offline: run the recorded inputs through the current perception and safety "
                              "and report where their outputs differ from the recorded ones")
@@ -86,7 +100,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     node, shutdown = opened
     with node:
         try:
-            return Player(summary, args.keys, args.rate, car).play(node, shutdown, args.file)
+            return Player(summary, args.keys, args.rate, car, args.lockstep).play(node, shutdown, args.file)
         except bags.RecordingError as exc:  # the file changed under us
             return fail(args.file, exc)
 
@@ -107,18 +121,23 @@ def cmd_compare(args: argparse.Namespace, summary: bags.Summary) -> int:
 
 def perception_pairing(summary: bags.Summary) -> tuple[dict[float, deque], dict[float, bags.Entry]]:
     """Which odometry the recorded perception handled each scan with (scan stamp -> odometry
-    stamps, None: none yet, in order: a stamp may recur), and the recorded odometry by stamp."""
+    stamps, None: none yet, in order: a stamp may recur), and the odometry by stamp: as recorded,
+    or as perception's answer carries it where the recorder missed it (Zenoh drops what a
+    congested link cannot take)."""
     pairing: dict[float, deque] = defaultdict(deque)
     odometry: dict[float, bags.Entry] = {}
+    carried: dict[float, bags.Entry] = {}
     for entry in bags.messages(summary, (keys.WALL, keys.ODOM)):
         if entry.message is None:
             continue
         if entry.key == keys.WALL:
             used = entry.message.odometry
             pairing[entry.message.stamp].append(used.stamp if used is not None else None)
+            if used is not None:
+                carried.setdefault(used.stamp, bags.Entry(entry.log_time, keys.ODOM, used))
         else:
             odometry.setdefault(entry.message.stamp, entry)
-    return pairing, odometry
+    return pairing, {**carried, **odometry}
 
 
 def in_pairing_order(entries: Iterable[bags.Entry], pairing: dict[float, deque],
@@ -173,6 +192,11 @@ class Pacer:
         self.last_log = max(self.last_log, log_time)
         return self.started + (log_time - self.first_log) / bags.NS_PER_S / self.rate
 
+    def hold(self, seconds: float) -> None:
+        """Everything after is due `seconds` later (the replay waited that long for a node)."""
+        if seconds > 0:
+            self.started += seconds
+
     def achieved(self) -> float | None:
         """Recorded seconds per wall second so far."""
         elapsed = self.clock() - self.started
@@ -181,11 +205,46 @@ class Pacer:
         return (self.last_log - self.first_log) / bags.NS_PER_S / elapsed
 
 
+class Answers:
+    """Perception's answers as they come (their stamps), for --lockstep to wait on."""
+
+    def __init__(self, node: Node) -> None:
+        self._cond = threading.Condition()
+        self._stamps: set[float] = set()
+        self._subscriber = node.session.declare_subscriber(node.key(keys.WALL), self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:  # a Zenoh thread: note the stamp, nothing more
+        try:
+            stamp = decode(WallEstimate, sample.payload.to_bytes()).stamp
+        except WireError:
+            return
+        with self._cond:
+            self._stamps.add(stamp)
+            self._cond.notify_all()
+
+    def wait(self, stamp: float, timeout_s: float, shutdown: Shutdown) -> bool:
+        """Until perception has answered the scan at `stamp`; False if it did not in time."""
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while stamp not in self._stamps and not shutdown.requested:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return False
+                self._cond.wait(min(remaining, POLL_S))
+            self._stamps.discard(stamp)
+            return True
+
+    def close(self) -> None:
+        self._subscriber.undeclare()
+
+
 class Player:
     """The bus side: a publisher per key, the recording paced onto them, a progress line."""
 
-    def __init__(self, summary: bags.Summary, wanted: list[str], rate: float, car: CarParams) -> None:
-        self.summary, self.rate, self.car = summary, rate, car
+    def __init__(self, summary: bags.Summary, wanted: list[str], rate: float, car: CarParams,
+                 lockstep: bool = False) -> None:
+        self.summary, self.rate, self.car, self.lockstep = summary, rate, car, lockstep
+        self.unanswered = 0
         self.wanted = [k for k in wanted if k in summary.topics or (k == keys.CLOCK and summary.kind == bags.CDR)]
         self.missing = [k for k in wanted if k not in self.wanted]
         self.sent: Counter = Counter()
@@ -203,9 +262,11 @@ class Player:
         entries: Iterable[bags.Entry] = bags.messages(self.summary, self.wanted, self.car, time_scale=self.rate)
         if {keys.SCAN, keys.ODOM} <= set(self.wanted) and keys.WALL in self.summary.topics:
             entries = in_pairing_order(entries, *perception_pairing(self.summary))
+        answers = Answers(node) if self.lockstep else None
         self._wait_for_subscribers(node, shutdown)
         pacer = Pacer(self.rate)
         next_progress = time.monotonic() + PROGRESS_PERIOD_S
+        last_odom = -ODOM_LEAD_S
         for entry in entries:
             due = pacer.due(entry.log_time)
             while not shutdown.requested and time.monotonic() < due:
@@ -214,20 +275,34 @@ class Player:
                 break
             if entry.message is None:
                 self.undecodable[entry.key] += 1
-            else:
-                publishers[entry.key].put(entry.message)
-                self.sent[entry.key] += 1
+                continue
+            if entry.key == keys.SCAN:
+                lead = last_odom + ODOM_LEAD_S - time.monotonic()
+                if lead > 0:
+                    time.sleep(lead)  # ordering across keys, see ODOM_LEAD_S
+                    pacer.hold(lead)
+            elif entry.key == keys.ODOM:
+                last_odom = time.monotonic()
+            publishers[entry.key].put(entry.message)
+            self.sent[entry.key] += 1
+            if answers is not None and entry.key == keys.SCAN:
+                if not answers.wait(entry.message.stamp, LOCKSTEP_TIMEOUT_S, shutdown):
+                    self.unanswered += 1
+                pacer.hold(time.monotonic() - due)  # the recorded gaps from here on, not a burst
             if time.monotonic() >= next_progress:
                 next_progress += PROGRESS_PERIOD_S
                 print(f"\rreplaying {path}: {sum(self.sent.values())}/{total} messages, "
                       f"{(pacer.last_log - pacer.first_log) / bags.NS_PER_S:.1f}/{self.summary.duration_s:.1f} s "
                       f"at {pacer.achieved() or 0.0:.2f}x", end="", file=sys.stderr, flush=True)
+        if answers is not None:
+            answers.close()
         achieved = pacer.achieved()
         counts = ", ".join(f"{k} {self.sent[k]}" for k in self.wanted)
         bad = sum(self.undecodable.values())
-        print(f"\r{'stopped' if shutdown.requested else 'replayed'} {path}: {sum(self.sent.values())} of "
-              f"{total} messages ({counts}) at {achieved or 0.0:.2f}x (asked {self.rate:g}x), {bad} undecodable"
-              + (f" ({', '.join(f'{k} {n}' for k, n in sorted(self.undecodable.items()))})" if bad else ""),
+        print(f"\r{'stopped' if shutdown.requested else 'replayed'} {path}: {sum(self.sent.values())} sent for "
+              f"{total} recorded ({counts}) at {achieved or 0.0:.2f}x (asked {self.rate:g}x), {bad} undecodable"
+              + (f" ({', '.join(f'{k} {n}' for k, n in sorted(self.undecodable.items()))})" if bad else "")
+              + (f", {self.unanswered} scans perception did not answer" if self.lockstep else ""),
               file=sys.stderr)
         return 0
 
