@@ -183,12 +183,14 @@ class Pacer:
         self.rate = rate
         self.clock = clock
         self.first_log: int | None = None
-        self.started = 0.0
+        self.started = 0.0  # when the first message was due, moved on by every hold
+        self.began = 0.0  # when it was
         self.last_log = 0
 
     def due(self, log_time: int) -> float:
         if self.first_log is None:
-            self.first_log, self.started = log_time, self.clock()
+            self.first_log = log_time
+            self.started = self.began = self.clock()
         self.last_log = max(self.last_log, log_time)
         return self.started + (log_time - self.first_log) / bags.NS_PER_S / self.rate
 
@@ -199,7 +201,7 @@ class Pacer:
 
     def achieved(self) -> float | None:
         """Recorded seconds per wall second so far."""
-        elapsed = self.clock() - self.started
+        elapsed = self.clock() - self.began
         if self.first_log is None or elapsed <= 0:
             return None
         return (self.last_log - self.first_log) / bags.NS_PER_S / elapsed
