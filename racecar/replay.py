@@ -290,6 +290,9 @@ class Player:
             if answers is not None and entry.key == keys.SCAN:
                 if not answers.wait(entry.message.stamp, LOCKSTEP_TIMEOUT_S, shutdown):
                     self.unanswered += 1
+                    if self.unanswered == 1:
+                        print(f"\nracecar replay: no answer from perception within {LOCKSTEP_TIMEOUT_S:g} s "
+                              "(is it running, and may this role read perception/wall?)", file=sys.stderr)
                 pacer.hold(time.monotonic() - due)  # the recorded gaps from here on, not a burst
             if time.monotonic() >= next_progress:
                 next_progress += PROGRESS_PERIOD_S
