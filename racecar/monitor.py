@@ -30,7 +30,7 @@ HISTORY_DEPTH = 256  # unprocessed messages kept per key: ground truth must not 
 class Monitor:
     def __init__(self, bus: BusConfig, name: str = "monitor") -> None:
         self._shutdown = Shutdown()  # not installed: the owner decides when to stop
-        self.node = Node(name, bus, self._shutdown)
+        self.node = Node(name, bus, self._shutdown, health=False)  # a tool: no part of the car, no health
         self._cond = threading.Condition()
         self.states: list[VehicleState] = []
         self.mux: list[MuxStatus] = []
