@@ -3,7 +3,9 @@ SIGTERM, starting before the router, surviving malformed input, rejecting bad
 configuration with a clear message."""
 from __future__ import annotations
 
+import math
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -16,6 +18,7 @@ from racecar.monitor import Monitor
 from runtime import keys
 from runtime.params import LidarParams, load
 from schemas import LaserScan, NodeHealth, WallEstimate, encode
+from schemas.wire import encode_json
 
 TIMEOUT_S = 30.0
 
@@ -78,9 +81,12 @@ def test_malformed_scans_at_high_rate_are_counted_and_the_nodes_keep_working(tmp
             mon.wait_alive(consumers, TIMEOUT_S)
             walls: list[WallEstimate] = []
             mon.node.subscribe(keys.WALL, WallEstimate, walls.append, depth=64)
-            good = encode(_valid_scan(1.0))
-            bad = [b"not json", b"{}", good.replace(b'"stamp":1.0', b'"stamp":"soon"'),
-                   good.replace(b'"ranges":[', b'"ranges":[1.0,'), good.replace(b'"angle_min"', b'"angle_mn"')]
+            good = encode(_valid_scan(1.0))  # binary (schemas/wire.py)
+            text = encode_json(_valid_scan(1.0))  # the JSON form, also accepted
+            bad = [b"not json", b"{}", text.replace(b'"stamp":1.0', b'"stamp":"soon"'),
+                   text.replace(b'"ranges":[', b'"ranges":[1.0,'), text.replace(b'"angle_min"', b'"angle_mn"'),
+                   good[:-7], b"XXXX" + good[4:], good[:8] + struct.pack("<d", math.nan) + good[16:]]
+            assert all(p != good for p in bad) and text != good
             sent = 0
             for _ in range(400):
                 for payload in bad:
