@@ -22,7 +22,7 @@ from racecar.client import RawTap, add_client_arguments, open_tool
 from runtime import access, keys
 from schemas import OccupancyMap, ParamsReply, WireError, decode, encode
 from schemas.export import rendered
-from schemas.wire import encode_json, is_binary
+from schemas.wire import encode_json, is_binary, is_json_object
 
 INBOX_DEPTH = 65536  # samples waiting to be written; beyond that the newest are dropped and counted
 PROGRESS_PERIOD_S = 1.0
@@ -84,7 +84,7 @@ class Recording:
         if channel is None:
             self.unknown += 1  # not one of the stack's keys: nothing to check it against
             return
-        if is_binary(self._models[key]):
+        if is_binary(self._models[key]) and not is_json_object(payload):  # JSON already: kept as it came
             try:
                 payload = encode_json(decode(self._models[key], payload))
             except WireError:

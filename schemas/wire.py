@@ -131,6 +131,11 @@ def is_binary(model: type[BaseModel]) -> bool:
     return model in BINARY
 
 
+def is_json_object(payload: bytes) -> bool:
+    """Whether `payload` is (or starts as) a JSON object rather than a binary message."""
+    return payload[:JSON_SNIFF_BYTES].lstrip()[:1] == b"{"
+
+
 def media_type(model: type[BaseModel]) -> str:
     """The Zenoh encoding of the type's payloads, with the type's name as its schema."""
     return f"{'application/octet-stream' if is_binary(model) else 'application/json'};{model.__name__}"
@@ -155,7 +160,7 @@ def decode(model: type[M], payload: bytes) -> M:
     if len(payload) > limit:
         raise WireError(f"invalid {model.__name__}: {len(payload)} bytes, more than its limit of {limit}")
     binary = BINARY.get(model)
-    if binary is not None and payload[:JSON_SNIFF_BYTES].lstrip()[:1] != b"{":
+    if binary is not None and not is_json_object(payload):
         return binary[1](payload)  # the magic is checked there, so garbage is named as such
     try:
         return model.model_validate_json(payload)

@@ -20,7 +20,7 @@ from runtime.params import (
     load,
     whole_steps,
 )
-from schemas import Clock, DriveCommand, LaserScan, Odometry, encode
+from schemas import Clock, DriveCommand, LaserScan, Odometry, decode, encode
 from services.perception.estimate import Perception
 from services.safety.assessment import motion
 from services.safety.policies import make_policy
@@ -151,7 +151,7 @@ def write_core_recording(path: Path, duration: float, perception: PerceptionPara
                              angle_increment=lidar.angle_increment, scan_time=1.0 / lidar.rate_hz,
                              range_min=lidar.range_min, range_max=lidar.range_max, ranges=sim.scan().tolist())
             put(keys.SCAN, scan)
-            scan = LaserScan.model_validate_json(encode(scan))  # as the nodes get it: infinities as null
+            scan = decode(LaserScan, encode(scan))  # as the nodes get it: float32 ranges, infinities kept
             angles, ranges = scan.angles(), scan.ranges_array()
             verdict = policy.assess(scan.stamp, angles, ranges, motion(odom, *requested))
             wall = perceiver.update(scan.stamp, angles, ranges, odom)

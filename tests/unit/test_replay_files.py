@@ -11,7 +11,7 @@ from racecar.cli import main
 from racecar.record import Recording
 from runtime import keys
 from runtime.params import CarParams, load
-from schemas import LaserScan, Odometry, encode
+from schemas import LaserScan, Odometry, decode, encode
 from tests.replay_helpers import BAG_RATE_HZ, BAG_SPEED, BAG_YAW_RATE, write_core_recording, write_ros2_bag
 
 pytest.importorskip("mcap_ros2")
@@ -53,7 +53,7 @@ def test_a_ros2_bag_reads_as_our_scans_odometry_and_clock(tmp_path):
     assert len(scan.ranges) == LaserScan.beam_count(scan.angle_min, scan.angle_max, scan.angle_increment)
     assert None in scan.ranges  # inf and NaN: no return, as JSON carries it
     assert all(r is None or math.isfinite(r) for r in scan.ranges)
-    LaserScan.model_validate_json(encode(scan))  # it goes on the wire as it is
+    decode(LaserScan, encode(scan))  # it goes on the wire as it is
     assert isinstance(odometry[0], Odometry) and odometry[0].speed == BAG_SPEED
     wheelbase = load(CarParams).wheelbase  # the yaw rate back to the steering angle
     assert math.tan(odometry[0].steering_angle) * BAG_SPEED / wheelbase == pytest.approx(BAG_YAW_RATE, rel=0.01)
