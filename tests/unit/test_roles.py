@@ -8,9 +8,10 @@ import stat
 import pytest
 import zenoh
 
-from racecar.credentials import init
+from racecar.credentials import CONTAINER_DIR, init
 from runtime import keys
 from runtime.access import (
+    DICTIONARY_FILE,
     MONITOR,
     OPERATOR,
     ROLES,
@@ -128,6 +129,6 @@ def test_the_compose_routers_config_is_a_valid_zenoh_config_with_the_roles(tmp_p
     assert stat.S_IMODE(path.stat().st_mode) == 0o600
     zenoh.Config.from_file(str(path))  # zenohd's own schema: a typo in a key or a message kind fails here
     config = json.loads(path.read_text())
-    assert config["transport"]["auth"]["usrpwd"]["dictionary_file"] == "/credentials/users.txt"
+    assert config["transport"]["auth"]["usrpwd"]["dictionary_file"] == f"{CONTAINER_DIR}/{DICTIONARY_FILE}"
     assert config["access_control"] == router_acl("car1")
     assert config["transport"]["auth"]["usrpwd"]["password"] == router_auth(str(tmp_path))["password"]
