@@ -21,9 +21,11 @@ from runtime import keys
 from runtime.params import MuxParams, load
 
 SERVICES = ("sim", "perception", "wall_follower", "safety", "mux")
+ROS2_BRIDGE = "ros2_bridge"  # in place of the sim on a real ROS 2 car (racecar up --ros2); not started by default
+NODES = (*SERVICES, ROS2_BRIDGE)  # every process of the car: health reports and a liveliness token
 OPERATOR = "operator"
 MONITOR = "monitor"
-ROLES = (*SERVICES, OPERATOR, MONITOR)
+ROLES = (*NODES, OPERATOR, MONITOR)
 EVERYTHING = "**"
 
 
@@ -56,8 +58,13 @@ def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
         OPERATOR: Grants(publishes=(keys.DRIVE_TELEOP,), subscribes=(EVERYTHING,),
                          queries=(*sim_controls, keys.SIM_MAP, keys.FOLLOWER_PARAMS, *params_get, *params_set)),
         MONITOR: Grants(subscribes=(EVERYTHING,), queries=(keys.SIM_MAP, *params_get)),
+        # The car's ROS 2 keys both ways; our scan, odom, clock out and drive/out in, and the four of them
+        # heard at start, to refuse to run if a ROS 2 publisher shares one (services/ros2_bridge/node.py).
+        ROS2_BRIDGE: Grants(publishes=(keys.SCAN, keys.ODOM, keys.CLOCK, keys.ROS2_BRIDGE_KEYS, keys.RMW_ZENOH_KEYS),
+                            subscribes=(keys.SCAN, keys.ODOM, keys.CLOCK, keys.DRIVE_OUT, keys.ROS2_BRIDGE_KEYS,
+                                        keys.RMW_ZENOH_KEYS)),
     }
-    for service in SERVICES:  # each may hear its own health report: its container's health check does
+    for service in NODES:  # each may hear its own health report: its container's health check does
         table[service] = replace(table[service], subscribes=(*table[service].subscribes,
                                                              keys.HEALTH.format(service=service)))
     for service in keys.PARAMETERISED:  # each answers its own parameter services
@@ -82,7 +89,7 @@ def router_acl(namespace: str = "", mux: MuxParams | None = None) -> dict:
     policies: list[dict] = []
     alive_all = _scoped(namespace, keys.ALIVE.format(service="*"))
     for role, g in grants(mux).items():
-        own = [_scoped(namespace, keys.HEALTH.format(service=role))] if role in SERVICES else []
+        own = [_scoped(namespace, keys.HEALTH.format(service=role))] if role in NODES else []
         publishes = [_scoped(namespace, k) for k in g.publishes] + own
         subscribes = [_scoped(namespace, k) for k in g.subscribes]
         answers = [_scoped(namespace, k) for k in g.answers]
@@ -108,7 +115,7 @@ def router_acl(namespace: str = "", mux: MuxParams | None = None) -> dict:
         add("queries", ["query"], ["ingress"], queries)
         add("learns of queryables", ["declare_queryable"], ["egress"], everything if queries else [])
         add("gets replies", ["reply"], ["egress"], queries)
-        if role in SERVICES:
+        if role in NODES:
             add("is alive", ["liveliness_token"], ["ingress"], [_scoped(namespace, keys.ALIVE.format(service=role))])
         # Everyone may see who is alive: the launcher waits on it, the monitor shows it.
         add("sees liveliness", ["declare_liveliness_subscriber", "liveliness_query"], ["ingress"], [alive_all])

@@ -32,6 +32,7 @@ from schemas import NodeHealth, WireError, decode, encode
 
 M = TypeVar("M", bound=BaseModel)
 C = TypeVar("C")
+T = TypeVar("T")
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 QUERY_DEPTH = 16  # queries kept per queryable while the node is busy
 CONTROL_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH  # the control loop's keys (keys.CONTROL_LOOP)
@@ -301,6 +302,40 @@ class Node:
         source = _Source(key, depth, handler)
         sub = self.session.declare_subscriber(self.key(key), on_sample)
         self._declared.append(sub)
+
+    def subscribe_decoded(self, key: str, decode: Callable[[bytes], T], handler: Callable[[T], None],
+                          depth: int = 1, on_sample: Callable[[str, bytes], None] | None = None) -> None:
+        """`subscribe` for a payload that is not our JSON (a ROS 2 car's CDR): `decode(payload)` runs on
+        Zenoh's thread and raises WireError or ValueError for a bad payload, which is logged and counted
+        (`<key>.invalid`) like any other; `on_sample(key, payload)` first sees every payload raw."""
+
+        def on_zenoh(sample: zenoh.Sample) -> None:
+            payload = sample.payload.to_bytes()
+            if on_sample is not None:
+                on_sample(key, payload)
+            try:
+                message = decode(payload)
+            except (WireError, ValueError) as exc:
+                self.invalid(key, f"dropped payload on {self.key(key)}: {exc}")
+                return
+            self.counters.add(f"{key}.received")
+            self._inbox.push(source, message)
+
+        source = _Source(key, depth, handler)
+        self._declared.append(self.session.declare_subscriber(self.key(key), on_zenoh))
+
+    def tap(self, key: str, on_payload: Callable[[bytes], None]) -> None:
+        """Every payload on `key` (relative), raw, on Zenoh's thread: for checks, not for handling."""
+        self._declared.append(self.session.declare_subscriber(
+            self.key(key), lambda sample: on_payload(sample.payload.to_bytes())))
+
+    def raw_publisher(self, key: str, encoding: str) -> zenoh.Publisher:
+        """A publisher of bytes already encoded (a ROS 2 car's CDR) on `key` (relative), at the
+        control loop's priority; `put(payload, attachment=...)` on it directly."""
+        zpub = self.session.declare_publisher(self.key(key), encoding=zenoh.Encoding(encoding),
+                                              priority=CONTROL_PRIORITY, express=True)
+        self._declared.append(zpub)
+        return zpub
 
     def queryable(self, key: str, request: type[M] | None, handler: Callable[..., BaseModel],
                   on_error: Callable[[str], BaseModel], optional: bool = False) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal, TypeVar
+from typing import Annotated, Any, Literal, Optional, TypeVar
 
 import numpy as np
 import yaml
@@ -278,6 +278,41 @@ class ViewParams(Params):
     web_port: Port
 
 
+RosTopic = Annotated[str, Field(pattern=r"^(/[A-Za-z_][A-Za-z0-9_]*)+$",
+                                description="a fully qualified ROS 2 topic name, /like/this")]
+Ros2Layout = Literal["bridge", "rmw_zenoh"]
+
+
+class Ros2Params(Params):
+    """How the ros2_bridge service reaches a ROS 2 car over Zenoh (services/ros2_bridge)."""
+
+    layout: Ros2Layout = Field(description="bridge: zenoh-bridge-ros2dds's keys; rmw_zenoh: ROS 2's Zenoh middleware")
+    bridge_prefix: str = Field(pattern=r"^([A-Za-z0-9_]+(/[A-Za-z0-9_]+)*)?$",
+                               description="the zenoh-bridge-ros2dds keys' prefix (its Zenoh `namespace`); "
+                                           "empty: none, which collides with our keys and is refused at start")
+    domain_id: Annotated[int, Field(ge=0, le=232)]
+    distro: Literal["humble", "jazzy", "kilted"]
+    scan_topic: RosTopic
+    odom_topic: RosTopic
+    clock_topic: Optional[RosTopic] = None
+    drive_topic: RosTopic
+    drive_frame_id: str = Field(min_length=1)
+    odom_wheelbase: Positive
+    steering_min_speed: Positive
+    guard_window: Positive
+    clock_period: Positive
+    clock_window: Positive
+
+
+class CarProfile(Params):
+    """One real car (runtime/params/cars/NAME.yaml): its body, its LiDAR and its ROS 2 topics, each
+    section merged over the packaged car.yaml, lidar.yaml and ros2.yaml."""
+
+    car: CarParams
+    lidar: LidarParams
+    ros2: Ros2Params
+
+
 FILES: dict[type[Params], str] = {
     CarParams: "car.yaml",
     LidarParams: "lidar.yaml",
@@ -288,7 +323,9 @@ FILES: dict[type[Params], str] = {
     SimParams: "sim.yaml",
     TeleopParams: "teleop.yaml",
     ViewParams: "view.yaml",
+    Ros2Params: "ros2.yaml",
 }
+CARS_DIR = PARAM_DIR / "cars"  # one file per real car (CarProfile)
 
 P = TypeVar("P", bound=Params)
 
@@ -366,5 +403,32 @@ def load(model: type[P], path: str | Path | None = None, overrides: dict[str, An
     data = _merge(data, {k: v for k, v in (overrides or {}).items() if v is not None})
     try:
         return model.model_validate(data)
+    except ValidationError as exc:
+        raise ParamError(f"{source.name}: {first_error(exc)}") from None
+
+
+def car_profile_path(spec: str | Path) -> Path:
+    """A car file: a path, or the name of a packaged one (runtime/params/cars/NAME.yaml)."""
+    if names_a_file(spec):
+        return Path(spec)
+    path = CARS_DIR / f"{spec}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in CARS_DIR.glob("*.yaml"))
+        raise ParamError(f"{spec!r} is neither a car file nor a packaged car (cars: {', '.join(known) or 'none'})")
+    return path
+
+
+def load_car(spec: str | Path) -> CarProfile:
+    """A car's profile: each section (car, lidar, ros2) over its packaged file; ParamError naming the file."""
+    source = car_profile_path(spec)
+    data = read_mapping(source)
+    unknown = set(data) - set(CarProfile.model_fields)
+    if unknown:
+        raise ParamError(f"{source.name}: unknown sections {sorted(unknown)} (sections: car, lidar, ros2)")
+    merged = {}
+    for section, model in (("car", CarParams), ("lidar", LidarParams), ("ros2", Ros2Params)):
+        merged[section] = _merge(read_mapping(PARAM_DIR / FILES[model]), data.get(section) or {})
+    try:
+        return CarProfile.model_validate(merged)
     except ValidationError as exc:
         raise ParamError(f"{source.name}: {first_error(exc)}") from None

@@ -14,6 +14,7 @@ from runtime.access import (
     MONITOR,
     OPERATOR,
     ROLES,
+    ROS2_BRIDGE,
     SERVICES,
     CredentialsError,
     check_exposure,
@@ -82,7 +83,7 @@ def test_only_the_mux_the_operator_and_the_service_itself_publish_drive_commands
     drivers = {role: {k for k in g.publishes if k.startswith("drive/")} for role, g in table.items()}
     assert drivers == {"sim": set(), "perception": set(), "wall_follower": {keys.DRIVE_NAV},
                        "safety": {keys.DRIVE_SAFETY}, "mux": {keys.DRIVE_OUT}, OPERATOR: {keys.DRIVE_TELEOP},
-                       MONITOR: set()}
+                       MONITOR: set(), ROS2_BRIDGE: set()}
     assert not table[MONITOR].publishes and not table[MONITOR].answers
 
 
@@ -92,7 +93,10 @@ def test_every_published_key_has_exactly_its_publisher_role():
         if info.message is None or "{" in info.key or "queryable" in info.publisher:
             continue
         owners = {role for role, g in table.items() if info.key in g.publishes}
-        assert owners == ({OPERATOR} if info.key == keys.DRIVE_TELEOP else {info.publisher.split()[0]}), info.key
+        expected = {OPERATOR} if info.key == keys.DRIVE_TELEOP else {info.publisher.split()[0]}
+        if info.key in (keys.SCAN, keys.ODOM, keys.CLOCK):  # on a real ROS 2 car, the bridge in the sim's place
+            expected |= {ROS2_BRIDGE}
+        assert owners == expected, info.key
 
 
 def test_the_acl_denies_by_default_and_scopes_to_the_namespace():
