@@ -2,6 +2,7 @@
 
     racecar up                      # router + five services, live status line, Ctrl-C stops all
     racecar up --duration 60        # headless: run 60 sim seconds, print a JSON summary
+    racecar up --car mit_racecar --ros2 bridge   # the real ROS 2 car instead of the sim (or --ros2 rmw_zenoh)
     racecar scenario FILE [--json]  # run a scenario file through the stack, print its metrics
     racecar experiment table1|table2 [--json] [--out DIR]   # the seed report's Tables 1 and 2
     racecar experiment buildings [--json] [--out DIR]       # real buildings, realistic LiDAR
@@ -19,17 +20,19 @@ import tempfile
 import time
 from pathlib import Path
 
+import yaml
+
 from racecar import credentials, dashboard, echo, param, record, runner, teleop
-from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, VIEW, Stack, StackSpec, flags, free_port, wait_for_port
+from racecar.launch import ALIVE_TIMEOUT_S, VIEW, Stack, StackSpec, flags, free_port, wait_for_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
 from racecar.runner import RunFailed, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, ScenarioError, load_scenario
 from racecar.view import command as view_command
 from runtime import keys
-from runtime.access import CredentialsError, check_exposure
+from runtime.access import ROS2_BRIDGE, CredentialsError, check_exposure
 from runtime.bus import Shutdown, setup_logging
-from runtime.params import SimParams, ViewParams, WallFollowerParams, load
+from runtime.params import ParamError, SimParams, ViewParams, WallFollowerParams, load, load_car
 from schemas import MuxStatus, SafetyStatus, VehicleState
 
 STATUS_PERIOD_S = 0.25  # wall seconds between status line refreshes
@@ -59,6 +62,11 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
     up.add_argument("--desired-distance", type=float, help="m")
     up.add_argument("--threshold", type=float, help="safety stop threshold, m")
     up.add_argument("--log-dir", type=Path, help="where each process writes its log (default: a temp dir)")
+    up.add_argument("--car", help="a real car's figures for every service (runtime/params/cars: mit_racecar, f1tenth, "
+                                  "or a car file): wheelbase, limits, LiDAR, and its ROS 2 topics for --ros2")
+    up.add_argument("--ros2", choices=("bridge", "rmw_zenoh"),
+                    help="drive the real ROS 2 car instead of the sim, its topics reaching this router through "
+                         "zenoh-bridge-ros2dds (bridge) or rmw_zenoh: the ros2_bridge service in the sim's place")
     view = load(ViewParams)
     up.add_argument("--view", action="store_true",
                     help="also run the live view (racecar view): a Foxglove WebSocket server and a web page")
@@ -98,7 +106,30 @@ def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerPar
         view=(flags(host=args.view_host, foxglove_port=args.foxglove_port, web_port=args.web_port)
               if args.view else None),
     )
+    if args.car or args.ros2:
+        with_car(spec, args.car, args.ros2)
     return spec, follower
+
+
+def with_car(spec: StackSpec, car: str | None, ros2: str | None) -> None:
+    """A real car's figures for every service (its sections written as parameter files beside the logs),
+    and with `ros2` the ros2_bridge on its ROS 2 topics instead of the sim."""
+    extra: list[str] = []
+    if car:
+        profile = load_car(car)
+        where = spec.log_dir or Path(tempfile.mkdtemp(prefix="racecar-"))
+        where.mkdir(parents=True, exist_ok=True)
+        files = {}
+        for section in ("car", "lidar"):
+            files[section] = where / f"{section}_params.yaml"
+            files[section].write_text(yaml.safe_dump(getattr(profile, section).model_dump()))
+        extra = flags(car_params=files["car"], lidar_params=files["lidar"])
+    for name in ("sim", "wall_follower", "perception", "safety"):
+        with_lidar = name in ("sim", "safety")
+        spec.args[name] = [*spec.args.get(name, []), *(extra if with_lidar else extra[:1])]
+    if ros2:
+        spec.services = (*(s for s in spec.services if s != "sim"), ROS2_BRIDGE)
+        spec.args[ROS2_BRIDGE] = flags(car=car, layout=ros2)
 
 
 def status_line(state: VehicleState | None, mux: MuxStatus | None, safety: SafetyStatus | None,
@@ -113,6 +144,14 @@ def status_line(state: VehicleState | None, mux: MuxStatus | None, safety: Safet
             f"{'COLLIDED' if state.collided else ''}")
 
 
+def car_status_line(mux: MuxStatus | None, safety: SafetyStatus | None) -> str:
+    """A real car has no ground truth: what the mux sends it and what safety says."""
+    if mux is None:
+        return "waiting for the car's scans..."
+    return (f"t {mux.stamp:7.2f} s | cmd v {mux.output.speed:5.2f} m/s steer {mux.output.steering_angle:+5.2f} rad | "
+            f"mux {mux.active or 'stop':6} | safety {'STOP' if safety and safety.engaged else 'ok':4}")
+
+
 def cmd_up(args: argparse.Namespace) -> int:
     setup_logging()
     try:
@@ -120,8 +159,15 @@ def cmd_up(args: argparse.Namespace) -> int:
     except CredentialsError as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 2
+    if args.ros2 and args.duration is not None:
+        print("racecar: --duration counts the sim's seconds; on a real car (--ros2) stop with Ctrl-C", file=sys.stderr)
+        return 2
     shutdown = Shutdown().install()
-    spec, follower = spec_from_args(args)
+    try:
+        spec, follower = spec_from_args(args)
+    except ParamError as exc:
+        print(f"racecar: {exc}", file=sys.stderr)
+        return 2
     side, desired = follower.side, follower.desired_distance
     print(f"racecar: router on {spec.endpoint}, logs in {spec.log_dir}", file=sys.stderr)
     stack = Stack(spec)
@@ -129,14 +175,15 @@ def cmd_up(args: argparse.Namespace) -> int:
     try:
         stack.start()
         monitor = Monitor(spec.bus(), name="racecar_up")
-        monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
+        monitor.wait_alive(spec.services, ALIVE_TIMEOUT_S, check=stack.check_running)
         if args.view:
             for port in (args.foxglove_port, args.web_port):
                 if port:
                     wait_for_port(f"tcp/{args.view_host}:{port}", ALIVE_TIMEOUT_S, stack.processes[VIEW])
             for what, address in view_addresses(args):
                 print(f"racecar: {what} {address}", file=sys.stderr)
-        monitor.sim_control(keys.SIM_RESUME)
+        if "sim" in spec.services:
+            monitor.sim_control(keys.SIM_RESUME)
         interactive = args.duration is None and sys.stdout.isatty()
         while not shutdown.requested:
             if stack.dead():
@@ -146,8 +193,8 @@ def cmd_up(args: argparse.Namespace) -> int:
             if args.duration is not None and state is not None and state.stamp >= args.duration:
                 break
             if args.duration is None:
-                line = status_line(state, monitor.mux[-1] if monitor.mux else None,
-                                   monitor.safety[-1] if monitor.safety else None, side, desired)
+                mux, safety = monitor.mux[-1] if monitor.mux else None, monitor.safety[-1] if monitor.safety else None
+                line = car_status_line(mux, safety) if args.ros2 else status_line(state, mux, safety, side, desired)
                 print(("\r" + line + "\033[K") if interactive else line, end="" if interactive else "\n", flush=True)
             time.sleep(STATUS_PERIOD_S)  # refresh period of the display, not synchronisation
         if args.duration is not None:
