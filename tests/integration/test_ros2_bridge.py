@@ -78,8 +78,19 @@ def test_the_car_follows_the_wall_and_stops_for_a_cone_through_the_bridge(tmp_pa
                                               (s.speed == 0.0 or s.collided)), None), EVENT_TIMEOUT_S, "a stop")
         stack_mon.wait_for(lambda: any(m.active == "safety" and m.stamp >= here.stamp for m in stack_mon.mux),
                            EVENT_TIMEOUT_S, "safety in control")
+        # Bad bytes on the car's scan key: truncated, another encapsulation, JSON, another type's CDR.
         stack_mon.wait_for(lambda: {"perception", "ros2_bridge"} <= set(stack_mon.health), EVENT_TIMEOUT_S,
                            "health reports")
+        scan_key = next(k for k in stack_mon.health["ros2_bridge"].counters
+                        if k.endswith(".received") and "scan" in k).removesuffix(".received")
+        good = cdr_scan()
+        bad = [good[: len(good) // 2], b"\x07\x01\x00\x00" + good[4:], b'{"stamp": 1.0}', cdr_clock()]
+        rogue = stack_mon.node.session.declare_publisher(scan_key)
+        for payload in bad:
+            rogue.put(payload)
+        stack_mon.wait_for(lambda: stack_mon.health["ros2_bridge"].counters.get(f"{scan_key}.invalid", 0) >= len(bad),
+                           EVENT_TIMEOUT_S, "the bad payloads counted")
+        rogue.undeclare()
         states, mux = list(car_mon.states), list(stack_mon.mux)
         health = {name: dict(report.counters) for name, report in stack_mon.health.items()}
         assert not stack.dead(), f"processes died: {stack.dead()}"
@@ -107,7 +118,9 @@ def test_the_car_follows_the_wall_and_stops_for_a_cone_through_the_bridge(tmp_pa
     # Everything came through the bridge, and nobody saw a bad payload.
     assert health["perception"].get("scan.received", 0) > 0 and not health["perception"].get("scan.invalid")
     bridge = health["ros2_bridge"]
-    assert not any(name.endswith(".invalid") or name.endswith(".cdr") for name in bridge), bridge
+    assert bridge[f"{scan_key}.invalid"] == 4 and not any(  # the four bad payloads, counted, and nothing else
+        name.endswith(".invalid") for name in bridge if not name.startswith(scan_key)), bridge
+    assert not any(name.endswith(".cdr") for name in bridge), bridge
     assert not any(name.endswith(".handler_errors") for name in bridge), bridge
     assert "drive samples without rmw_zenoh's attachment: 0" in (logs / "fake_car.log").read_text() \
         or layout == "bridge"
@@ -122,6 +135,12 @@ def cdr_scan() -> bytes:
         angle_min=-1.0, angle_max=1.0, angle_increment=0.5, time_increment=0.0, scan_time=0.025, range_min=0.02,
         range_max=10.0, ranges=np.ones(5, dtype=np.float32), intensities=np.zeros(0, dtype=np.float32))
     return bytes(store.serialize_cdr(scan, "sensor_msgs/msg/LaserScan"))
+
+
+def cdr_clock() -> bytes:
+    store = get_typestore(Stores.ROS2_JAZZY)
+    clock = store.types["rosgraph_msgs/msg/Clock"](clock=store.types["builtin_interfaces/msg/Time"](sec=1, nanosec=0))
+    return bytes(store.serialize_cdr(clock, "rosgraph_msgs/msg/Clock"))
 
 
 CDR_PERIOD_S = 0.025  # the rogue publisher's rate: a 40 Hz LiDAR's
