@@ -21,6 +21,7 @@ from runtime import access
 from runtime.access import host_is_loopback
 from runtime.params import ViewParams, load
 
+ANNOUNCES = ("Foxglove: ", "web page: ")  # how each view's address line begins, once it listens
 SPIN_PERIOD_S = 0.2  # how often the loop looks at the shutdown request
 
 
@@ -38,9 +39,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from racecar.view.foxglove_live import FoxgloveLive
-    from racecar.view.web import WebView
-
     opened = open_tool(args, "view")
     if isinstance(opened, int):
         return opened
@@ -49,13 +47,17 @@ def cmd_view(args: argparse.Namespace) -> int:
         feed = ViewFeed(node)
         try:
             if args.foxglove_port:
+                from racecar.view.foxglove_live import FoxgloveLive  # foxglove-sdk only when Foxglove is served
+
                 foxglove = FoxgloveLive(args.host, args.foxglove_port)
                 feed.add(foxglove)
-                print(f"Foxglove: {foxglove.url} (Foxglove: Open connection → Foxglove WebSocket)", flush=True)
+                print(f"{ANNOUNCES[0]}{foxglove.url} (Foxglove: Open connection → Foxglove WebSocket)", flush=True)
             if args.web_port:
+                from racecar.view.web import WebView
+
                 web = WebView(args.host, args.web_port, feed.dashboard)
                 feed.add(web)
-                print(f"web page: {web.url}", flush=True)
+                print(f"{ANNOUNCES[1]}{web.url}", flush=True)
         except OSError as exc:
             feed.close()
             print(f"racecar view: cannot listen on {args.host}: {exc}", file=sys.stderr)
