@@ -59,7 +59,9 @@ def subscriptions() -> dict[str, tuple[str, ...]]:
     """Every subscribed key and who subscribes to it: the services' grants (runtime/access.py,
     the mux's inputs and locks from mux.yaml), which the router enforces on what they declare."""
     table = access.grants()
-    subscribed = {service: table[service].subscribes for service in access.SERVICES}
+    # a service's own health report is granted to its container's health check, not heard by the node
+    subscribed = {service: tuple(k for k in table[service].subscribes if k != keys.HEALTH.format(service=service))
+                  for service in access.SERVICES}
     by_key: dict[str, list[str]] = {}
     for service, service_keys in subscribed.items():
         for key in service_keys:
