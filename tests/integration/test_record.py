@@ -16,7 +16,7 @@ from schemas import OccupancyMap, decode
 
 mcap_reader = pytest.importorskip("mcap.reader")
 
-DURATION_S = 3.0
+DURATION_S = 10.0  # the 10 s run
 
 
 def test_a_recording_of_the_running_car_validates_against_its_schemas(stack_factory, tmp_path):
