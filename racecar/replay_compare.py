@@ -34,11 +34,9 @@ from runtime.params import (
     read_mapping,
     revised,
 )
-from runtime.sim_time import SimTime
 from schemas import Clock, DriveCommand, LaserScan, Odometry, SafetyStatus, WallEstimate
 from services.perception.estimate import Perception
-from services.safety.assessment import motion
-from services.safety.policies import make_policy
+from services.safety.core import SafetyCore
 
 INPUTS = (keys.SCAN, keys.ODOM, keys.CLOCK, keys.DRIVE_NAV)
 OUTPUTS = (keys.WALL, keys.SAFETY_STATUS)
@@ -99,44 +97,41 @@ class PerceptionReplay:
 
 
 class SafetyReplay:
-    """What SafetyService does per message, without the bus: a status per scan, and the
-    fail-safe's when the clock runs on without scans."""
+    """The safety node's core (services/safety/core.py) off the bus, built on the first scan,
+    whose scan_time is the scan period the node would have been configured with."""
 
     def __init__(self, params: SafetyParams, car: CarParams) -> None:
         self.params, self.car = params, car
-        self.time = SimTime()
-        self.start_over()
-
-    def start_over(self) -> None:
-        self.policy = None  # built on the first scan, whose scan_time is the node's scan period
-        self.odom: Odometry | None = None
-        self.requested_speed = 0.0
-        self.requested_steering: float | None = None
-        self.last_scan: float | None = None
+        self.core: SafetyCore | None = None
+        self.early: dict[type, BaseModel] = {}  # the last odometry and request before the first scan
 
     def on_odom(self, odom: Odometry) -> None:
-        self.odom = odom
+        if self.core is None:
+            self.early[Odometry] = odom
+        else:
+            self.core.on_odom(odom)
 
     def on_nav(self, command: DriveCommand) -> None:
-        self.requested_speed, self.requested_steering = command.speed, command.steering_angle
+        if self.core is None:
+            self.early[DriveCommand] = command
+        else:
+            self.core.on_nav(command)
 
     def on_scan(self, scan: LaserScan) -> SafetyStatus:
-        if self.policy is None:
+        if self.core is None:
             period = scan.scan_time if scan.scan_time > 0 else 1.0 / load(LidarParams).rate_hz
-            self.policy = make_policy(self.params, self.car, period)
-        self.last_scan = scan.stamp
-        moving = motion(self.odom, self.requested_speed, self.requested_steering)
-        return self.policy.assess(scan.stamp, scan.angles(), scan.ranges_array(), moving).status(
-            scan.stamp, self.params.controller)
+            self.core = SafetyCore(self.params, self.car, period)
+            if Odometry in self.early:
+                self.core.on_odom(self.early[Odometry])
+            if DriveCommand in self.early:
+                self.core.on_nav(self.early[DriveCommand])
+        return self.core.on_scan(scan)
 
     def on_clock(self, clock: Clock) -> SafetyStatus | None:
-        if self.time.update(clock.stamp):
-            self.start_over()
-        if self.last_scan is None or clock.stamp - self.last_scan <= self.params.stale_timeout:
+        if self.core is None:
             return None
-        self.policy.stale(clock.stamp)
-        return SafetyStatus(stamp=clock.stamp, controller=self.params.controller, engaged=True,
-                            reason=f"no scan for {clock.stamp - self.last_scan:.2f} s: stopping (fail-safe)")
+        self.core.jumped_back(clock.stamp)
+        return self.core.on_clock(clock.stamp)
 
 
 # ----------------------------------------------------------------- comparing

@@ -13,10 +13,8 @@ from runtime import keys
 from runtime.bus import Node
 from runtime.param_server import ParamServer
 from runtime.params import CarParams, LidarParams, SafetyParams, load
-from runtime.sim_time import SimTime
 from schemas import Clock, DriveCommand, LaserScan, Odometry, SafetyStatus
-from services.safety.assessment import motion
-from services.safety.policies import make_policy
+from services.safety.core import SafetyCore
 
 CONTROLLERS = get_args(SafetyParams.model_fields["controller"].annotation)
 DESCRIPTION = "Safety controller: publishes a stop on drive/safety while the car could not stop in time."
@@ -45,59 +43,34 @@ def configure(args: argparse.Namespace) -> SafetyConfig:
 class SafetyService:
     def __init__(self, node: Node, config: SafetyConfig) -> None:
         self.config = config
-        self.params = config.params
-        self.time = SimTime()
-        self.start_over()
+        self.core = SafetyCore(config.params, config.car, config.scan_period)
         self.node = node
         self.stop_pub = node.publisher(keys.DRIVE_SAFETY, DriveCommand)
         self.status_pub = node.publisher(keys.SAFETY_STATUS, SafetyStatus)
         node.subscribe(keys.SCAN, LaserScan, self.on_scan)
-        node.subscribe(keys.ODOM, Odometry, self.on_odom)
-        node.subscribe(keys.DRIVE_NAV, DriveCommand, self.on_nav)
+        node.subscribe(keys.ODOM, Odometry, self.core.on_odom)
+        node.subscribe(keys.DRIVE_NAV, DriveCommand, self.core.on_nav)
         node.subscribe(keys.CLOCK, Clock, self.on_clock)
-        ParamServer(node, lambda: self.params, self.retune)
+        ParamServer(node, lambda: self.core.params, self.retune)
 
     def retune(self, params: SafetyParams) -> None:
-        """New parameters at run time: a fresh policy, judged from the next scan on."""
         self.config = replace(self.config, params=params)
-        self.params = params
-        self.policy = make_policy(params, self.config.car, self.config.scan_period)
+        self.core.retune(params)
 
-    def start_over(self) -> None:
-        self.policy = make_policy(self.config.params, self.config.car, self.config.scan_period)
-        self.odom: Odometry | None = None
-        self.requested_speed = 0.0
-        self.requested_steering: float | None = None
-        self.last_scan: float | None = None
-
-    def on_odom(self, odom: Odometry) -> None:
-        self.odom = odom
-
-    def on_nav(self, command: DriveCommand) -> None:
-        self.requested_speed, self.requested_steering = command.speed, command.steering_angle
-
-    def stop(self, stamp: float) -> None:
-        self.stop_pub.put(DriveCommand(stamp=stamp, speed=0.0, steering_angle=0.0, source="safety"))
+    def publish(self, status: SafetyStatus) -> None:
+        if status.engaged:
+            self.stop_pub.put(DriveCommand(stamp=status.stamp, speed=0.0, steering_angle=0.0, source="safety"))
+        self.status_pub.put(status)
 
     def on_scan(self, scan: LaserScan) -> None:
-        self.last_scan = scan.stamp
-        moving = motion(self.odom, self.requested_speed, self.requested_steering)
-        verdict = self.policy.assess(scan.stamp, scan.angles(), scan.ranges_array(), moving)
-        if verdict.engaged:
-            self.stop(scan.stamp)
-        self.status_pub.put(verdict.status(scan.stamp, self.params.controller))
+        self.publish(self.core.on_scan(scan))
 
     def on_clock(self, clock: Clock) -> None:
-        if self.time.update(clock.stamp):
+        if self.core.jumped_back(clock.stamp):
             self.node.log.warning("sim time jumped back to %.3f s: a new sim, starting over", clock.stamp)
-            self.start_over()
-        if self.last_scan is None or clock.stamp - self.last_scan <= self.params.stale_timeout:
-            return
-        self.policy.stale(clock.stamp)  # stays engaged until a scan shows the path clear
-        self.stop(clock.stamp)
-        self.status_pub.put(SafetyStatus(
-            stamp=clock.stamp, controller=self.params.controller, engaged=True,
-            reason=f"no scan for {clock.stamp - self.last_scan:.2f} s: stopping (fail-safe)"))
+        stale = self.core.on_clock(clock.stamp)
+        if stale is not None:
+            self.publish(stale)
 
 
 def run(node: Node, config: SafetyConfig) -> None:

@@ -1,0 +1,58 @@
+"""The safety controller per message, without the bus: the node (node.py) and the
+offline replay (`racecar replay --compare`) run this same code. A status for each
+scan and, once the clock runs on without scans for `stale_timeout`, the
+fail-safe's stop; a clock that jumps back is a new sim, and everything starts over."""
+from __future__ import annotations
+
+from runtime.params import CarParams, SafetyParams
+from runtime.sim_time import SimTime
+from schemas import DriveCommand, LaserScan, Odometry, SafetyStatus
+from services.safety.assessment import motion
+from services.safety.policies import make_policy
+
+
+class SafetyCore:
+    def __init__(self, params: SafetyParams, car: CarParams, scan_period: float) -> None:
+        self.params, self.car, self.scan_period = params, car, scan_period
+        self.time = SimTime()
+        self.start_over()
+
+    def start_over(self) -> None:
+        self.policy = make_policy(self.params, self.car, self.scan_period)
+        self.odom: Odometry | None = None
+        self.requested_speed = 0.0
+        self.requested_steering: float | None = None
+        self.last_scan: float | None = None
+
+    def retune(self, params: SafetyParams) -> None:
+        """New parameters at run time: a fresh policy, judged from the next scan on."""
+        self.params = params
+        self.policy = make_policy(params, self.car, self.scan_period)
+
+    def on_odom(self, odom: Odometry) -> None:
+        self.odom = odom
+
+    def on_nav(self, command: DriveCommand) -> None:
+        self.requested_speed, self.requested_steering = command.speed, command.steering_angle
+
+    def on_scan(self, scan: LaserScan) -> SafetyStatus:
+        """The verdict on this scan; `engaged`: stop the car."""
+        self.last_scan = scan.stamp
+        moving = motion(self.odom, self.requested_speed, self.requested_steering)
+        verdict = self.policy.assess(scan.stamp, scan.angles(), scan.ranges_array(), moving)
+        return verdict.status(scan.stamp, self.params.controller)
+
+    def jumped_back(self, stamp: float) -> bool:
+        """Whether sim time went back (a new sim): then the core has started over."""
+        if self.time.update(stamp):
+            self.start_over()
+            return True
+        return False
+
+    def on_clock(self, stamp: float) -> SafetyStatus | None:
+        """The fail-safe's stop while no scan has come for `stale_timeout`, else None."""
+        if self.last_scan is None or stamp - self.last_scan <= self.params.stale_timeout:
+            return None
+        self.policy.stale(stamp)  # stays engaged until a scan shows the path clear
+        return SafetyStatus(stamp=stamp, controller=self.params.controller, engaged=True,
+                            reason=f"no scan for {stamp - self.last_scan:.2f} s: stopping (fail-safe)")
