@@ -1,6 +1,7 @@
 """`racecar replay FILE.mcap`: publish a recording's scans, odometry and clock back on the bus on
 their recorded timing, like `ros2 bag play`, so perception, the wall follower and safety run
-open-loop on recorded data. It stands in for the car, so it signs in as the sim. Reads our
+open-loop on recorded data. It stands in for the car's sensors: on an authenticated bus it signs
+in with the `replay` role (publishes scan, odom and clock; hears perception/wall). Reads our
 recordings (`racecar record`) and ROS 2 MCAP bags (LaserScan on /scan, Odometry on /odom or
 /vesc/odom; their stamps become seconds since the bag's first message, and a Clock at each
 scan's stamp stands in for our sim's).
@@ -28,13 +29,13 @@ import zenoh
 
 from racecar import bags
 from racecar.client import add_client_arguments, open_tool
-from runtime import keys
+from runtime import access, keys
 from runtime.bus import Node, Shutdown
 from runtime.params import CarParams, ParamError, load
 from schemas import WallEstimate, WireError, decode
 
 DEFAULT_KEYS = (keys.SCAN, keys.ODOM, keys.CLOCK)
-ROLE = "sim"  # whose credential: replay stands in for the car, publishing what the sim does
+ROLE = access.REPLAY  # whose credential: replay stands in for the car's sensors and hears perception
 PROGRESS_PERIOD_S = 1.0
 SUBSCRIBER_WAIT_S = 5.0  # for the bus to tell us of a subscriber before the first message (then: anyway)
 POLL_S = 0.05  # longest sleep between checks of Ctrl-C while waiting
@@ -66,7 +67,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help="which recorded keys to publish (default: %(default)s)")
     parser.add_argument("--lockstep", action="store_true",
                         help="after each scan, wait for perception's answer before going on: a replay that "
-                             "does not depend on how busy perception is (needs a role that reads perception/wall)")
+                             "does not depend on how busy perception is (the replay role may read perception/wall)")
     parser.add_argument("--compare", action="store_true",
                         help="offline: run the recorded inputs through the current perception and safety "
                              "and report where their outputs differ from the recorded ones")

@@ -25,7 +25,8 @@ ROS2_BRIDGE = "ros2_bridge"  # in place of the sim on a real ROS 2 car (racecar 
 NODES = (*SERVICES, ROS2_BRIDGE)  # every process of the car: health reports and a liveliness token
 OPERATOR = "operator"
 MONITOR = "monitor"
-ROLES = (*NODES, OPERATOR, MONITOR)
+REPLAY = "replay"  # racecar replay: stands in for the car's sensors, and may hear perception's answers (--lockstep)
+ROLES = (*NODES, OPERATOR, MONITOR, REPLAY)
 EVERYTHING = "**"
 
 
@@ -58,6 +59,7 @@ def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
         OPERATOR: Grants(publishes=(keys.DRIVE_TELEOP,), subscribes=(EVERYTHING,),
                          queries=(*sim_controls, keys.SIM_MAP, keys.FOLLOWER_PARAMS, *params_get, *params_set)),
         MONITOR: Grants(subscribes=(EVERYTHING,), queries=(keys.SIM_MAP, *params_get)),
+        REPLAY: Grants(publishes=(keys.SCAN, keys.ODOM, keys.CLOCK), subscribes=(keys.WALL,)),
         # The car's ROS 2 keys both ways; our scan, odom, clock out and drive/out in, and the four of them
         # heard at start, to refuse to run if a ROS 2 publisher shares one (services/ros2_bridge/node.py).
         ROS2_BRIDGE: Grants(publishes=(keys.SCAN, keys.ODOM, keys.CLOCK, keys.ROS2_BRIDGE_KEYS, keys.RMW_ZENOH_KEYS),

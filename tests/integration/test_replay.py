@@ -16,6 +16,7 @@ import pytest
 
 from racecar import bags
 from racecar.client import RawTap
+from racecar.credentials import init
 from racecar.launch import ALIVE_TIMEOUT_S, Stack, StackSpec
 from racecar.monitor import Monitor
 from racecar.replay_compare import compare, configure, differences, report
@@ -197,16 +198,21 @@ def test_compare_finds_the_current_cores_equal_on_the_recording(recording):
     assert result.stdout.strip() == report(comparison, recording)  # deterministic: the same report twice
 
 
-def test_a_ros2_bag_drives_perception(tmp_path):
+def test_a_ros2_bag_drives_perception_in_lockstep_on_the_authenticated_bus(tmp_path):
+    """As a car's bag would be replayed on the car's own bus: signed in with the replay role,
+    which may publish the sensors and hear perception's answers (--lockstep waits for each)."""
     bag = write_ros2_bag(tmp_path / "car.mcap", BAG_SCANS)
     last = (BAG_SCANS - 1) / BAG_RATE_HZ
-    with running_stack(tmp_path / "logs", services=OPEN_LOOP) as (stack, _monitor):
+    credentials = tmp_path / "credentials"
+    init(credentials)
+    with running_stack(tmp_path / "logs", services=OPEN_LOOP, credentials=str(credentials)) as (stack, _monitor):
         with Node("test_tap", stack.spec.bus(), health=False) as node:
             tap = RawTap(node, [keys.WALL], TAP_DEPTH)
-            replay(bag, stack.spec.endpoint, "--rate=2")
+            progress = replay(bag, stack.spec.endpoint, "--rate=2", "--lockstep", f"--credentials={credentials}")
             answers = collect_walls(tap, last, ANSWER_TIMEOUT_S)
             tap.close()
-    assert len(answers) >= BAG_SCANS // 2
+    assert "does not answer" not in progress and "may this role" not in progress, progress
+    assert len(answers) == BAG_SCANS  # in lockstep, every scan answered
     assert all(0.0 <= w.stamp <= last for w in answers)
     right = [w.right.distance for w in answers if w.right is not None]
     assert right and all(abs(d - 1.0) < 0.05 for d in right)  # the bag's wall, 1 m on the right

@@ -14,6 +14,7 @@ from runtime.access import (
     DICTIONARY_FILE,
     MONITOR,
     OPERATOR,
+    REPLAY,
     ROLES,
     ROS2_BRIDGE,
     SERVICES,
@@ -84,7 +85,7 @@ def test_only_the_mux_the_operator_and_the_service_itself_publish_drive_commands
     drivers = {role: {k for k in g.publishes if k.startswith("drive/")} for role, g in table.items()}
     assert drivers == {"sim": set(), "perception": set(), "wall_follower": {keys.DRIVE_NAV},
                        "safety": {keys.DRIVE_SAFETY}, "mux": {keys.DRIVE_OUT}, OPERATOR: {keys.DRIVE_TELEOP},
-                       MONITOR: set(), ROS2_BRIDGE: set()}
+                       MONITOR: set(), ROS2_BRIDGE: set(), REPLAY: set()}
     assert not table[MONITOR].publishes and not table[MONITOR].answers
 
 
@@ -95,8 +96,8 @@ def test_every_published_key_has_exactly_its_publisher_role():
             continue
         owners = {role for role, g in table.items() if info.key in g.publishes}
         expected = {OPERATOR} if info.key == keys.DRIVE_TELEOP else {info.publisher.split()[0]}
-        if info.key in (keys.SCAN, keys.ODOM, keys.CLOCK):  # on a real ROS 2 car, the bridge in the sim's place
-            expected |= {ROS2_BRIDGE}
+        if info.key in (keys.SCAN, keys.ODOM, keys.CLOCK):  # the bridge in the sim's place, or a replay
+            expected |= {ROS2_BRIDGE, REPLAY}
         assert owners == expected, info.key
 
 
