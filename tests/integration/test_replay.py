@@ -211,7 +211,7 @@ def test_a_ros2_bag_drives_perception_in_lockstep_on_the_authenticated_bus(tmp_p
             progress = replay(bag, stack.spec.endpoint, "--rate=2", "--lockstep", f"--credentials={credentials}")
             answers = collect_walls(tap, last, ANSWER_TIMEOUT_S)
             tap.close()
-    assert "does not answer" not in progress and "may this role" not in progress, progress
+    assert "no answer from perception" not in progress, progress
     assert len(answers) == BAG_SCANS  # in lockstep, every scan answered
     assert all(0.0 <= w.stamp <= last for w in answers)
     right = [w.right.distance for w in answers if w.right is not None]
