@@ -8,12 +8,15 @@ import stat
 import pytest
 import zenoh
 
-from racecar.credentials import init
+from racecar.credentials import CONTAINER_DIR, init
 from runtime import keys
 from runtime.access import (
+    DICTIONARY_FILE,
     MONITOR,
     OPERATOR,
+    REPLAY,
     ROLES,
+    ROS2_BRIDGE,
     SERVICES,
     CredentialsError,
     check_exposure,
@@ -82,7 +85,7 @@ def test_only_the_mux_the_operator_and_the_service_itself_publish_drive_commands
     drivers = {role: {k for k in g.publishes if k.startswith("drive/")} for role, g in table.items()}
     assert drivers == {"sim": set(), "perception": set(), "wall_follower": {keys.DRIVE_NAV},
                        "safety": {keys.DRIVE_SAFETY}, "mux": {keys.DRIVE_OUT}, OPERATOR: {keys.DRIVE_TELEOP},
-                       MONITOR: set()}
+                       MONITOR: set(), ROS2_BRIDGE: set(), REPLAY: set()}
     assert not table[MONITOR].publishes and not table[MONITOR].answers
 
 
@@ -92,7 +95,10 @@ def test_every_published_key_has_exactly_its_publisher_role():
         if info.message is None or "{" in info.key or "queryable" in info.publisher:
             continue
         owners = {role for role, g in table.items() if info.key in g.publishes}
-        assert owners == ({OPERATOR} if info.key == keys.DRIVE_TELEOP else {info.publisher.split()[0]}), info.key
+        expected = {OPERATOR} if info.key == keys.DRIVE_TELEOP else {info.publisher.split()[0]}
+        if info.key in (keys.SCAN, keys.ODOM, keys.CLOCK):  # the bridge in the sim's place, or a replay
+            expected |= {ROS2_BRIDGE, REPLAY}
+        assert owners == expected, info.key
 
 
 def test_the_acl_denies_by_default_and_scopes_to_the_namespace():
@@ -128,6 +134,6 @@ def test_the_compose_routers_config_is_a_valid_zenoh_config_with_the_roles(tmp_p
     assert stat.S_IMODE(path.stat().st_mode) == 0o600
     zenoh.Config.from_file(str(path))  # zenohd's own schema: a typo in a key or a message kind fails here
     config = json.loads(path.read_text())
-    assert config["transport"]["auth"]["usrpwd"]["dictionary_file"] == "/credentials/users.txt"
+    assert config["transport"]["auth"]["usrpwd"]["dictionary_file"] == f"{CONTAINER_DIR}/{DICTIONARY_FILE}"
     assert config["access_control"] == router_acl("car1")
     assert config["transport"]["auth"]["usrpwd"]["password"] == router_auth(str(tmp_path))["password"]
