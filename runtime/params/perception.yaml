@@ -36,4 +36,6 @@ local_map:
                                #   realistic noise's 2 sigma)
   contact_tolerance: 0.04      # m, the same for the car's own footprint, once it stands within the margin of something:
                                #   the realistic noise's 2 sigma
-  max_speed: 1.0               # m/s, the arcs are computed only below this speed (manoeuvres, stops); scans are kept always
+  max_speed: 0.75              # m/s, the arcs are computed only below this speed: stops and the manoeuvres' legs
+                               #   (wall_follower.yaml recovery speed 0.5), not the 1 m/s cruise, which never reads them
+                               #   (they were 7.5 ms a scan there: benchmarks.pipeline); scans are kept always
