@@ -1,14 +1,18 @@
-"""`racecar replay`: a recording of the real stack, replayed into perception and safety alone
-(no sim), makes perception answer every scan exactly as it did in the recorded run; the offline
---compare on that recording finds the current cores equal; a ROS 2 bag drives perception."""
+"""`racecar record` and `racecar replay`: a recording of 10 s of the real stack is a valid MCAP
+file with a JSON Schema for every channel, every message valid against it, the map and the
+parameters in effect; replayed into perception and safety alone (no sim), it makes perception
+answer every scan exactly as it did in the recorded run; the offline --compare on it finds the
+current cores equal; a ROS 2 bag drives perception."""
 from __future__ import annotations
 
 import contextlib
+import json
 import signal
 import subprocess
 import sys
 import threading
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Iterator
 
@@ -23,11 +27,12 @@ from racecar.replay_compare import compare, configure, differences, report
 from runtime import keys
 from runtime.bus import Node
 from runtime.params import LidarParams, load
-from schemas import WallEstimate, decode
+from schemas import OccupancyMap, WallEstimate, decode
 from tests.conftest import running_stack
 from tests.replay_helpers import BAG_RATE_HZ, write_ros2_bag
 
 pytest.importorskip("mcap_ros2")
+make_reader = pytest.importorskip("mcap.reader").make_reader
 
 RECORD_S = 10.0  # sim seconds of the recorded run
 OPEN_LOOP = ("perception", "safety")  # what the replay drives: no sim, so nothing else publishes scans
@@ -134,6 +139,25 @@ def recording(tmp_path_factory) -> Path:
             monitor.wait_for(lambda: monitor.states and monitor.states[-1].stamp >= RECORD_S, RUN_TIMEOUT_S,
                              f"{RECORD_S} s of sim time")
     return out
+
+
+def test_the_recording_validates_against_its_schemas(recording):
+    with open(recording, "rb") as f:
+        reader = make_reader(f)
+        counts: Counter = Counter()
+        for schema, channel, message in reader.iter_messages():
+            model = OccupancyMap if channel.topic == keys.SIM_MAP else keys.message_type(channel.topic)
+            assert schema.name == model.__name__ and schema.encoding == "jsonschema"
+            assert json.loads(schema.data)["title"] == model.__name__
+            decode(model, message.data)  # raises if a message does not match its schema
+            counts[channel.topic] += 1
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert counts[keys.SCAN] >= 0.9 * RECORD_S / SCAN_PERIOD_S  # recorded from before the first scan
+    assert {keys.ODOM, keys.DRIVE_OUT, keys.MUX_STATUS, keys.FOLLOWER_STATUS} <= set(counts)
+    assert counts[keys.SIM_MAP] == 1
+    assert any(topic.startswith("health/") for topic in counts)
+    assert json.loads(metadata["params/wall_follower"]["velocity"]) == 1.0
+    assert set(metadata) == {f"params/{s}" for s in keys.PARAMETERISED}
 
 
 def test_replay_reproduces_the_recorded_perception(recording, tmp_path):
