@@ -34,8 +34,8 @@ from runtime.params import (
     read_mapping,
     revised,
 )
-from schemas import Clock, DriveCommand, LaserScan, Odometry, SafetyStatus, WallEstimate
-from services.perception.estimate import Perception
+from schemas import Clock, DriveCommand, LaserScan, Odometry, SafetyStatus
+from services.perception.estimate import ScanPerception
 from services.safety.core import SafetyCore
 
 INPUTS = (keys.SCAN, keys.ODOM, keys.CLOCK, keys.DRIVE_NAV)
@@ -81,21 +81,6 @@ def configure(summary: bags.Summary, perception_file: Path | None = None, safety
 
 
 # ----------------------------------------------------------------- the nodes, offline
-class PerceptionReplay:
-    """What PerceptionService does per message, without the bus."""
-
-    def __init__(self, params: PerceptionParams, car: CarParams) -> None:
-        self.params, self.car = params, car
-        self.perception: Perception | None = None
-
-    def on_scan(self, scan: LaserScan, odometry: Odometry | None) -> WallEstimate:
-        """`odometry`: the one the node had when it handled this scan (its output says)."""
-        angles = scan.angles()
-        if self.perception is None or len(self.perception.local_map.angles) != len(angles):
-            self.perception = Perception(self.params, self.car, angles)
-        return self.perception.update(scan.stamp, angles, scan.ranges_array(), odometry)
-
-
 class SafetyReplay:
     """The safety node's core (services/safety/core.py) off the bus, built on the first scan,
     whose scan_time is the scan period the node would have been configured with."""
@@ -277,7 +262,7 @@ def compare(summary: bags.Summary, config: CompareConfig) -> Comparison:
             expected[entry.key].add(entry.message)
     wall = expected.get(keys.WALL)
     status = expected.get(keys.SAFETY_STATUS)
-    perception = PerceptionReplay(config.perception, config.car)
+    perception = ScanPerception(config.perception, config.car)
     safety = SafetyReplay(config.safety, config.car)
     for entry in bags.messages(summary, INPUTS, config.car):
         message = entry.message

@@ -9,7 +9,7 @@ import numpy as np
 
 from runtime.params import CarParams, PerceptionParams
 from runtime.scan_geometry import free_ahead, sector_min
-from schemas import ArcClearance, LineFeature, Odometry, Opening, WallEstimate
+from schemas import ArcClearance, LaserScan, LineFeature, Odometry, Opening, WallEstimate
 from services.perception.local_map import LocalMap
 from services.perception.openings import opening_ahead
 from services.perception.robust_fit import Line, fit_front, fit_side
@@ -60,3 +60,19 @@ class Perception:
         slow = odometry is not None and abs(odometry.speed) <= self.params.local_map.max_speed
         clearance = self.local_map.clearances() if slow else None
         return estimate(stamp, angles, ranges, self.params, odometry, clearance)
+
+
+class ScanPerception:
+    """Perception per scan message, without the bus: what the node runs and `racecar replay
+    --compare` runs offline. Its state (the local map) is built on the first scan, whose beams
+    it needs, and again whenever the scanner's beam count changes."""
+
+    def __init__(self, params: PerceptionParams, car: CarParams) -> None:
+        self.params, self.car = params, car
+        self.perception: Perception | None = None
+
+    def on_scan(self, scan: LaserScan, odometry: Odometry | None) -> WallEstimate:
+        angles = scan.angles()
+        if self.perception is None or len(self.perception.local_map.angles) != len(angles):
+            self.perception = Perception(self.params, self.car, angles)
+        return self.perception.update(scan.stamp, angles, scan.ranges_array(), odometry)

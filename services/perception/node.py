@@ -8,7 +8,7 @@ from runtime import keys
 from runtime.bus import Node
 from runtime.params import CarParams, PerceptionParams, load
 from schemas import LaserScan, Odometry, WallEstimate
-from services.perception.estimate import Perception
+from services.perception.estimate import ScanPerception
 
 DESCRIPTION = "Perception: fits the left and right walls to each scan, publishes perception/wall."
 
@@ -32,7 +32,7 @@ class PerceptionService:
     def __init__(self, node: Node, config: PerceptionConfig) -> None:
         self.config = config
         self.wall_pub = node.publisher(keys.WALL, WallEstimate)
-        self.perception: Perception | None = None  # built on the first scan, which gives the beam angles
+        self.perception = ScanPerception(config.params, config.car)
         self.odometry: Odometry | None = None
         node.subscribe(keys.ODOM, Odometry, self.on_odometry)
         node.subscribe(keys.SCAN, LaserScan, self.on_scan)
@@ -41,10 +41,7 @@ class PerceptionService:
         self.odometry = odometry
 
     def on_scan(self, scan: LaserScan) -> None:
-        angles = scan.angles()
-        if self.perception is None or len(self.perception.local_map.angles) != len(angles):
-            self.perception = Perception(self.config.params, self.config.car, angles)
-        self.wall_pub.put(self.perception.update(scan.stamp, angles, scan.ranges_array(), self.odometry))
+        self.wall_pub.put(self.perception.on_scan(scan, self.odometry))
 
 
 def run(node: Node, config: PerceptionConfig) -> None:
