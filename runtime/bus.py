@@ -29,6 +29,7 @@ import threading
 import time
 from collections import Counter, deque
 from dataclasses import dataclass
+from functools import partial
 from typing import Callable, Generic, TypeVar
 
 import zenoh
@@ -311,23 +312,33 @@ class Node:
         """Call `handler(message)` on the node thread for each valid message.
         `depth` is how many unprocessed messages are kept (1: only the newest,
         right for sensor data). Invalid payloads are logged and counted."""
+        self.subscribe_decoded(key, partial(decode, model), handler, depth)
 
+    def subscribe_decoded(self, key: str, decode: Callable[[bytes], T], handler: Callable[[T], None],
+                          depth: int = 1, on_sample: Callable[[str, bytes], None] | None = None) -> None:
+        """`subscribe` with the payload's decoder given: ours (schemas.decode), or a ROS 2 car's CDR.
+        `decode(payload)` runs on Zenoh's thread and raises ValueError (WireError is one) for a bad
+        payload, which is logged and counted (`<key>.invalid`); `on_sample(key, payload)` first sees
+        every payload raw."""
         received, decode_ns = f"{key}.received", f"{key}.decode_ns"
         queue_ns, handle_ns, publish_ns, handled = (f"{key}.queue_ns", f"{key}.handle_ns", f"{key}.publish_ns",
                                                     f"{key}.handled")
 
-        def on_sample(sample: zenoh.Sample) -> None:  # a Zenoh thread: decode, count, queue
+        def on_zenoh(sample: zenoh.Sample) -> None:  # a Zenoh thread: decode, count, queue
             start = time.perf_counter_ns()
+            payload = sample.payload.to_bytes()
+            if on_sample is not None:
+                on_sample(key, payload)
             try:
-                message = decode(model, sample.payload.to_bytes())
-            except WireError as exc:
+                message = decode(payload)
+            except ValueError as exc:
                 self.invalid(key, f"dropped payload on {self.key(key)}: {exc}")
                 return
             decoded = time.perf_counter_ns()
             self.counters.add_all((received, 1), (decode_ns, decoded - start))
             self._inbox.push(source, (message, decoded))
 
-        def dispatch(item: tuple[M, int]) -> None:  # the node's thread
+        def dispatch(item: tuple[T, int]) -> None:  # the node's thread
             message, queued = item
             start = time.perf_counter_ns()
             published = self.publish_ns
@@ -339,28 +350,6 @@ class Node:
                                       (publish_ns, self.publish_ns - published))
 
         source = _Source(key, depth, dispatch)
-        sub = self.session.declare_subscriber(self.key(key), on_sample)
-        self._declared.append(sub)
-
-    def subscribe_decoded(self, key: str, decode: Callable[[bytes], T], handler: Callable[[T], None],
-                          depth: int = 1, on_sample: Callable[[str, bytes], None] | None = None) -> None:
-        """`subscribe` for a payload that is not our JSON (a ROS 2 car's CDR): `decode(payload)` runs on
-        Zenoh's thread and raises WireError or ValueError for a bad payload, which is logged and counted
-        (`<key>.invalid`) like any other; `on_sample(key, payload)` first sees every payload raw."""
-
-        def on_zenoh(sample: zenoh.Sample) -> None:
-            payload = sample.payload.to_bytes()
-            if on_sample is not None:
-                on_sample(key, payload)
-            try:
-                message = decode(payload)
-            except (WireError, ValueError) as exc:
-                self.invalid(key, f"dropped payload on {self.key(key)}: {exc}")
-                return
-            self.counters.add(f"{key}.received")
-            self._inbox.push(source, message)
-
-        source = _Source(key, depth, handler)
         self._declared.append(self.session.declare_subscriber(self.key(key), on_zenoh))
 
     def tap(self, key: str, on_payload: Callable[[bytes], None]) -> None:
