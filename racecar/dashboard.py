@@ -136,20 +136,32 @@ def render(snap: dict[str, Any]):
     return Group(car, mux, safety, nodes)
 
 
+# The car's status messages the dashboard shows (beside every node's health and liveliness).
+STATUS: tuple[tuple[str, type[BaseModel]], ...] = (
+    (keys.SIM_STATE, VehicleState), (keys.SIM_STATUS, SimStatus), (keys.FOLLOWER_STATUS, FollowerStatus),
+    (keys.MUX_STATUS, MuxStatus), (keys.SAFETY_STATUS, SafetyStatus))
+STATUS_KEYS = frozenset(key for key, _ in STATUS)
+
+
 class Dashboard:
     """The bus side: subscriptions into a CarView, under a lock (the node's thread writes, the screen reads)."""
 
-    def __init__(self, node: Node) -> None:
+    def __init__(self, node: Node, fed: bool = False) -> None:
+        """`fed`: the status messages come through `take()` from whoever subscribes to them already
+        (the live view's feed), so they are not decoded twice; health and liveliness are its own."""
         self.node = node
         self.view = CarView()
         self.lock = threading.Lock()
-        for key, model in ((keys.SIM_STATE, VehicleState), (keys.SIM_STATUS, SimStatus),
-                           (keys.FOLLOWER_STATUS, FollowerStatus), (keys.MUX_STATUS, MuxStatus),
-                           (keys.SAFETY_STATUS, SafetyStatus), (keys.HEALTH.format(service="*"), NodeHealth)):
-            node.subscribe(key, model, self._take, depth=len(access.SERVICES) if model is NodeHealth else 1)
+        for key, model in () if fed else STATUS:
+            node.subscribe(key, model, self._take)
+        node.subscribe(keys.HEALTH.format(service="*"), NodeHealth, self._take, depth=len(access.SERVICES))
         prefix = node.key(keys.ALIVE.format(service=""))
         self._liveliness = node.session.liveliness().declare_subscriber(
             node.key(keys.ALIVE.format(service="*")), lambda sample: self._alive(sample, prefix), history=True)
+
+    def take(self, message: BaseModel) -> None:
+        """A status message (STATUS) someone else subscribed to."""
+        self._take(message)
 
     def _take(self, message: BaseModel) -> None:
         with self.lock:

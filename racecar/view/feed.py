@@ -10,32 +10,23 @@ from typing import Protocol
 
 from pydantic import BaseModel
 
-from racecar.dashboard import Dashboard
+from racecar.dashboard import STATUS, STATUS_KEYS, Dashboard
 from runtime import keys
 from runtime.bus import Node
 from schemas import (
     DriveCommand,
-    FollowerStatus,
     LaserScan,
-    MuxStatus,
     OccupancyMap,
     Odometry,
-    SafetyStatus,
-    SimStatus,
-    VehicleState,
     WallEstimate,
     WireError,
 )
 
 VIEWED: tuple[tuple[str, type[BaseModel]], ...] = (
+    *STATUS,  # the dashboard's, handed to it from here
     (keys.SCAN, LaserScan),
-    (keys.SIM_STATE, VehicleState),
     (keys.ODOM, Odometry),
     (keys.WALL, WallEstimate),
-    (keys.FOLLOWER_STATUS, FollowerStatus),
-    (keys.SAFETY_STATUS, SafetyStatus),
-    (keys.MUX_STATUS, MuxStatus),
-    (keys.SIM_STATUS, SimStatus),
     (keys.DRIVE_NAV, DriveCommand),
     (keys.DRIVE_OUT, DriveCommand),
 )
@@ -55,7 +46,7 @@ class ViewFeed:
         self.node = node
         self.sinks: list[Sink] = []
         self._lock = threading.Lock()  # the sinks and the map, between the node's and the map thread
-        self.dashboard = Dashboard(node)
+        self.dashboard = Dashboard(node, fed=True)  # its statuses are among VIEWED: decoded once, here
         self.map: OccupancyMap | None = None
         self._stop = threading.Event()
         for key, model in VIEWED:
@@ -71,6 +62,8 @@ class ViewFeed:
                 sink.take(keys.SIM_MAP, self.map)
 
     def _fan(self, key: str, message: BaseModel) -> None:
+        if key in STATUS_KEYS:
+            self.dashboard.take(message)
         with self._lock:
             sinks = list(self.sinks)
         for sink in sinks:
