@@ -10,11 +10,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import socket
 import sys
 import threading
 
-from racecar.launch import host_port
+from racecar.launch import local_endpoint, wait_for_port
 from runtime import keys
 from runtime.access import SERVICES, CredentialsError
 from runtime.bus import DEFAULT_ENDPOINT, BusConfig, Node, add_bus_arguments
@@ -40,12 +39,11 @@ def check_service(node: Node, service: str, timeout_s: float) -> str | None:
 
 
 def check_router(listen: str, timeout_s: float) -> str | None:
-    host, port = host_port(listen)
     try:
-        with socket.create_connection(("127.0.0.1" if host in ("0.0.0.0", "::", "") else host, port), timeout_s):
-            return None
-    except OSError as exc:
-        return f"nothing listening on {listen}: {exc}"
+        wait_for_port(local_endpoint(listen), timeout_s)
+    except TimeoutError as exc:
+        return str(exc)
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
