@@ -76,14 +76,14 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
     up.set_defaults(func=cmd_up)
 
 
-def wait_for_view(stack: Stack) -> list[str]:
-    """The addresses the view announces once it listens (its own lines, so ports it picked are right);
-    probing its ports instead would log a failed handshake in the view."""
+def wait_for_view(stack: Stack, views: int) -> list[str]:
+    """The addresses the view announces once each of its `views` listens (its own lines, so ports it
+    picked are right); probing its ports instead would log a failed handshake in the view."""
     deadline = time.monotonic() + ALIVE_TIMEOUT_S
     while time.monotonic() < deadline:
         stack.check_running()
         lines = [line for line in stack.log_text(VIEW).splitlines() if line.startswith(view_command.ANNOUNCES)]
-        if len(lines) == stack.spec.view_outputs:
+        if len(lines) == views:
             return lines
         time.sleep(STATUS_PERIOD_S)  # polling the view's log: there is nothing to block on
     raise TimeoutError(f"the view did not announce its addresses within {ALIVE_TIMEOUT_S} s")
@@ -108,7 +108,6 @@ def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerPar
         },
         view=(flags(host=args.view_host, foxglove_port=args.foxglove_port, web_port=args.web_port)
               if args.view else None),
-        view_outputs=bool(args.foxglove_port) + bool(args.web_port),
     )
     if args.car or args.ros2:
         with_car(spec, args.car, args.ros2)
@@ -181,7 +180,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         monitor = Monitor(spec.bus(), name="racecar_up")
         monitor.wait_alive(spec.services, ALIVE_TIMEOUT_S, check=stack.check_running)
         if args.view:
-            for line in wait_for_view(stack):
+            for line in wait_for_view(stack, bool(args.foxglove_port) + bool(args.web_port)):
                 print(f"racecar: {line}", file=sys.stderr)
         if "sim" in spec.services:
             monitor.sim_control(keys.SIM_RESUME)

@@ -87,7 +87,6 @@ class StackSpec:
     listen: str | None = None  # the router's endpoint, default loopback at `port`
     credentials: str | None = None  # a credentials directory: authenticate everyone, enforce the roles
     view: list[str] | None = None  # `racecar view` flags (--host, ports): run the live view too; None: no view
-    view_outputs: int = 2  # the views it serves (Foxglove, web page), each announced by a line of its log
 
     def __post_init__(self) -> None:
         if self.listen is not None:
