@@ -26,7 +26,7 @@ from schemas.wire import encode_json, is_binary, is_json_object
 
 INBOX_DEPTH = 65536  # samples waiting to be written; beyond that the newest are dropped and counted
 PROGRESS_PERIOD_S = 1.0
-PARAMS_TIMEOUT_S = 2.0
+ASK_TIMEOUT_S = 2.0  # for the services' parameters and the sim's map: they answer at once
 NS_PER_S = 1_000_000_000
 
 
@@ -106,7 +106,7 @@ def _parameters(node, recording: Recording) -> None:
     """The parameters in effect, as metadata `params/<service>` (services that do not answer are skipped)."""
     for service in keys.PARAMETERISED:
         try:
-            reply = node.ask(keys.PARAMS_GET.format(service=service), None, ParamsReply, PARAMS_TIMEOUT_S)
+            reply = node.ask(keys.PARAMS_GET.format(service=service), None, ParamsReply, ASK_TIMEOUT_S)
         except WireError:
             continue
         if reply is not None:
@@ -116,7 +116,7 @@ def _parameters(node, recording: Recording) -> None:
 def _map(node, recording: Recording) -> bool:
     """The sim's map on channel `sim/map`; False if no sim answered."""
     try:
-        occupancy = node.ask(keys.SIM_MAP, None, OccupancyMap, PARAMS_TIMEOUT_S)
+        occupancy = node.ask(keys.SIM_MAP, None, OccupancyMap, ASK_TIMEOUT_S)
     except WireError:
         return False
     if occupancy is not None:

@@ -45,6 +45,7 @@ from schemas import (
     WallEstimate,
 )
 from schemas.export import rendered
+from schemas.wire import encode_json
 
 log = logging.getLogger("racecar.view.foxglove")
 
@@ -135,7 +136,7 @@ class FoxgloveLive:
         ns = scene.nanoseconds(stamp)
         raw = self.json_channels.get(key)
         if raw is not None and raw.has_sinks():
-            raw.log(message.model_dump_json().encode(), log_time=ns)
+            raw.log(encode_json(message), log_time=ns)
         if isinstance(message, VehicleState):
             self._on_state(message, ns)
         elif isinstance(message, LaserScan) and self.scan_channel.has_sinks():

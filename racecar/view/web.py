@@ -110,8 +110,8 @@ def scan_payload(scan: LaserScan, max_beams: int) -> dict[str, Any]:
     """The scan in the laser frame, every `stride`-th beam so at most `max_beams` are sent;
     a beam with no valid return (outside [range_min, range_max], or null) is null."""
     stride = max(1, math.ceil(len(scan.ranges) / max_beams))
-    ranges = [round(r, RANGE_DIGITS) if r is not None and scan.range_min <= r <= scan.range_max else None
-              for r in scan.ranges[::stride]]
+    ranges = [None if math.isnan(r) else round(r, RANGE_DIGITS)  # ranges_array: every invalid return NaN
+              for r in scan.ranges_array()[::stride].tolist()]
     return {"type": "scan", "stamp": scan.stamp, "angle_min": scan.angle_min,
             "angle_increment": scan.angle_increment * stride, "range_max": scan.range_max, "ranges": ranges}
 
