@@ -23,6 +23,7 @@ from runtime import keys
 from runtime.params import CarParams, load
 from schemas import Clock, LaserScan, Odometry, WireError, decode
 from schemas.validation import error_summary
+from services.ros2_bridge.convert import ros_beams
 
 JSON, CDR = "json", "cdr"  # the channels' message_encoding: ours, a ROS 2 bag's
 ROS_SCAN = "sensor_msgs/msg/LaserScan"
@@ -155,15 +156,10 @@ def relative_stamp(ros: Any, origin_ns: int) -> float:
 
 
 def ros_scan(ros: Any, stamp: float) -> LaserScan:
-    """sensor_msgs/LaserScan as ours. Our schema wants a positive increment and ranges matching
-    the angles: a clockwise scanner's (negative increment) beams are reversed, and angle_max is
-    taken from the beam count (REP 117's angles are angle_min + i * increment; drivers round
-    angle_max). NaN and inf (no return, REP 117) become null, as JSON carries them."""
-    ranges = [float(r) if math.isfinite(r) else None for r in ros.ranges]
-    angle_min, increment = float(ros.angle_min), float(ros.angle_increment)
-    if increment < 0:
-        angle_min, increment = angle_min + increment * (len(ranges) - 1), -increment
-        ranges.reverse()
+    """sensor_msgs/LaserScan as ours, stamped `stamp`, its beams ordered as the ROS 2 bridge orders a
+    live car's (`ros_beams`); a recorder's non-finite time_increment or negative scan_time is taken
+    as unknown (0)."""
+    angle_min, increment, ranges = ros_beams(ros)
     time_increment = float(ros.time_increment)
     return LaserScan(
         stamp=stamp, frame_id=ros.header.frame_id or "laser", angle_min=angle_min,

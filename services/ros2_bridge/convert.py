@@ -39,20 +39,26 @@ def header(codec: Codec, t: float, frame_id: str) -> Any:
 
 
 # ------------------------------------------------------------------- scan
-def scan_from_ros(msg: Any) -> LaserScan:
-    """sensor_msgs/LaserScan -> ours. Non-finite ranges become null; a scan swept clockwise (negative
-    angle_increment: a LiDAR mounted upside down) is reversed into the counter-clockwise order ours
-    needs, each beam keeping its angle; angle_max is the last beam's angle, angle_min + (n - 1) *
-    increment, as sensor_msgs defines beam i's angle (drivers round angle_max either way).
-    ValueError (pydantic's) if it is not a valid scan."""
+def ros_beams(msg: Any) -> tuple[float, float, list[float | None]]:
+    """A sensor_msgs/LaserScan's (angle_min, angle_increment, ranges) as ours orders them: a scan
+    swept clockwise (negative angle_increment: a LiDAR mounted upside down) is reversed into the
+    counter-clockwise order ours needs, each beam keeping its angle; non-finite ranges are null.
+    Its angle_max is then the last beam's angle, angle_min + (n - 1) * increment, as sensor_msgs
+    defines beam i's angle (drivers round angle_max either way)."""
     ranges = np.asarray(msg.ranges, dtype=np.float64)
     angle_min, increment = float(msg.angle_min), float(msg.angle_increment)
-    count = len(ranges)
+    if increment < 0.0:
+        angle_min, increment, ranges = angle_min + (len(ranges) - 1) * increment, -increment, ranges[::-1]
+    return angle_min, increment, [float(r) if math.isfinite(r) else None for r in ranges]
+
+
+def scan_from_ros(msg: Any) -> LaserScan:
+    """sensor_msgs/LaserScan -> ours, its beams as `ros_beams` orders them. ValueError (pydantic's)
+    if it is not a valid scan."""
+    count = len(msg.ranges)
     if count < 2:
         raise ValueError(f"a scan needs at least 2 beams, got {count}")
-    if increment < 0.0:
-        angle_min, increment, ranges = angle_min + (count - 1) * increment, -increment, ranges[::-1]
-    values = [float(r) if math.isfinite(r) else None for r in ranges]
+    angle_min, increment, values = ros_beams(msg)
     return LaserScan(stamp=seconds(msg.header.stamp), frame_id=msg.header.frame_id or "laser",
                      angle_min=angle_min, angle_max=angle_min + (count - 1) * increment, angle_increment=increment,
                      time_increment=float(msg.time_increment), scan_time=float(msg.scan_time),
