@@ -3,6 +3,7 @@ free loopback port and the services, each a separate OS process."""
 from __future__ import annotations
 
 import contextlib
+import time
 from pathlib import Path
 from typing import Iterator
 
@@ -11,6 +12,20 @@ import pytest
 from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec
 from racecar.monitor import Monitor
 from runtime import keys
+
+POLL_S = 0.05  # how often wait_until looks
+
+
+def wait_until(predicate, timeout_s: float, what: str, period_s: float = POLL_S):
+    """`predicate()`'s first truthy value, looked at every `period_s`; TimeoutError naming `what`
+    after `timeout_s` (for conditions nothing can be blocked on: a process's state, docker's CLI)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(period_s)  # poll interval
+    raise TimeoutError(f"timed out after {timeout_s:g} s waiting for {what}")
 
 
 @contextlib.contextmanager

@@ -28,6 +28,7 @@ from racecar.launch import SERVICES, VIEW, free_port, wait_for_port
 from racecar.monitor import Monitor
 from runtime.access import MONITOR
 from runtime.bus import BusConfig
+from tests.conftest import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE_IMAGE = "racecar-base:bookworm"  # Debian 12's python3 is 3.11, the host's: host wheels install
@@ -43,6 +44,7 @@ STOP_S = 30.0  # the car at rest after a crash: the mux's or the sim watchdog's 
 RESTART_S = 120.0
 DRIVE_ON_M = 3.0  # metres driven to count as "driving on"
 DOWN_S = 60.0  # compose down: every container within its 10 s grace, and then some for vfs
+DOCKER_POLL_S = 0.5  # each look is a docker CLI call
 CRUISING_MPS = 0.5  # the follower drives at 1 m/s: above this it is driving
 AT_REST_MPS = 0.05
 CRASHED = "mux"  # the one crashed: with it gone nothing reaches the car, whose watchdog must stop it
@@ -55,16 +57,6 @@ def run(*command: str, timeout: float, check: bool = True, env: dict | None = No
     if check and result.returncode != 0:
         raise AssertionError(f"{' '.join(command)} exited {result.returncode}:\n{result.stdout}\n{result.stderr}")
     return result
-
-
-def wait_until(predicate, timeout_s: float, what: str, period_s: float = 0.5):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(period_s)  # polling docker's CLI: there is nothing to block on
-    raise TimeoutError(f"timed out after {timeout_s:g} s waiting for {what}")
 
 
 def daemon_version() -> str | None:
@@ -88,7 +80,7 @@ def docker():
     daemon = subprocess.Popen(["dockerd", "--storage-driver=vfs"], stdout=log, stderr=subprocess.STDOUT,
                               start_new_session=True)
     try:
-        wait_until(lambda: daemon.poll() is not None or daemon_version(), DAEMON_START_S, "dockerd")
+        wait_until(lambda: daemon.poll() is not None or daemon_version(), DAEMON_START_S, "dockerd", DOCKER_POLL_S)
         if daemon.poll() is not None:
             pytest.skip(f"dockerd cannot run here (exit {daemon.returncode}; see {log.name})")
         yield f"{daemon_version()} (started here)"
@@ -204,7 +196,7 @@ def drives_on(mon: Monitor, metres: float, timeout_s: float, what: str) -> None:
 
 def test_every_service_comes_up_healthy_and_the_car_drives(deployment, monitor):
     for service in SERVICES:
-        wait_until(lambda s=service: deployment.health(s) == "healthy", HEALTHY_S, f"{service} healthy")
+        wait_until(lambda s=service: deployment.health(s) == "healthy", HEALTHY_S, f"{service} healthy", DOCKER_POLL_S)
     deployment.timings["up to healthy"] = time.monotonic() - deployment.started
     assert deployment.inspect(VIEW).get("State", {}).get("Running"), "the view container is not running"
     monitor.wait_for(lambda: monitor.states and monitor.states[-1].speed > 0.5, MOTION_S, "the car moving")
@@ -226,8 +218,8 @@ def test_a_crashed_service_stops_the_car_and_its_restart_policy_brings_it_back(d
     print(f"\n{CRASHED} crashed at sim time {crash_stamp:.2f} s; the car at rest at {at_rest.stamp:.2f} s")
     deployment.timings[f"{CRASHED} crash to car at rest"] = time.monotonic() - crashed
     wait_until(lambda: deployment.inspect(CRASHED).get("RestartCount", 0) > before["RestartCount"], RESTART_S,
-               f"{CRASHED} restarted by its policy")
-    wait_until(lambda: deployment.health(CRASHED) == "healthy", HEALTHY_S, f"{CRASHED} healthy again")
+               f"{CRASHED} restarted by its policy", DOCKER_POLL_S)
+    wait_until(lambda: deployment.health(CRASHED) == "healthy", HEALTHY_S, f"{CRASHED} healthy again", DOCKER_POLL_S)
     drives_on(monitor, DRIVE_ON_M, MOTION_S, f"the car driving on after {CRASHED} came back")
     deployment.timings[f"{CRASHED} crash to driving on"] = time.monotonic() - crashed
 
@@ -242,7 +234,8 @@ def test_a_service_swapped_for_another_implementation_keeps_the_car_driving(depl
     assert new and new != old, "compose did not replace the container"
     command = deployment.inspect(SWAPPED)["Config"]["Cmd"]
     assert command[-1].endswith("minimal_follower.py"), command
-    wait_until(lambda: deployment.health(SWAPPED) == "healthy", HEALTHY_S, "the swapped follower healthy")
+    wait_until(lambda: deployment.health(SWAPPED) == "healthy", HEALTHY_S, "the swapped follower healthy",
+               DOCKER_POLL_S)
     others = {s: deployment.inspect(s)["State"]["StartedAt"] for s in SERVICES if s != SWAPPED}
     drives_on(monitor, 2 * DRIVE_ON_M, MOTION_S, "the car driving on the swapped follower")
     assert monitor.mux[-1].active == "nav_0", "the swapped follower is not what drives"

@@ -19,18 +19,9 @@ from runtime import keys
 from runtime.params import LidarParams, load
 from schemas import LaserScan, NodeHealth, WallEstimate, encode
 from schemas.wire import encode_json
+from tests.conftest import wait_until
 
 TIMEOUT_S = 30.0
-
-
-def wait_until(predicate, timeout_s: float, what: str):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.05)  # poll interval
-    raise TimeoutError(f"timed out after {timeout_s} s waiting for {what}")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
