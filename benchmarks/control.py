@@ -6,10 +6,12 @@ Replays the scans of one in-process pass of the U-course (1081 beams each,
 1 cm noise) through each pipeline and prints the median and p99 time per
 scan in microseconds, on one core:
   - seed: the seed's least-squares wall fit and its PD law (the baseline),
-  - pursuit: the robust fits (both sides and the wall ahead), the free lane
-    ahead, and the pursuit controller,
-  - node: what the perception node computes per scan (both of the above fits)
-    plus each controller.
+  - node: what the perception node computes per scan (the seed's fits, the
+    robust side and front walls, the openings past their ends, the nearest
+    returns, the local map's keyframes) and the pursuit controller, at the
+    follower's cruising speed;
+  - the same below the local map's max_speed, where perception also gives the
+    free travel along the steering arcs (stops and slow manoeuvres).
 """
 from __future__ import annotations
 
@@ -20,14 +22,14 @@ import numpy as np
 from benchmarks import cli
 from racecar.closed_loop import run_loop
 from runtime.params import CarParams, PerceptionParams, WallFollowerParams, load
-from runtime.scan_geometry import free_ahead
-from schemas import WallEstimate
-from services.perception.estimate import estimate, feature
-from services.perception.robust_fit import fit_front, fit_side
+from schemas import Odometry, WallEstimate
+from services.perception.estimate import Perception
 from services.perception.wall_fit import fit_wall
 from services.sim.courses import u_course
 from services.wall_follower.controller import SeedPD
 from services.wall_follower.pursuit import Pursuit
+
+TARGET_MEDIAN_US, TARGET_P99_US = 150.0, 500.0  # issue 14: perception + pursuit per scan
 
 
 def record_scans(count: int) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -50,9 +52,9 @@ def record_scans(count: int) -> tuple[np.ndarray, list[np.ndarray]]:
     return angles, scans
 
 
-def timed(label: str, fn, scans: list[np.ndarray], baseline: float | None = None) -> float:
+def timed(label: str, fn, scans: list[np.ndarray], baseline: float | None = None) -> tuple[float, float]:
     for r in scans[:20]:
-        fn(r)  # warm up
+        fn(r)  # warm up (and compile)
     samples = []
     for r in scans:
         start = time.perf_counter_ns()
@@ -60,8 +62,8 @@ def timed(label: str, fn, scans: list[np.ndarray], baseline: float | None = None
         samples.append((time.perf_counter_ns() - start) / 1000.0)
     median, p99 = float(np.median(samples)), float(np.percentile(samples, 99))
     ratio = f"  {median / baseline:5.1f}x the seed" if baseline else ""
-    print(f"  {label:<44} median {median:8.1f} us   p99 {p99:8.1f} us{ratio}")
-    return median
+    print(f"  {label:<52} median {median:8.1f} us   p99 {p99:8.1f} us{ratio}")
+    return median, p99
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,7 +73,6 @@ def main(argv: list[str] | None = None) -> int:
     angles, scans = record_scans(args.scans)
     print(f"{len(scans)} scans of {len(angles)} beams from one pass of the U-course; one core")
     seed_pd = SeedPD(follower, car)
-    pursuit = Pursuit(follower, car)
     t = [0.0]
 
     def seed_pipeline(r):
@@ -79,25 +80,23 @@ def main(argv: list[str] | None = None) -> int:
         wall = fit_wall(angles, r, follower.side, perception)
         seed_pd.update(WallEstimate(stamp=t[0], **{"left" if follower.side > 0 else "right": wall}))
 
-    def pursuit_pipeline(r):
-        t[0] += 0.025
-        pursuit.update(WallEstimate(
-            stamp=t[0], left_robust=feature(fit_side(angles, r, 1, perception)),
-            right_robust=feature(fit_side(angles, r, -1, perception)), front=feature(fit_front(angles, r, perception)),
-            free_ahead=free_ahead(angles, r, perception.free_ahead_half_width)))
+    def node_pipeline(speed: float):
+        """What the perception node and the wall follower compute per scan, the car at `speed`."""
+        perceiver, pursuit = Perception(perception, car, angles), Pursuit(follower, car)
+        odometry = Odometry(stamp=0.0, speed=speed, steering_angle=0.0)
 
-    def node_seed(r):
-        t[0] += 0.025
-        seed_pd.update(estimate(t[0], angles, r, perception))
+        def run(r):
+            t[0] += 0.025
+            pursuit.update(perceiver.update(t[0], r, odometry))
+        return run
 
-    def node_pursuit(r):
-        t[0] += 0.025
-        pursuit.update(estimate(t[0], angles, r, perception))
-
-    base = timed("seed: least-squares fit + PD", seed_pipeline, scans)
-    timed("pursuit: robust fits + free lane + pursuit", pursuit_pipeline, scans, base)
-    timed("node: perception estimate + seed PD", node_seed, scans, base)
-    timed("node: perception estimate + pursuit", node_pursuit, scans, base)
+    base, _ = timed("seed: least-squares fit + PD", seed_pipeline, scans)
+    median, p99 = timed(f"node: perception + pursuit at {follower.velocity:g} m/s", node_pipeline(follower.velocity),
+                        scans, base)
+    slow = perception.local_map.max_speed
+    timed(f"node: the same below {slow:g} m/s (+ local map arcs)", node_pipeline(slow), scans, base)
+    print(f"perception + pursuit: median {median:.1f} us (target <= {TARGET_MEDIAN_US:g}), "
+          f"p99 {p99:.1f} us (target <= {TARGET_P99_US:g})")
     return 0
 
 

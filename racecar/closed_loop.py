@@ -44,7 +44,7 @@ def run_loop(world: World, start: Pose, follower: WallFollowerParams, duration: 
         ranges = sim.scan()
         ranges = np.where(np.isfinite(ranges), ranges, np.nan)
         odometry = Odometry(stamp=sim.time, speed=sim.truth.speed, steering_angle=sim.truth.steering)
-        wall = perceiver.update(sim.time, angles, ranges, odometry)
+        wall = perceiver.update(sim.time, ranges, odometry)
         plan = controller.update(wall)
         sim.set_command(plan.speed, plan.steering_angle)
         t = sim.truth

@@ -1,6 +1,10 @@
 """2-D frame changes (REP 103: x forward, y left, angles counter-clockwise),
-on scalars or numpy arrays alike. The one place the rotation is written."""
+on scalars or numpy arrays alike, and (`arc_pose`, `point_from_frame`) on one
+point in plain floats, which a per-scan prediction needs without the cost of arrays.
+The one module the rotation is written in."""
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -28,4 +32,18 @@ def arc_poses(curvature: float, lengths):
 def from_frame(x, y, origin_x, origin_y, yaw):
     """(x, y) given in the frame at (origin_x, origin_y) turned by `yaw`, in the world."""
     c, s = np.cos(yaw), np.sin(yaw)
+    return origin_x + c * x - s * y, origin_y + s * x + c * y
+
+
+def arc_pose(curvature: float, length: float) -> tuple[float, float, float]:
+    """`arc_poses` of one length, in plain floats (a control loop's per-scan prediction: no arrays)."""
+    yaw = curvature * length
+    if abs(curvature) < 1e-9:
+        return length, 0.0, yaw
+    return math.sin(yaw) / curvature, (1.0 - math.cos(yaw)) / curvature, yaw
+
+
+def point_from_frame(x: float, y: float, origin_x: float, origin_y: float, yaw: float) -> tuple[float, float]:
+    """`from_frame` of one point, in plain floats."""
+    c, s = math.cos(yaw), math.sin(yaw)
     return origin_x + c * x - s * y, origin_y + s * x + c * y

@@ -154,7 +154,7 @@ def write_core_recording(path: Path, duration: float, perception: PerceptionPara
             scan = decode(LaserScan, encode(scan))  # as the nodes get it: float32 ranges, infinities kept
             angles, ranges = scan.angles(), scan.ranges_array()
             verdict = policy.assess(scan.stamp, angles, ranges, motion(odom, *requested))
-            wall = perceiver.update(scan.stamp, angles, ranges, odom)
+            wall = perceiver.update(scan.stamp, ranges, odom)
             odom = Odometry(stamp=sim.time, speed=sim.truth.speed, steering_angle=sim.truth.steering)
             put(keys.ODOM, odom)
             put(keys.SAFETY_STATUS, verdict.status(scan.stamp, safety.controller))

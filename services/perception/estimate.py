@@ -5,15 +5,18 @@ the car-wide lane straight ahead; with the car's odometry and, at low speed,
 the free travel along steering arcs from the local map (`local_map`)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from runtime.params import CarParams, PerceptionParams
-from runtime.scan_geometry import free_ahead, sector_min
 from schemas import ArcClearance, LaserScan, LineFeature, Odometry, Opening, WallEstimate
+from services.perception import kernels
+from services.perception.beams import Beams, BeamTable
 from services.perception.local_map import LocalMap
-from services.perception.openings import opening_ahead
-from services.perception.robust_fit import Line, fit_front, fit_side
-from services.perception.wall_fit import fit_wall
+from services.perception.openings import opening_past_end
+from services.perception.robust_fit import Line, front_line, side_line
+from services.perception.wall_fit import seed_line
 
 
 def feature(line: Line | None, opening: Opening | None = None) -> LineFeature | None:
@@ -23,24 +26,31 @@ def feature(line: Line | None, opening: Opening | None = None) -> LineFeature | 
                        along_min=line.along_min, along_max=line.along_max, rms_residual=line.rms, opening=opening)
 
 
-def side_feature(angles: np.ndarray, ranges: np.ndarray, side: int, params: PerceptionParams) -> LineFeature | None:
-    line = fit_side(angles, ranges, side, params)
-    return feature(line, opening_ahead(line, angles, ranges, params) if line is not None else None)
+def side_feature(beams: Beams, side: int, params: PerceptionParams) -> LineFeature | None:
+    line = side_line(beams, side, params)
+    return feature(line, opening_past_end(line, beams, params) if line is not None else None)
 
 
 def estimate(stamp: float, angles: np.ndarray, ranges: np.ndarray, params: PerceptionParams,
              odometry: Odometry | None = None, clearance: list[ArcClearance] | None = None) -> WallEstimate:
-    """`ranges` has NaN for invalid beams."""
+    """`estimate_beams` of one scan (`ranges` has NaN for invalid beams)."""
+    return estimate_beams(stamp, Beams.of(angles, ranges), params, odometry, clearance)
+
+
+def estimate_beams(stamp: float, beams: Beams, params: PerceptionParams, odometry: Odometry | None = None,
+                   clearance: list[ArcClearance] | None = None) -> WallEstimate:
     half = params.front_half_angle
+    front_min, lane = kernels.nearest_ahead(beams.angles, beams.ranges, beams.x, beams.y, -half, half,
+                                            params.free_ahead_half_width)
     return WallEstimate(
         stamp=stamp,
-        left=fit_wall(angles, ranges, +1, params),
-        right=fit_wall(angles, ranges, -1, params),
-        left_robust=side_feature(angles, ranges, +1, params),
-        right_robust=side_feature(angles, ranges, -1, params),
-        front=feature(fit_front(angles, ranges, params)),
-        front_min_range=sector_min(angles, ranges, -half, half),
-        free_ahead=free_ahead(angles, ranges, params.free_ahead_half_width),
+        left=seed_line(beams, +1, params),
+        right=seed_line(beams, -1, params),
+        left_robust=side_feature(beams, +1, params),
+        right_robust=side_feature(beams, -1, params),
+        front=feature(front_line(beams, params)),
+        front_min_range=None if math.isnan(front_min) else front_min,
+        free_ahead=None if math.isnan(lane) else lane,
         odometry=odometry,
         clearance=clearance,
     )
@@ -52,27 +62,30 @@ class Perception:
 
     def __init__(self, params: PerceptionParams, car: CarParams, angles: np.ndarray) -> None:
         self.params = params
+        self.table = BeamTable.of(angles)
         self.local_map = LocalMap(params.local_map, car, angles)
 
-    def update(self, stamp: float, angles: np.ndarray, ranges: np.ndarray,
-               odometry: Odometry | None) -> WallEstimate:
+    def update(self, stamp: float, ranges: np.ndarray, odometry: Odometry | None) -> WallEstimate:
+        """`ranges` (NaN: no return) of a scan whose beams are at this perception's angles."""
         self.local_map.update(stamp, ranges, odometry)
         slow = odometry is not None and abs(odometry.speed) <= self.params.local_map.max_speed
         clearance = self.local_map.clearances() if slow else None
-        return estimate(stamp, angles, ranges, self.params, odometry, clearance)
+        return estimate_beams(stamp, self.table.beams(ranges), self.params, odometry, clearance)
 
 
 class ScanPerception:
     """Perception per scan message, without the bus: what the node runs and `racecar replay
     --compare` runs offline. Its state (the local map) is built on the first scan, whose beams
-    it needs, and again whenever the scanner's beam count changes."""
+    it needs, and again whenever the scanner's beams change (their count, first angle or spacing)."""
 
     def __init__(self, params: PerceptionParams, car: CarParams) -> None:
         self.params, self.car = params, car
         self.perception: Perception | None = None
+        self.geometry: tuple[float, float, int] | None = None  # the beams the perception was built for
 
     def on_scan(self, scan: LaserScan, odometry: Odometry | None) -> WallEstimate:
-        angles = scan.angles()
-        if self.perception is None or len(self.perception.local_map.angles) != len(angles):
-            self.perception = Perception(self.params, self.car, angles)
-        return self.perception.update(scan.stamp, angles, scan.ranges_array(), odometry)
+        ranges = scan.ranges_array()
+        geometry = (scan.angle_min, scan.angle_increment, len(ranges))
+        if self.perception is None or geometry != self.geometry:
+            self.perception, self.geometry = Perception(self.params, self.car, scan.angles()), geometry
+        return self.perception.update(scan.stamp, ranges, odometry)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime.frames import arc_poses, from_frame, to_frame
+from runtime.frames import arc_pose, arc_poses, from_frame, point_from_frame, to_frame
 from runtime.params import CarParams, LocalMapParams
 from schemas import ArcClearance, Odometry
 
@@ -69,19 +69,19 @@ class LocalMap:
             speed, steering = self.motion
             dt = stamp - self.stamp
             x, y, yaw = self.pose
-            dx, dy, dyaw = arc_poses(math.tan(steering) / self.car.wheelbase, np.array([speed * dt]))
-            wx, wy = from_frame(float(dx[0]), float(dy[0]), x, y, yaw)
-            self.pose = (float(wx), float(wy), yaw + float(dyaw[0]))
+            dx, dy, dyaw = arc_pose(math.tan(steering) / self.car.wheelbase, speed * dt)
+            wx, wy = point_from_frame(dx, dy, x, y, yaw)
+            self.pose = (wx, wy, yaw + dyaw)
         self.stamp = stamp
         if odometry is not None:
             self.motion = (odometry.speed, odometry.steering_angle)
         x, y, yaw = self.pose
-        lx, ly = from_frame(self.car.lidar_x, 0.0, x, y, yaw)
+        lx, ly = point_from_frame(self.car.lidar_x, 0.0, x, y, yaw)
         last = self.keyframes[-1] if self.keyframes else None
         if (last is None or math.hypot(lx - last.x, ly - last.y) >= self.params.keyframe_spacing
                 or abs(yaw - last.yaw) >= self.params.keyframe_turn):
-            self.keyframes.append(Keyframe(float(lx), float(ly), yaw, ranges.copy()))
-        self.current = Keyframe(float(lx), float(ly), yaw, ranges)
+            self.keyframes.append(Keyframe(lx, ly, yaw, ranges.copy()))
+        self.current = Keyframe(lx, ly, yaw, ranges)
 
     def clearances(self) -> list[ArcClearance]:
         """Free travel along each arc, forward and in reverse: every arc's poses checked at once.

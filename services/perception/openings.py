@@ -15,8 +15,9 @@ import numpy as np
 
 from runtime.lines import forward_direction, forward_end
 from runtime.params import PerceptionParams
-from runtime.scan_geometry import scan_points
 from schemas import Opening
+from services.perception import kernels
+from services.perception.beams import Beams
 from services.perception.robust_fit import Line
 
 # The opening's depth is what the deepest beams through it saw (a beam at a
@@ -26,25 +27,21 @@ from services.perception.robust_fit import Line
 DEPTH_PERCENTILE = 90
 
 
-def opening_ahead(line: Line, angles: np.ndarray, ranges: np.ndarray, params: PerceptionParams) -> Opening | None:
+def opening_past_end(line: Line, beams: Beams, params: PerceptionParams) -> Opening | None:
     """The opening past the wall's forward end, or None if the wall goes on there."""
     t, _ = forward_direction(line.nx, line.ny)
-    n = np.array([line.nx, line.ny])
     end = forward_end(line.nx, line.ny, line.along_min, line.along_max)
-    valid = ~np.isnan(ranges)
-    x, y = scan_points(angles[valid], ranges[valid])
-    along, behind = x * t[0] + y * t[1], x * n[0] + y * n[1] - line.c
     # The wall resumes at the first return back on its line past the end (a step back within the
-    # tolerance, a pilaster or a recess, is the same wall).
-    limit = end + params.opening_check_length
-    resumes = along[(np.abs(behind) <= params.opening_tolerance) & (along > end + params.opening_step)
-                    & (along < limit)]
-    far_side = float(resumes.min()) if len(resumes) else limit
-    # What was seen through the gap: returns behind the line whose beams crossed it between the end
-    # and the far side.
-    crossing = along * line.c / np.maximum(behind + line.c, 1e-9)
-    through = (behind > params.opening_tolerance) & (crossing > end) & (crossing < far_side)
-    if not through.any():
+    # tolerance, a pilaster or a recess, is the same wall); what was seen through the gap are the
+    # returns behind the line whose beams crossed it between the end and the far side.
+    seen, far_side, depth = kernels.opening_past(
+        beams.ranges, beams.x, beams.y, line.nx, line.ny, line.c, float(t[0]), float(t[1]), end,
+        params.opening_tolerance, params.opening_step, params.opening_check_length, DEPTH_PERCENTILE)
+    if not seen:
         return None
-    return Opening(start=round(float(end), 4), width=round(far_side - end, 4),
-                   depth=round(float(np.percentile(behind[through], DEPTH_PERCENTILE)), 4))
+    return Opening(start=round(float(end), 4), width=round(far_side - end, 4), depth=round(depth, 4))
+
+
+def opening_ahead(line: Line, angles: np.ndarray, ranges: np.ndarray, params: PerceptionParams) -> Opening | None:
+    """`opening_past_end` in one scan (`ranges` has NaN for invalid beams)."""
+    return opening_past_end(line, Beams.of(angles, ranges), params)

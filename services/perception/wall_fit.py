@@ -7,8 +7,9 @@ import math
 import numpy as np
 
 from runtime.params import PerceptionParams
-from runtime.scan_geometry import scan_points
 from schemas import WallLine
+from services.perception import kernels
+from services.perception.beams import Beams
 
 
 def window(side: int, params: PerceptionParams) -> tuple[float, float]:
@@ -18,20 +19,19 @@ def window(side: int, params: PerceptionParams) -> tuple[float, float]:
     return -params.window_far, -params.window_near
 
 
-def fit_wall(angles: np.ndarray, ranges: np.ndarray, side: int, params: PerceptionParams) -> WallLine | None:
-    """`ranges` has NaN for invalid beams. None when too few beams are usable."""
+def seed_line(beams: Beams, side: int, params: PerceptionParams) -> WallLine | None:
+    """None when too few beams are usable."""
     lo, hi = window(side, params)
-    use = (angles >= lo) & (angles <= hi) & ~np.isnan(ranges) & (ranges <= params.max_fit_range)
-    if np.count_nonzero(use) < params.min_points:
+    x, y = kernels.window_points(beams.angles, beams.ranges, beams.x, beams.y, lo, hi, params.max_fit_range)
+    if len(x) < params.min_points:
         return None
-    x, y = scan_points(angles[use], ranges[use])
-    slope, intercept = np.polyfit(x, y, 1)
-    residual = y - (slope * x + intercept)
-    return WallLine(
-        distance=abs(intercept) / math.sqrt(1.0 + slope * slope),
-        slope=float(slope),
-        intercept=float(intercept),
-        angle=math.atan(slope),
-        points=int(np.count_nonzero(use)),
-        rms_residual=float(np.sqrt(np.mean(residual**2))),
-    )
+    ok, slope, intercept, rms = kernels.least_squares_line(x, y)
+    if not ok:
+        return None
+    return WallLine(distance=abs(intercept) / math.sqrt(1.0 + slope * slope), slope=slope, intercept=intercept,
+                    angle=math.atan(slope), points=len(x), rms_residual=rms)
+
+
+def fit_wall(angles: np.ndarray, ranges: np.ndarray, side: int, params: PerceptionParams) -> WallLine | None:
+    """`seed_line` of one scan (`ranges` has NaN for invalid beams)."""
+    return seed_line(Beams.of(angles, ranges), side, params)

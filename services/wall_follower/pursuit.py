@@ -27,17 +27,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime.frames import arc_poses, from_frame, rotate
+from runtime.frames import arc_pose, rotate
 from runtime.lines import forward_direction, forward_end, line_angle
 from runtime.params import CarParams, PursuitParams, WallFollowerParams
 from schemas import LineFeature, WallEstimate
-from services.wall_follower.plan import Plan
+from services.wall_follower import path_kernels
+from services.wall_follower.plan import Plan, PlannedPath
 
 Vec = np.ndarray
-# The path as reported on wall_follower/status (for views, not for control): a point every 25 cm
-# draws the 1 m fillet round a corner in 6 segments, and 6 m of path is 25 points, about 1 KB of JSON.
-REPORTED_PATH_SPACING_M = 0.25
-REPORTED_PATH_DECIMALS = 3  # mm: finer is noise on a drawing and only lengthens the JSON
 
 
 @dataclass(frozen=True)
@@ -88,8 +85,8 @@ def spans_path(front: LineFeature, point: Vec, direction: Vec, margin: float) ->
 
 def predict(v: float, steering: float, wheelbase: float, horizon: float) -> tuple[Vec, float]:
     """Rear-axle position and heading after `horizon` s at constant speed and steering."""
-    x, y, yaw = arc_poses(math.tan(steering) / wheelbase, np.array([v * horizon]))
-    return np.array([x[0], y[0]]), float(yaw[0])
+    x, y, yaw = arc_pose(math.tan(steering) / wheelbase, v * horizon)
+    return np.array([x, y]), yaw
 
 
 @dataclass(frozen=True)
@@ -173,9 +170,7 @@ class Pursuit:
         origin, yaw = predict(v0, steering0, car.wheelbase, car.command_delay + k.processing_latency)
         path = self._sample_path(point, direction, corner, origin, yaw)
         lookahead = max(k.lookahead_min, k.lookahead_time * abs(v0 if v0 else p.velocity))
-        ahead = np.hypot(path[:, 0], path[:, 1])
-        beyond = np.flatnonzero((ahead >= lookahead) & (path[:, 0] > 0))
-        target = path[beyond[0]] if len(beyond) else path[-1]
+        target = path[path_kernels.lookahead_index(path, lookahead)]
         curvature = 2.0 * target[1] / float(target @ target)
         steering = float(np.clip(math.atan(curvature * car.wheelbase), -car.max_steering_angle,
                                  car.max_steering_angle))
@@ -183,14 +178,8 @@ class Pursuit:
         error = p.desired_distance - ours.distance if ours is not None else None
         self.last = (speed, steering)
         return Plan(speed, steering, error, ours.distance if ours is not None else None, mode,
-                    (float(target[0]), float(target[1])), curvature, self._reported(path, origin, yaw))
-
-    def _reported(self, path: Vec, origin: Vec, yaw: float) -> tuple[tuple[float, float], ...]:
-        """The path in the rear-axle frame of the scan (it was planned in the predicted one), thinned."""
-        every = max(1, round(REPORTED_PATH_SPACING_M / self.tuning.path_step))
-        x, y = from_frame(path[::every, 0], path[::every, 1], origin[0], origin[1], yaw)
-        return tuple((round(float(a), REPORTED_PATH_DECIMALS), round(float(b), REPORTED_PATH_DECIMALS))
-                     for a, b in zip(x, y))
+                    (float(target[0]), float(target[1])), curvature,
+                    PlannedPath(path, (float(origin[0]), float(origin[1])), yaw, k.path_step))
 
     def _closed(self, front: LineFeature, beyond: LineFeature | None, turn: int) -> bool:
         """Whether the wall on the side the corner turns to runs on up to the
@@ -292,34 +281,21 @@ class Pursuit:
         centre = end + (radius - offset) * (n - t)
         return Turn(centre - n * radius, centre, centre + t * radius, n, radius)
 
-    def _sample_path(self, point: Vec, direction: Vec, corner, origin: Vec, yaw: float) -> Vec:
-        """The path as points every `path_step` m from the car's foot point, in the predicted frame."""
+    def _sample_path(self, point: Vec, direction: Vec, corner: Turn | None, origin: Vec, yaw: float) -> Vec:
+        """The path as points every `path_step` m from the car's foot point, in the predicted frame:
+        along the offset line; or, round a turn, along it, then over the last apex_blend metres a
+        straight ramp to the arc's start (apex_shift toward the followed wall, so the path has no
+        jump), round the arc and on along the line after it."""
         k = self.tuning
         foot = point - ((point - origin) @ direction) * direction
-        span = k.path_length
-        if corner is None:
-            pts = foot + np.outer(np.arange(0.0, span, k.path_step), direction)
-        else:
-            start, centre, end, f_dir, radius = (corner.start, corner.centre, corner.end, corner.direction_after,
-                                                 corner.radius)
-            # Lead-in: along the offset line, then over the last apex_blend metres
-            # a straight ramp to the arc's start (apex_shift toward the followed
-            # wall), so the path has no jump.
-            along = float((start - foot) @ direction)
-            s = np.arange(0.0, max(along, 0.0), k.path_step)
-            ramp = np.clip(1.0 - (along - s) / k.apex_blend, 0.0, 1.0)
-            shift = (start - foot) - along * direction  # the lateral step to the shifted line
-            straight = foot + np.outer(s, direction) + np.outer(ramp, shift)
-            a0 = math.atan2(*(start - centre)[::-1])
-            a1 = math.atan2(*(end - centre)[::-1])
-            sweep = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
-            count = max(2, int(abs(sweep) * radius / k.path_step))
-            arc = centre + radius * np.column_stack([np.cos(a0 + np.linspace(0, sweep, count)),
-                                                               np.sin(a0 + np.linspace(0, sweep, count))])
-            after = end + np.outer(np.arange(0.0, span, k.path_step), f_dir)
-            pts = np.vstack([straight, arc, after]) if len(straight) else np.vstack([arc, after])
-        rel = pts - origin
-        return np.column_stack(rotate(rel[:, 0], rel[:, 1], -yaw))
+        start, centre, end, after, radius = ((corner.start, corner.centre, corner.end, corner.direction_after,
+                                              corner.radius) if corner is not None else (foot, foot, foot, direction,
+                                                                                         0.0))
+        return path_kernels.sample_path(
+            float(foot[0]), float(foot[1]), float(direction[0]), float(direction[1]), corner is not None,
+            float(start[0]), float(start[1]), float(centre[0]), float(centre[1]), float(end[0]), float(end[1]),
+            float(after[0]), float(after[1]), float(radius), float(origin[0]), float(origin[1]), yaw, k.path_step,
+            k.path_length, k.apex_blend)
 
     def _speed(self, curvature: float, estimate: WallEstimate, corner=None, origin: Vec | None = None,
                blind: bool = False) -> float:

@@ -13,7 +13,6 @@ import math
 import numpy as np
 import pytest
 
-import services.perception.robust_fit as robust_fit
 from runtime.params import CarParams, LidarParams, PerceptionParams, load
 from schemas import LineFeature, WallEstimate
 from services.perception.estimate import estimate, feature
@@ -269,11 +268,11 @@ def test_alcove_far_wall_does_not_include_the_side_walls_crossing_its_line(lidar
     assert -1.1 <= front.along_max <= -0.9  # not +1.5: the left wall's points on the same line are dropped
 
 
-def test_without_largest_run_the_alcove_line_would_reach_the_left_wall(monkeypatch):
-    """The check above is meaningful: all inliers of the same line include the left wall's crossing."""
+def test_without_largest_run_the_alcove_line_would_reach_the_left_wall():
+    """The check above is meaningful: all inliers of the same line (no gap splits them into
+    runs) include the left wall's crossing."""
     ranges = cast(corridor().walls, origin=(7.5, 1.0), seed=13)
-    monkeypatch.setattr(robust_fit, "largest_run", lambda inliers, *_: inliers)
-    front = fit_front(ANGLES, ranges, PARAMS)
+    front = fit_front(ANGLES, ranges, PARAMS.model_copy(update={"segment_gap": math.inf}))
     assert front is not None
     assert front.along_max > 1.3
 
