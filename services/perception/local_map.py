@@ -17,9 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from runtime.frames import arc_pose, arc_poses, from_frame, point_from_frame, to_frame
+from runtime.frames import arc_pose, point_from_frame
 from runtime.params import CarParams, LocalMapParams
 from schemas import ArcClearance, Odometry
+from services.perception import local_map_kernels
 
 
 @dataclass(frozen=True)
@@ -84,51 +85,30 @@ class LocalMap:
         self.current = Keyframe(lx, ly, yaw, ranges)
 
     def clearances(self) -> list[ArcClearance]:
-        """Free travel along each arc, forward and in reverse: every arc's poses checked at once.
+        """Free travel along each arc, forward and in reverse.
         When the car already stands within the margin of something (it stopped close, or was
         pushed), the margin is dropped so it may still back or turn away with its own footprint."""
         p = self.params
-        forward = np.arange(1, int(p.forward_horizon / p.step) + 1) * p.step
-        reverse = -np.arange(1, int(p.reverse_horizon / p.step) + 1) * p.step
-        lengths = np.concatenate([[0.0], forward, reverse])
-        poses = [arc_poses(k, lengths) for k in self.curvatures]
-        px, py, pyaw = (np.concatenate([pose[i] for pose in poses]) for i in range(3))
-        ok = self._free(px, py, pyaw, self.outline, p.tolerance).reshape(len(self.curvatures), len(lengths))
-        if not ok[:, 0].all():
-            ok = self._free(px, py, pyaw, self.footprint, p.contact_tolerance).reshape(len(self.curvatures),
-                                                                                      len(lengths))
-        ahead = slice(1, 1 + len(forward))
-        behind = slice(1 + len(forward), None)
-        return [ArcClearance(curvature=round(float(k), 4), forward=_reach(row[ahead], p.step),
-                             reverse=_reach(row[behind], p.step)) for k, row in zip(self.curvatures, ok)]
+        frames = np.array([(f.x, f.y, f.yaw) for f in (*self.keyframes, self.current)])
+        ranges = np.stack([f.ranges for f in (*self.keyframes, self.current)])
+        outline, tolerance = self.outline, p.tolerance
+        if not self._free_at(0.0, frames, ranges, outline, tolerance):
+            outline, tolerance = self.footprint, p.contact_tolerance
+        steps = local_map_kernels.free_steps(
+            self.curvatures, p.step, int(p.forward_horizon / p.step), int(p.reverse_horizon / p.step),
+            np.array(self.pose), outline, frames, ranges, *self._geometry(tolerance))
+        return [ArcClearance(curvature=round(float(k), 4), forward=round(float(forward) * p.step, 3),
+                             reverse=round(float(reverse) * p.step, 3)) for k, (forward, reverse) in
+                zip(self.curvatures, steps)]
 
-    def _free(self, px: np.ndarray, py: np.ndarray, pyaw: np.ndarray, points: np.ndarray,
-              tolerance: float) -> np.ndarray:
-        """Per rear-axle pose (relative to the car now): is every one of the outline `points` free
-        (a beam passed it by more than `tolerance`, none returned within it)?"""
-        ox, oy = from_frame(points[:, 0][None, :], points[:, 1][None, :], px[:, None], py[:, None], pyaw[:, None])
-        x, y, yaw = self.pose
-        wx, wy = from_frame(ox, oy, x, y, yaw)
-        free = np.zeros(wx.shape, bool)
-        hit = np.zeros(wx.shape, bool)
-        a0, da, count = self.angles[0], self.angles[1] - self.angles[0], len(self.angles)
+    def _free_at(self, length: float, frames: np.ndarray, ranges: np.ndarray, outline: np.ndarray,
+                 tolerance: float) -> bool:
+        """Whether the car's `outline` is free `length` m straight ahead of where it is now."""
+        return local_map_kernels.pose_free(0.0, length, np.array(self.pose), outline, frames, ranges,
+                                           *self._geometry(tolerance))
+
+    def _geometry(self, tolerance: float) -> tuple:
+        """The beams' first angle and spacing, the tolerance and the car's body, as the kernels take them."""
         car = self.car
-        for frame in (*self.keyframes, self.current):
-            fx, fy = to_frame(wx, wy, frame.x, frame.y, frame.yaw)
-            # Where the car itself stood is free (its own body hides it from its LiDAR).
-            free |= ((fx + car.lidar_x >= -car.rear_axle_to_back) & (fx + car.lidar_x <= car.rear_axle_to_front)
-                     & (np.abs(fy) <= car.width / 2))
-            rho = np.hypot(fx, fy)
-            index = np.rint((np.arctan2(fy, fx) - a0) / da).astype(int)
-            seen = (index >= 0) & (index < count)
-            r = frame.ranges[np.clip(index, 0, count - 1)]
-            with np.errstate(invalid="ignore"):
-                free |= seen & (r > rho + tolerance)
-                hit |= seen & (np.abs(r - rho) <= tolerance)
-        return (free & ~hit).all(axis=1)
-
-
-def _reach(ok: np.ndarray, step: float) -> float:
-    """Length travelled before the first blocked pose."""
-    blocked = np.flatnonzero(~ok)
-    return round(float(blocked[0] if len(blocked) else len(ok)) * step, 3)
+        return (float(self.angles[0]), float(self.angles[1] - self.angles[0]), tolerance, car.lidar_x,
+                car.rear_axle_to_back, car.rear_axle_to_front, car.width / 2)
