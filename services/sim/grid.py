@@ -1,5 +1,5 @@
-"""Occupancy-grid maps: ray casting by ray marching on a distance field
-(range_libc's "RM" method), compiled with numba, and footprint collision.
+"""Occupancy-grid maps: ray casting (grid_raycast: exact to the cell,
+leaping over free space) and footprint collision.
 
 Cell (row i, column j) covers [j*res, (j+1)*res) x [i*res, (i+1)*res) in the
 grid frame, whose origin and yaw in the world are the map's `origin` (the ROS
@@ -12,12 +12,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
-from scipy.ndimage import distance_transform_edt
 
 from runtime.frames import from_frame, to_frame
+from services.sim.beams import BeamFan
 from services.sim.geometry import Footprint, Pose
+from services.sim.grid_raycast import cast_fan, leap_field
 
 FOOTPRINT_SAMPLE_CELLS = 0.5  # spacing of the footprint's test points, in cells
 # > sqrt(2): a rasterized wall is 4-connected (side-adjacent cells), never joined only at corners
@@ -36,10 +36,7 @@ class GridMap:
             raise ValueError("an occupancy grid must be a non-empty 2-D array")
         if not self.resolution > 0:
             raise ValueError(f"map resolution must be positive, got {self.resolution}")
-        # Free distance in metres, made conservative by one cell: a leap from
-        # anywhere in a cell cannot reach an occupied cell.
-        edt = distance_transform_edt(~self.occupied) if self.occupied.any() else np.full(self.occupied.shape, 1e9)
-        self.field = np.ascontiguousarray(np.maximum(edt - 1.0, 0.0) * self.resolution, dtype=np.float64)
+        self.leap_field = leap_field(self.occupied)
 
     @property
     def size_m(self) -> tuple[float, float]:
@@ -53,10 +50,17 @@ class GridMap:
         return from_frame(gx, gy, self.origin.x, self.origin.y, self.origin.yaw)
 
     def cast(self, origin: tuple[float, float], angles: np.ndarray, max_range: float) -> np.ndarray:
-        gx, gy = self.to_grid(origin[0], origin[1])
-        out = np.empty(len(angles))
-        march(self.occupied, self.field, self.resolution, float(gx), float(gy),
-              np.ascontiguousarray(angles - self.origin.yaw, dtype=np.float64), float(max_range), out)
+        """Range along each world angle from `origin` to the first occupied cell; inf if none."""
+        return self.cast_fan(origin, 0.0, BeamFan(angles), max_range)
+
+    def cast_fan(self, origin: tuple[float, float], yaw: float, fan: BeamFan, max_range: float) -> np.ndarray:
+        """Range along each beam of `fan` turned by `yaw` (world angles `fan.at(yaw)`)."""
+        # scalars, not to_grid's arrays: this runs once a scan
+        gx, gy = to_frame(origin[0], origin[1], self.origin.x, self.origin.y, self.origin.yaw)
+        turn = yaw - self.origin.yaw
+        out = np.empty(len(fan))
+        cast_fan(self.leap_field, self.resolution, gx / self.resolution, gy / self.resolution, math.cos(turn),
+                 math.sin(turn), fan.cos, fan.sin, max_range / self.resolution, out)
         return out
 
     def contact(self, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
@@ -76,39 +80,6 @@ class GridMap:
             return None
         k = int(np.flatnonzero(hit)[0])
         return float(wx.ravel()[k]), float(wy.ravel()[k])
-
-
-@numba.njit(cache=True, nogil=True, fastmath=True)
-def march(occupied, field, resolution, ox, oy, angles, max_range, out):  # pragma: no cover - compiled
-    """Ray marching in the grid frame: leap by the free distance while far
-    from walls; within a cell of one, walk cell by cell (Amanatides-Woo), so
-    no occupied cell is ever stepped over, not even where a diagonal wall's
-    cells touch only at their corners. Stops on entering an occupied cell
-    (hit), leaving the grid or passing max_range (no return: inf)."""
-    rows, cols = occupied.shape
-    inv = 1.0 / resolution
-    for k in range(angles.shape[0]):
-        dx, dy = math.cos(angles[k]), math.sin(angles[k])
-        out[k] = math.inf
-        t = 0.0
-        while t <= max_range:
-            px, py = (ox + t * dx) * inv, (oy + t * dy) * inv
-            if px < 0.0 or py < 0.0:
-                break
-            j, i = int(px), int(py)  # truncation is floor for non-negative values
-            if i >= rows or j >= cols:
-                break
-            if occupied[i, j]:
-                out[k] = t
-                break
-            d = field[i, j]
-            if d >= resolution:
-                t += d
-                continue
-            # Near a wall: advance to the next cell boundary the ray crosses.
-            tx = ((j + 1 - px) if dx > 0 else (px - j)) * resolution / abs(dx) if dx != 0.0 else math.inf
-            ty = ((i + 1 - py) if dy > 0 else (py - i)) * resolution / abs(dy) if dy != 0.0 else math.inf
-            t += min(tx, ty) + 1e-9
 
 
 def rasterize(walls: np.ndarray, resolution: float, margin: float = 1.0, thickness: float | None = None) -> GridMap:

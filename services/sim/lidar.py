@@ -9,6 +9,7 @@ import numpy as np
 
 from runtime.params import LidarParams
 from runtime.scan_geometry import scan_points
+from services.sim.beams import BeamFan
 from services.sim.geometry import Pose
 from services.sim.lidar_artifacts import incidence, lost_returns, mixed_pixels
 from services.sim.world import World
@@ -22,12 +23,14 @@ class Lidar:
         self.mount_x = mount_x
         self.rng = rng
         self.beam_angles = params.beam_angles
+        self.fan = BeamFan(self.beam_angles)
+        self._half_fans: dict[int, tuple[BeamFan, BeamFan]] = {}  # fan_beams -> (left, right) for wall_distances
 
     def origin(self, pose: Pose) -> tuple[float, float]:
         return pose.x + self.mount_x * np.cos(pose.yaw), pose.y + self.mount_x * np.sin(pose.yaw)
 
     def true_ranges(self, world: World, pose: Pose) -> np.ndarray:
-        return world.cast(self.origin(pose), pose.yaw + self.beam_angles, self.params.range_max)
+        return world.cast_fan(self.origin(pose), pose.yaw, self.fan, self.params.range_max)
 
     def measure(self, true_ranges: np.ndarray) -> np.ndarray:
         """What the sensor reports for these true ranges (no return: inf)."""
@@ -53,10 +56,13 @@ class Lidar:
         """True distance from the LiDAR to the nearest wall in the left and the
         right half-plane of the laser frame (walls only: obstacles are not
         walls), noise-free; None if no wall within range_max."""
-        half = np.linspace(0.0, np.pi, fan_beams)
+        if fan_beams not in self._half_fans:
+            half = np.linspace(0.0, np.pi, fan_beams)
+            self._half_fans[fan_beams] = BeamFan(half), BeamFan(-half)
+        left_fan, right_fan = self._half_fans[fan_beams]
         origin, limit = self.origin(pose), self.params.range_max
-        left = world.cast(origin, pose.yaw + half, limit, include_obstacles=False).min()
-        right = world.cast(origin, pose.yaw - half, limit, include_obstacles=False).min()
+        left = world.cast_fan(origin, pose.yaw, left_fan, limit, include_obstacles=False).min()
+        right = world.cast_fan(origin, pose.yaw, right_fan, limit, include_obstacles=False).min()
         return (float(left) if left <= limit else None), (float(right) if right <= limit else None)
 
     def mit_mean_abs_y(self, true_ranges: np.ndarray) -> tuple[float | None, float | None]:

@@ -80,10 +80,14 @@ def _eight_bit(image: Image.Image) -> np.ndarray:
     return pixels
 
 
-def load_map_file(path: str | Path) -> GridMap:
+def load_map_file(path: str | Path, free_thresh: float | None = None) -> GridMap:
+    """The grid of a map_server YAML file; `free_thresh` in place of the file's
+    (a stricter one keeps only what the map surveyed free, not its background)."""
     path = Path(path)
     try:
         meta = MapYaml.model_validate(yaml.safe_load(path.read_text()))
+        if free_thresh is not None:
+            meta = MapYaml.model_validate({**meta.model_dump(), "free_thresh": free_thresh})
     except OSError as exc:
         raise MapError(f"{path}: cannot read: {exc.strerror}") from None
     except yaml.YAMLError as exc:

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from services.sim.beams import BeamFan
 from services.sim.geometry import (
     Footprint,
     Pose,
@@ -27,6 +28,9 @@ class SegmentMap:
         ranges = cast_segments(origin, angles, self.walls)
         ranges[ranges > max_range] = np.inf
         return ranges
+
+    def cast_fan(self, origin: tuple[float, float], yaw: float, fan: BeamFan, max_range: float) -> np.ndarray:
+        return self.cast(origin, fan.at(yaw), max_range)
 
     def contact(self, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
         return segments_contact(self.walls, pose, fp)
@@ -79,11 +83,22 @@ class World:
     def cast(self, origin: tuple[float, float], angles: np.ndarray, max_range: float = math.inf,
              include_obstacles: bool = True) -> np.ndarray:
         ranges = self.static.cast(origin, angles, max_range)
-        if include_obstacles and len(self._array):
-            hits = cast_circles(origin, angles, self._array)
-            hits[hits > max_range] = np.inf
-            ranges = np.minimum(ranges, hits)
-        return ranges
+        return self._nearer_obstacles(ranges, origin, angles, max_range) if include_obstacles else ranges
+
+    def cast_fan(self, origin: tuple[float, float], yaw: float, fan: BeamFan, max_range: float = math.inf,
+                 include_obstacles: bool = True) -> np.ndarray:
+        """`cast` along the beams of `fan` turned by `yaw`: a grid map turns the fan's cos/sin table."""
+        ranges = self.static.cast_fan(origin, yaw, fan, max_range)
+        return self._nearer_obstacles(ranges, origin, fan.at(yaw), max_range) if include_obstacles else ranges
+
+    def _nearer_obstacles(self, ranges: np.ndarray, origin: tuple[float, float], angles: np.ndarray,
+                          max_range: float) -> np.ndarray:
+        """`ranges`, shortened where an obstacle is nearer along the beam."""
+        if not len(self._array):
+            return ranges
+        hits = cast_circles(origin, angles, self._array)
+        hits[hits > max_range] = np.inf
+        return np.minimum(ranges, hits)
 
     def contact(self, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
         return self.static.contact(pose, fp) or circles_contact(self._array, pose, fp)

@@ -1,6 +1,7 @@
 """Unit tests of services/sim/grid.py (occupancy grids: rasterizing, ray
-marching, footprint contact) and services/sim/world.py (static map plus
-round obstacles), against analytic geometry.
+casting, footprint contact) and services/sim/world.py (static map plus
+round obstacles), against analytic geometry (test_grid_raycast.py checks the
+caster against the exact cell traversal).
 
 Grid ray casting is exact only to within a cell, and for a ray grazing a
 corner the *range* error can be large (the ray may slip past the corner cell
@@ -13,10 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from benchmarks.raycast import march_fixed_step
 from runtime.params import CarParams, load
+from services.sim.beams import BeamFan
 from services.sim.geometry import Footprint, Pose, cast_circles, cast_segments
-from services.sim.grid import RASTER_THICKNESS_CELLS, GridMap, march, rasterize
+from services.sim.grid import RASTER_THICKNESS_CELLS, GridMap, rasterize
 from services.sim.world import SegmentMap, World
 
 RES = 0.05
@@ -249,43 +250,6 @@ def test_rotated_grid_max_range():
     assert np.isfinite(r[exact < 0.9 - 2 * RES]).all()
 
 
-# -------------------------------------------------------- fixed-step march
-
-
-@pytest.mark.parametrize("walls", [
-    ROOM,
-    pytest.param(ROOM_WITH_DIAGONAL, marks=pytest.mark.xfail(strict=True, reason=(
-        "known limitation of the fixed-step baseline, kept as the benchmark's simple reference: its "
-        "half-cell samples can slip between two cells of a one-cell diagonal wall that touch only at "
-        "a corner; march walks cell by cell near walls and does not"))),
-], ids=["room", "diagonal"])
-def test_march_fixed_step_agrees_with_march(walls):
-    grid = rasterize(walls, RES)
-    for origin in INTERIOR:
-        gx, gy = (float(v) for v in grid.to_grid(*origin))
-        a = np.empty(BEAMS)
-        b = np.empty(BEAMS)
-        march(grid.occupied, grid.field, RES, gx, gy, ANGLES.copy(), 20.0, a)
-        march_fixed_step(grid.occupied, RES, gx, gy, ANGLES.copy(), 20.0, b)
-        # GridMap.cast is march in the grid frame
-        np.testing.assert_array_equal(grid.cast(origin, ANGLES, 20.0), a)
-        np.testing.assert_array_equal(np.isfinite(a), np.isfinite(b))
-        both = np.isfinite(a)
-        diff = np.abs(a[both] - b[both])
-        worst = np.flatnonzero(both)[diff.argmax()]
-        assert diff.max() <= RES, f"origin {origin}: worst {diff.max():.4f} at beam {worst}"
-
-
-def test_march_fixed_step_max_range_and_miss():
-    grid = rasterize(np.array([[0.0, 0.0, 2.0, 0.0]]), RES)
-    gx, gy = (float(v) for v in grid.to_grid(1.0, 0.5))
-    out = np.empty(3)
-    march_fixed_step(grid.occupied, RES, gx, gy, np.array([-math.pi / 2, math.pi / 2, -math.pi / 2]), 100.0, out)
-    assert out[0] == pytest.approx(0.5, abs=RES) and out[1] == math.inf
-    march_fixed_step(grid.occupied, RES, gx, gy, np.array([-math.pi / 2]), 0.3, out[:1])
-    assert out[0] == math.inf
-
-
 # ------------------------------------------------------------------ contact
 
 
@@ -446,3 +410,14 @@ def test_world_contact_grid_and_circles(room_grid):
     point = world.contact(pose, FP)
     assert point == pytest.approx((2.0 + FP.front, 1.5))
     assert world.contact(Pose(3.8, 1.5, 0.0), FP) is not None  # grid wall
+
+
+@pytest.mark.parametrize("static", ["segments", "grid"])
+def test_world_cast_fan_is_cast_at_the_fans_angles(room_grid, static):
+    world = World(ROOM if static == "segments" else room_grid, [(2.0, 1.5, 0.2)])
+    fan = BeamFan(ANGLES[::7])
+    for yaw in (0.0, 0.9, -2.4):
+        for include_obstacles in (True, False):
+            np.testing.assert_allclose(world.cast_fan((1.0, 1.5), yaw, fan, 10.0, include_obstacles),
+                                       world.cast((1.0, 1.5), fan.at(yaw), 10.0, include_obstacles),
+                                       rtol=0, atol=1e-12)
