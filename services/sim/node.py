@@ -175,11 +175,13 @@ class SimService:
         self.anchor_wall, self.anchor_step = time.monotonic(), self.step_count
 
     def run(self) -> None:
-        self._anchor()
         self.publish_state()
         self.node.announce()
         self.node.log.info("map %s, start %s, %s", self.config.map_name, self.sim.truth.pose,
                            "paused" if self.paused else "running")
+        # The schedule starts here, not before the first state: its ray casts load numba's compiled caster
+        # (0.2 s), which the first steps would otherwise rush to make up, reading no commands meanwhile.
+        self._anchor()
         dt, scale = self.config.sim.physics_dt, self.config.sim.time_scale
         while self.node.running:
             self.publish_status()
