@@ -36,9 +36,10 @@ from services.sim.grid import GridMap, rasterize
 from services.sim.maps import builtin_name, load_map, load_map_file
 
 # Issue 14's measurement: f1tenth_gym's ScanSimulator2D beside our caster of then in one process, on a real
-# building map, 1081 beams, 10 m range, 2000 random free poses, one core (ours: 7,723 scans/s). f1tenth_gym
-# cannot be installed here, so its figure is the reference.
+# building map, 1081 beams, 10 m range, 2000 random free poses, one core (ours: 7,723 scans/s, no beam
+# through a wall). f1tenth_gym cannot be installed here, so its figures are the reference.
 F1TENTH_GYM_SCANS_PER_S = 7_981
+F1TENTH_GYM_LEAKS_PER_SCAN = 17.3  # its beams through walls, against the same exact traversal
 DEFAULT_MAP = Path(__file__).resolve().parents[1] / "maps" / "levine.yaml"
 MIN_CLEARANCE_M = 0.3  # sample poses at least this far from any wall: the car's half width and more
 # Occupancy probability below which a pixel was surveyed free: levine.png's corridors are 255 (p = 0),
@@ -123,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
         scan = compare(sim_caster(pose), exact(pose), grid.resolution)
         found = scan if found is None else found + scan
     print(f"beams through walls (range > exact + {LEAK_TOLERANCE_CELLS:g} cell, or a missed hit): {found.leaks} of "
-          f"{found.beams:,} ({found.leaks / len(poses):.3f} per scan); hits short of the exact one: {found.early}")
+          f"{found.beams:,} ({found.leaks / len(poses):.3f} per scan; f1tenth_gym {F1TENTH_GYM_LEAKS_PER_SCAN:g} in "
+          f"issue 14); hits short of the exact one: {found.early}")
     return 0
 
 
