@@ -34,7 +34,6 @@ def run_loop(world: World, start: Pose, follower: WallFollowerParams, duration: 
     perceiver = Perception(perception, car, sim.lidar.beam_angles)
     dt = sim_params.physics_dt
     per_scan = whole_steps(1.0 / lidar.rate_hz, dt, "LiDAR period")
-    angles = sim.lidar.beam_angles
     states, modes, step = [], [], 0
     while sim.time < duration and not sim.truth.collided:
         sim.step(dt)
