@@ -75,6 +75,7 @@ class LaserScan(Message):
     # Checked while parsing, so a payload of 85,000 bad entries costs one error, not one per entry.
     ranges: list[Optional[float]] = Field(max_length=MAX_BEAMS)
     _ranges_array: _Derived = PrivateAttr(default_factory=_Derived)  # ranges_array(), once computed
+    _ranges_source: _Derived = PrivateAttr(default_factory=_Derived)  # the binary decoder's float32 ranges
 
     @model_validator(mode="after")
     def _consistent(self) -> "LaserScan":
@@ -99,17 +100,21 @@ class LaserScan(Message):
     def ranges_array(self) -> np.ndarray:
         """Ranges as float64 with every invalid return (null, NaN, inf, out of
         [range_min, range_max]) set to NaN, as REP 117 asks consumers to treat them
-        (a fresh array each call: the caller may change it)."""
+        (a fresh array each call: the caller may change it). Computed on first use, so on the
+        node's thread rather than in the decoder on Zenoh's."""
         if self._ranges_array.value is None:
-            self.keep_ranges_array(np.array(self.ranges, dtype=float))  # None -> nan
+            source = self._ranges_source.value
+            r = np.array(self.ranges, dtype=float) if source is None else source.astype(float)  # None -> nan
+            # Out of [range_min, range_max] (inf included) -> NaN; a NaN fails both tests and stays NaN.
+            r[(r < self.range_min) | (r > self.range_max)] = np.nan
+            self._ranges_array.value = r
         return self._ranges_array.value.copy()
 
-    def keep_ranges_array(self, ranges: np.ndarray) -> None:
-        """Take over `ranges` (a fresh float64 array, one per beam, as `ranges` holds them) for
-        ranges_array(); the binary decoder has them as an array already (schemas/wire.py)."""
-        r = np.asarray(ranges, dtype=float)
-        r[~((r >= self.range_min) & (r <= self.range_max))] = np.nan
-        self._ranges_array.value = r
+    def keep_ranges_source(self, ranges: np.ndarray) -> None:
+        """Start ranges_array() from `ranges` (one per beam, as `ranges` holds them; float32 as the
+        binary decoder reads them, schemas/wire.py) rather than from the list: one numpy cast instead
+        of reading a thousand Python floats. Kept as it is (a read-only view of the payload will do)."""
+        self._ranges_source.value = ranges
 
 
 class DriveCommand(Message):

@@ -88,7 +88,7 @@ def scan_layout() -> dict:
 
 def _encode_scan(scan: LaserScan) -> bytes:
     frame = scan.frame_id.encode()
-    ranges = np.asarray(scan.ranges, dtype=float).astype(RANGE_DTYPE)  # None -> NaN
+    ranges = np.array(scan.ranges, dtype=RANGE_DTYPE)  # None -> NaN
     header = SCAN_HEADER.pack(SCAN_MAGIC, SCAN_VERSION, len(frame), *(getattr(scan, f) for f in _SCAN_FIELDS),
                               len(ranges))
     return header + ranges.tobytes() + frame
@@ -109,7 +109,10 @@ def _decode_scan(payload: bytes) -> LaserScan:
     if len(payload) != expected:
         raise WireError(f"invalid LaserScan: {len(payload)} bytes, but its header says {expected} "
                         f"({beams} beams, a frame id of {frame_bytes} bytes)")
-    ranges = np.frombuffer(payload, RANGE_DTYPE, beams, SCAN_HEADER.size).astype(float)
+    # A view of the payload, no copy. Its float32 values as Python floats are exact (float32 -> float64
+    # loses nothing), so no float64 copy is needed for the list; ranges_array() casts it on first use,
+    # on the node's thread: this runs on Zenoh's, and only what validation needs happens here.
+    ranges = np.frombuffer(payload, RANGE_DTYPE, beams, SCAN_HEADER.size)
     try:
         frame_id = payload[expected - frame_bytes:].decode()
     except UnicodeDecodeError:
@@ -119,7 +122,7 @@ def _decode_scan(payload: bytes) -> LaserScan:
                                          **dict(zip(_SCAN_FIELDS, values))})
     except ValidationError as exc:
         raise WireError(f"invalid LaserScan: {error_summary(exc)}") from None
-    scan.keep_ranges_array(ranges)
+    scan.keep_ranges_source(ranges)
     return scan
 
 

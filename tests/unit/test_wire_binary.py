@@ -161,3 +161,13 @@ def test_a_frame_id_that_is_not_utf8_is_refused():
     data = with_header(GOOD[:-len("laser")] + b"\xff\xfe", frame_id_bytes=2)
     with pytest.raises(WireError, match="frame_id is not UTF-8"):
         decode(LaserScan, data)
+
+
+def test_ranges_array_from_the_payload_is_the_one_from_the_list():
+    ranges = list(full_scan().ranges)
+    ranges[7:11] = [LIDAR.range_min, LIDAR.range_min / 2, LIDAR.range_max, LIDAR.range_max * 2]  # at, past the limits
+    ranges[12] = -math.inf
+    back = decode(LaserScan, encode(full_scan().model_copy(update={"ranges": ranges})))
+    from_list = LaserScan.model_validate(back.model_dump())  # the same fields, no payload to start from
+    np.testing.assert_array_equal(back.ranges_array(), from_list.ranges_array())  # NaN in the same places
+    assert np.isnan(back.ranges_array()[[5, 8, 10, 12]]).all() and back.ranges_array()[9] == LIDAR.range_max
