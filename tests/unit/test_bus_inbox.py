@@ -1,0 +1,64 @@
+"""Unit tests of the node's inbox (runtime/bus.py `_Inbox`): the hand-off from Zenoh's threads to
+the node's, bounded per source, newest kept, drops counted, sources taken in turn."""
+from __future__ import annotations
+
+import threading
+
+from runtime.bus import Counters, _Inbox, _Source
+
+NO_WAIT_S = 0.0
+WAKE_TIMEOUT_S = 10.0  # far beyond any scheduling delay: only a lost wake-up would reach it
+
+
+def source(label: str, depth: int) -> _Source:
+    return _Source(label, depth, dispatch=lambda _item: None)
+
+
+def drain(inbox: _Inbox) -> list[tuple[str, object]]:
+    taken = []
+    while (popped := inbox.pop(NO_WAIT_S)) is not None:
+        taken.append((popped[0].label, popped[1]))
+    return taken
+
+
+def test_a_full_source_keeps_the_newest_and_counts_what_it_drops():
+    counters = Counters()
+    inbox, scan = _Inbox(counters), source("scan", depth=1)
+    for k in range(5):
+        inbox.push(scan, k)
+    assert drain(inbox) == [("scan", 4)]
+    assert counters["scan.dropped"] == 4
+
+
+def test_a_flood_leaves_only_each_sources_depth_pending():
+    counters = Counters()
+    inbox, nav = _Inbox(counters), source("drive/nav_0", depth=4)
+    for k in range(10_000):
+        inbox.push(nav, k)
+    assert drain(inbox) == [("drive/nav_0", k) for k in range(9_996, 10_000)]  # in order, nothing else queued
+    assert counters["drive/nav_0.dropped"] == 9_996
+
+
+def test_sources_take_turns_and_keep_their_own_order():
+    inbox = _Inbox(Counters())
+    a, b = source("a", depth=4), source("b", depth=4)
+    for item in (1, 2, 3):
+        inbox.push(a, item)
+    inbox.push(b, 10)
+    assert drain(inbox) == [("a", 1), ("b", 10), ("a", 2), ("a", 3)]
+
+
+def test_an_empty_inbox_times_out_with_nothing():
+    assert _Inbox(Counters()).pop(NO_WAIT_S) is None
+
+
+def test_a_pop_waiting_on_another_thread_gets_the_push():
+    inbox, scan = _Inbox(Counters()), source("scan", depth=1)
+    got: list = []
+    waiting = threading.Thread(target=lambda: got.append(inbox.pop(WAKE_TIMEOUT_S)))
+    waiting.start()
+    inbox.push(scan, "first")
+    waiting.join(WAKE_TIMEOUT_S)
+    assert not waiting.is_alive()
+    assert got == [(scan, "first")]
+    assert inbox.pop(NO_WAIT_S) is None  # the item was handed over once
