@@ -8,6 +8,7 @@ from runtime.params import CarParams, SafetyParams
 from runtime.sim_time import SimTime
 from schemas import DriveCommand, LaserScan, Odometry, SafetyStatus
 from services.safety.assessment import motion
+from services.safety.beams import ScanAngles
 from services.safety.policies import make_policy
 
 
@@ -15,6 +16,7 @@ class SafetyCore:
     def __init__(self, params: SafetyParams, car: CarParams, scan_period: float) -> None:
         self.params, self.car, self.scan_period = params, car, scan_period
         self.time = SimTime()
+        self.angles = ScanAngles()
         self.start_over()
 
     def start_over(self) -> None:
@@ -39,7 +41,7 @@ class SafetyCore:
         """The verdict on this scan; `engaged`: stop the car."""
         self.last_scan = scan.stamp
         moving = motion(self.odom, self.requested_speed, self.requested_steering)
-        verdict = self.policy.assess(scan.stamp, scan.angles(), scan.ranges_array(), moving)
+        verdict = self.policy.assess(scan.stamp, self.angles.of(scan), scan.ranges_array(), moving)
         return verdict.status(scan.stamp, self.params.controller)
 
     def jumped_back(self, stamp: float) -> bool:

@@ -31,19 +31,24 @@ import numpy as np
 
 from runtime.frames import to_frame
 from runtime.params import CarParams, SafetyParams
-from runtime.scan_geometry import scan_points
 from services.safety.assessment import Assessment, Motion
+from services.safety.beams import BeamTrig, PerBeams
 
 FOOTPRINT_PAD_M = 0.0  # the footprint is the car's own: the margin is in d_stop
+# Slack on the footprint's reach when points are pruned by the path's bounding box: far above the
+# rounding of the frame change (about 1e-15 m), far below anything physical, so no point the
+# footprint test would find inside is ever pruned.
+PRUNE_SLACK_M = 1e-6
 
 
 def stopping_distance(speed: float, car: CarParams, params: SafetyParams) -> float:
     return car.braking_distance(speed, car.command_delay + params.latency) + params.margin
 
 
-def ittc(angles: np.ndarray, ranges: np.ndarray, speed: float) -> float | None:
-    """min over beams of r / max(-r_dot, 0), with r_dot = -v cos(angle) for a static world."""
-    closing = speed * np.cos(angles)
+def ittc(angles: np.ndarray, ranges: np.ndarray, speed: float, cos: np.ndarray | None = None) -> float | None:
+    """min over beams of r / max(-r_dot, 0), with r_dot = -v cos(angle) for a static world;
+    `cos`: the angles' cosines, if known already."""
+    closing = speed * (np.cos(angles) if cos is None else cos)
     valid = ~np.isnan(ranges) & (closing > 1e-6)
     if not valid.any():
         return None
@@ -76,6 +81,15 @@ def swept_contact(points: np.ndarray, curvature: float, car: CarParams, max_dist
     yaw = np.concatenate([[0.0], np.cumsum(kappa[:-1] * step)])
     px = np.concatenate([[0.0], np.cumsum(np.cos(yaw[:-1] + kappa[:-1] * step / 2) * step)])
     py = np.concatenate([[0.0], np.cumsum(np.sin(yaw[:-1] + kappa[:-1] * step / 2) * step)])
+    # A point inside the footprint at a pose is within the footprint's farthest corner of that pose's
+    # rear axle, so within that of the path's bounding box: only those are tested against every pose
+    # below (the walls beside a straight path are not), which changes no result.
+    corner = math.hypot(max(front, -back), half) + PRUNE_SLACK_M
+    nx, ny = near[:, 0], near[:, 1]
+    near = near[(nx >= px.min() - corner) & (nx <= px.max() + corner)
+                & (ny >= py.min() - corner) & (ny <= py.max() + corner)]
+    if len(near) == 0:
+        return None
     # The points in the frame of every swept pose: (poses, points).
     bx, by = to_frame(near[:, 0][None, :], near[:, 1][None, :], px[:, None], py[:, None], yaw[:, None])
     inside = (bx >= back) & (bx <= front) & (np.abs(by) <= half)
@@ -89,6 +103,7 @@ class PredictiveSafety:
         self.car = car
         self.scan_period = scan_period
         self.engaged_since: float | None = None
+        self._trig = PerBeams(BeamTrig)
 
     @property
     def engaged(self) -> bool:
@@ -99,10 +114,10 @@ class PredictiveSafety:
         p, car = self.params, self.car
         speed, steering = moving.speed, moving.steering
         requested_speed, requested_steering = moving.requested_speed, moving.requested_steering
+        trig = self._trig.of(angles)
         valid = ~np.isnan(ranges)
         r = ranges[valid]
-        x, y = scan_points(angles[valid], r)
-        points = np.column_stack([x + car.lidar_x, y])
+        points = np.column_stack([r * trig.cos[valid] + car.lidar_x, r * trig.sin[valid]])  # rear-axle frame
         curvature = math.tan(steering) / car.wheelbase
         v = max(speed, 0.0)  # forward motion; reversing is teleop's business
         # Speed when a stop issued now takes effect: it may still be rising toward the request.
@@ -114,7 +129,7 @@ class PredictiveSafety:
         distance = swept_contact(points, curvature, car, min(horizon, p.max_check_distance), p.sweep_step,
                                  target, v)
         measured = {"min_range": float(r.min()) if len(r) else None, "stop_distance": needed,
-                    "path_distance": distance, "ittc": ittc(angles, ranges, v)}
+                    "path_distance": distance, "ittc": ittc(angles, ranges, v, trig.cos)}
         if requested_speed < 0.0 and speed <= 0.0:
             # Backing away from what is ahead: stopping it would hold the car against the obstacle for
             # good (the follower's multi-point turn backs only through space its local map saw free).

@@ -1,0 +1,61 @@
+"""What the safety policies derive from a scan's beam angles alone (the beams' cosines and
+sines, the front cone's beams), built once per scan geometry instead of with every scan: the
+safety controller runs on every scan, on the path from the scan to the stop, and its beams do not
+change from one scan to the next."""
+from __future__ import annotations
+
+from typing import Callable, Generic, TypeVar
+
+import numpy as np
+
+from schemas import LaserScan
+
+T = TypeVar("T")
+
+
+class BeamTrig:
+    """The beams' cosines and sines."""
+
+    def __init__(self, angles: np.ndarray) -> None:
+        self.cos = np.cos(angles)
+        self.sin = np.sin(angles)
+
+
+class PerBeams(Generic[T]):
+    """`build(angles)` for the beam angles last asked for, built again only when they change. The
+    read-only array it was built for (what `ScanAngles` hands out) is known unchanged at once; any
+    other array is compared with it."""
+
+    def __init__(self, build: Callable[[np.ndarray], T]) -> None:
+        self._build = build
+        self._angles: np.ndarray | None = None
+        self._value: T | None = None
+
+    def of(self, angles: np.ndarray) -> T:
+        if self._value is None or not (angles is self._angles or np.array_equal(angles, self._angles)):
+            self._angles = read_only(angles)
+            self._value = self._build(self._angles)
+        return self._value
+
+
+class ScanAngles:
+    """Each scan's `LaserScan.angles()`: one read-only array while the scan geometry stays."""
+
+    def __init__(self) -> None:
+        self._geometry: tuple[float, float, int] | None = None
+        self._angles = np.empty(0)
+
+    def of(self, scan: LaserScan) -> np.ndarray:
+        geometry = (scan.angle_min, scan.angle_increment, len(scan.ranges))
+        if geometry != self._geometry:
+            self._geometry, self._angles = geometry, read_only(scan.angles())
+        return self._angles
+
+
+def read_only(values: np.ndarray) -> np.ndarray:
+    """`values` itself if it is read-only already, else a read-only copy: nobody can change it under a cache."""
+    if not values.flags.writeable:
+        return values
+    frozen = values.copy()
+    frozen.flags.writeable = False
+    return frozen
