@@ -102,13 +102,14 @@ class LaserScan(Message):
         [range_min, range_max]) set to NaN, as REP 117 asks consumers to treat them
         (a fresh array each call: the caller may change it). Computed on first use, so on the
         node's thread rather than in the decoder on Zenoh's."""
-        if self._ranges_array.value is None:
+        derived = self._ranges_array  # a private attribute is a lookup through pydantic: once, not thrice
+        if derived.value is None:
             source = self._ranges_source.value
             r = np.array(self.ranges, dtype=float) if source is None else source.astype(float)  # None -> nan
             # Out of [range_min, range_max] (inf included) -> NaN; a NaN fails both tests and stays NaN.
             r[(r < self.range_min) | (r > self.range_max)] = np.nan
-            self._ranges_array.value = r
-        return self._ranges_array.value.copy()
+            derived.value = r
+        return derived.value.copy()
 
     def keep_ranges_source(self, ranges: np.ndarray) -> None:
         """Start ranges_array() from `ranges` (one per beam, as `ranges` holds them; float32 as the

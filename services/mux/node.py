@@ -94,11 +94,12 @@ class MuxService:
         stamp = selection.stamp if selection.stamp is not None else now
         output = DriveCommand(stamp=stamp, speed=selection.speed, steering_angle=selection.steering_angle,
                               source=selection.source or "mux")
-        self.out_pub.put(output)
+        self.out_pub.put(output)  # the command first: the status is built and sent after it, not on its way
+        engaged = self.arbiter.engaged_locks(now)
         self.status_pub.put(MuxStatus(stamp=now, active=selection.source, output=output,
-                                      input_age=self.arbiter.ages(now),
-                                      locked=[lock.name for lock in self.arbiter.engaged_locks(now)],
-                                      lock_reason=self.arbiter.lock_reason(now), limited=selection.limited))
+                                      input_age=self.arbiter.ages(now), locked=[lock.name for lock in engaged],
+                                      lock_reason=self.arbiter.lock_reason(now) if engaged else None,
+                                      limited=selection.limited))
         self.last_output = (selection, now)
 
 

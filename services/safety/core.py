@@ -7,7 +7,7 @@ from __future__ import annotations
 from runtime.params import CarParams, SafetyParams
 from runtime.sim_time import SimTime
 from schemas import DriveCommand, LaserScan, Odometry, SafetyStatus
-from services.safety.assessment import motion
+from services.safety.assessment import Assessment, motion
 from services.safety.beams import ScanAngles
 from services.safety.policies import make_policy
 
@@ -37,12 +37,19 @@ class SafetyCore:
     def on_nav(self, command: DriveCommand) -> None:
         self.requested_speed, self.requested_steering = command.speed, command.steering_angle
 
-    def on_scan(self, scan: LaserScan) -> SafetyStatus:
-        """The verdict on this scan; `engaged`: stop the car."""
+    def assess(self, scan: LaserScan) -> Assessment:
+        """The verdict on this scan; `engaged`: stop the car (the node sends the stop before it
+        builds the status: `status`)."""
         self.last_scan = scan.stamp
         moving = motion(self.odom, self.requested_speed, self.requested_steering)
-        verdict = self.policy.assess(scan.stamp, self.angles.of(scan), scan.ranges_array(), moving)
-        return verdict.status(scan.stamp, self.params.controller)
+        return self.policy.assess(scan.stamp, self.angles.of(scan), scan.ranges_array(), moving)
+
+    def status(self, verdict: Assessment, stamp: float) -> SafetyStatus:
+        return verdict.status(stamp, self.params.controller)
+
+    def on_scan(self, scan: LaserScan) -> SafetyStatus:
+        """The verdict on this scan as its status; `engaged`: stop the car."""
+        return self.status(self.assess(scan), scan.stamp)
 
     def jumped_back(self, stamp: float) -> bool:
         """Whether sim time went back (a new sim): then the core has started over."""

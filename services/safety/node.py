@@ -57,13 +57,19 @@ class SafetyService:
         self.config = replace(self.config, params=params)
         self.core.retune(params)
 
+    def stop(self, stamp: float) -> None:
+        self.stop_pub.put(DriveCommand(stamp=stamp, speed=0.0, steering_angle=0.0, source="safety"))
+
     def publish(self, status: SafetyStatus) -> None:
         if status.engaged:
-            self.stop_pub.put(DriveCommand(stamp=status.stamp, speed=0.0, steering_angle=0.0, source="safety"))
+            self.stop(status.stamp)
         self.status_pub.put(status)
 
     def on_scan(self, scan: LaserScan) -> None:
-        self.publish(self.core.on_scan(scan))
+        verdict = self.core.assess(scan)
+        if verdict.engaged:  # the stop first: the status is built and sent after it, not on its way
+            self.stop(scan.stamp)
+        self.status_pub.put(self.core.status(verdict, scan.stamp))
 
     def on_clock(self, clock: Clock) -> None:
         if self.core.jumped_back(clock.stamp):
