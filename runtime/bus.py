@@ -2,21 +2,29 @@
 subscribers, queryables, liveliness, health counters, losing and regaining
 the router, and clean shutdown.
 
-A node's handlers never run on Zenoh's threads. A Zenoh callback decodes and
-validates the payload (pure, no node state), counts and drops it if invalid,
-and puts a valid message into a bounded per-subscription inbox (newest kept,
-oldest dropped and counted); the node's own thread drains the inbox in
-`spin()`/`spin_once()` and calls the handler. So a node's logic is
-single-threaded, a slow handler cannot stall Zenoh, a burst of input cannot
-grow memory, and a flood of garbage cannot push valid messages out of an inbox.
+A node's code runs one piece at a time, whichever thread runs it: its
+handlers hold the node's *turn*, which the node's own thread holds except while
+it waits for input in `spin_once()`. A Zenoh callback decodes and validates the
+payload (pure, no node state), counts and drops it if invalid; then, if the
+node's thread is only waiting (the turn is free) and no older message of the
+subscription is pending, it calls the handler there and then, on the Zenoh
+thread that is already awake, sparing the hand-off to a sleeping thread;
+otherwise it puts the message into a bounded per-subscription inbox (newest
+kept, oldest dropped and counted) that the node's thread drains in
+`spin()`/`spin_once()`. Zenoh's thread never waits for the turn, and queries
+are always answered from the inbox. So a node's logic is single-threaded,
+while it computes (a sim stepping, a handler running) input queues instead of
+stalling Zenoh, a burst of input cannot grow memory, and a flood of garbage
+cannot push valid messages out of an inbox.
 
 Every stage a message passes through is timed into the node's health counters
 (sums of nanoseconds beside the message counts, so a reader divides the change
 of one by the change of the other over any window): per subscribed key
-`<key>.decode_ns` (Zenoh's thread), `<key>.queue_ns` (waiting in the inbox for
-the node's thread), `<key>.handle_ns` (the handler) of which `<key>.publish_ns`
-went to publishing, over `<key>.handled`; per published key `<key>.encode_ns`
-and `<key>.put_ns` over `<key>.sent`. `benchmarks/pipeline.py` reads them.
+`<key>.decode_ns` (Zenoh's thread), `<key>.queue_ns` (from decoded to handled:
+waiting in the inbox for the node's thread, or next to nothing when handled at
+once), `<key>.handle_ns` (the handler) of which `<key>.publish_ns` went to
+publishing, over `<key>.handled`; per published key `<key>.encode_ns` and
+`<key>.put_ns` over `<key>.sent`. `benchmarks/pipeline.py` reads them.
 """
 from __future__ import annotations
 
@@ -200,7 +208,8 @@ class _Source:
         self.label = label
         self.pending: deque = deque(maxlen=depth)
         self.dispatch = dispatch
-        self.scheduled = False
+        self.scheduled = False  # in the ready queue (so it has pending items)
+        self.in_flight = False  # an item of it popped and not yet handled
 
 
 class _Inbox:
@@ -227,17 +236,33 @@ class _Inbox:
                 self._ready.put(source)
 
     def pop(self, timeout: float) -> tuple[_Source, object] | None:
+        """The next item, waiting up to `timeout` s; `done(source)` once it is handled."""
         try:
             source = self._ready.get(timeout=timeout)
         except queue.Empty:
             return None
         with self._lock:
             item = source.pending.popleft()  # a scheduled source has an item: only pop() takes them
+            source.in_flight = True
             if source.pending:
                 self._ready.put(source)  # round robin between sources
             else:
                 source.scheduled = False
         return source, item
+
+    def done(self, source: _Source) -> None:
+        with self._lock:
+            source.in_flight = False
+
+    def idle(self, source: _Source) -> bool:
+        """Nothing of `source` waits or is being handled: a new item of it may be handled at once
+        without overtaking an older one."""
+        with self._lock:
+            return not source.scheduled and not source.in_flight
+
+    def ready(self) -> int:
+        """Sources with items waiting now."""
+        return self._ready.qsize()
 
 
 # -------------------------------------------------------------------- node
@@ -274,6 +299,10 @@ class Node:
         self.shutdown = shutdown or Shutdown()
         self.counters = Counters()
         self._inbox = _Inbox(self.counters)
+        # The node's turn to run its code: its own thread holds it except while it waits for input in
+        # spin_once, and lends it then to the Zenoh thread that brings a message (_handle_now).
+        self._turn = threading.Lock()
+        self._turn.acquire()
         self.publish_ns = 0  # time the node's thread spent publishing, for the handlers' timings
         self._warned: dict[str, float] = {}
         self._warn_lock = threading.Lock()
@@ -342,7 +371,8 @@ class Node:
                 return
             decoded = time.perf_counter_ns()
             self.counters.add_all((received, 1), (decode_ns, decoded - start))
-            self._inbox.push(source, (message, decoded))
+            if not self._handle_now(source, (message, decoded)):
+                self._inbox.push(source, (message, decoded))
 
         def dispatch(item: tuple[T, int]) -> None:  # the node's thread
             message, queued = item
@@ -421,26 +451,56 @@ class Node:
         return not self.shutdown.requested
 
     def spin_once(self, timeout: float) -> bool:
-        """Handle at most one pending item, waiting up to `timeout` s for one."""
+        """Handle at most one pending item, waiting up to `timeout` s for one. While it waits,
+        a message that comes is handled at once on the Zenoh thread that brought it."""
         self._publish_health()
-        popped = self._inbox.pop(timeout)
+        self._turn.release()
+        try:
+            popped = self._inbox.pop(timeout)
+        finally:
+            self._turn.acquire()  # after a handler running on a Zenoh thread meanwhile, if any
         if popped is None:
             return False
         source, item = popped
+        try:
+            self._dispatch(source, item)
+        finally:
+            self._inbox.done(source)
+        return True
+
+    def spin_until(self, deadline_monotonic: float) -> None:
+        """Handle items until the monotonic deadline (or shutdown); past it already (a loop behind
+        its schedule), still the items waiting now, so a late loop reads its newest input."""
+        while self.running:
+            remaining = deadline_monotonic - time.monotonic()
+            if remaining <= 0:
+                for _ in range(self._inbox.ready()):
+                    self.spin_once(0.0)
+                return
+            self.spin_once(min(remaining, 0.05))
+
+    def _handle_now(self, source: _Source, item: object) -> bool:
+        """On a Zenoh thread: handle the item here and now if the node's thread is only waiting
+        for input (its turn is free) and no older item of the source is waiting or being handled;
+        else False, and it goes to the inbox. Saves waking the node's thread (the inbox's
+        hand-off, a thread switch, is the larger part of a hop's cost on a loaded 2-core machine:
+        benchmarks/pipeline.py). Never blocks: the turn is tried, not waited for."""
+        if not self._inbox.idle(source) or not self._turn.acquire(blocking=False):
+            return False
+        try:
+            if not self._inbox.idle(source):  # the node's thread popped one of it meanwhile
+                return False
+            self._dispatch(source, item)
+            return True
+        finally:
+            self._turn.release()
+
+    def _dispatch(self, source: _Source, item: object) -> None:
         try:
             source.dispatch(item)
         except Exception:  # a bug in a handler must not take the car's node down
             self.counters.add(f"{source.label}.handler_errors")
             self.log.exception("handler for %s failed", self.key(source.label))
-        return True
-
-    def spin_until(self, deadline_monotonic: float) -> None:
-        """Handle items until the monotonic deadline (or shutdown)."""
-        while self.running:
-            remaining = deadline_monotonic - time.monotonic()
-            if remaining <= 0:
-                return
-            self.spin_once(min(remaining, 0.05))
 
     def spin(self) -> None:
         self.log.info("running")

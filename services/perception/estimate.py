@@ -89,3 +89,21 @@ class ScanPerception:
         if self.perception is None or geometry != self.geometry:
             self.perception, self.geometry = Perception(self.params, self.car, scan.angles()), geometry
         return self.perception.update(scan.stamp, ranges, odometry)
+
+
+# A made-up scan for `warm_up`: a corridor 1 m either side, closed 3 m ahead, seen over 270 degrees.
+WARM_UP_BEAMS = 1081
+WARM_UP_HALF_WIDTH_M, WARM_UP_AHEAD_M = 1.0, 3.0
+
+
+def warm_up(params: PerceptionParams, car: CarParams) -> None:
+    """Run every compiled kernel once, on the made-up scan with the car at rest (so the local
+    map's arcs too): numba loads them from its cache (0.2 s) or, on a fresh install, compiles
+    them (seconds) now, before the node listens, not on the first slow scan of a run, which
+    may come at a dead end with the car braking."""
+    angles = np.linspace(-0.75 * math.pi, 0.75 * math.pi, WARM_UP_BEAMS)
+    with np.errstate(divide="ignore"):
+        side = WARM_UP_HALF_WIDTH_M / np.abs(np.sin(angles))
+        ahead = np.where(np.cos(angles) > 0, WARM_UP_AHEAD_M / np.cos(angles), np.inf)
+    perception = Perception(params, car, angles)
+    perception.update(0.0, np.minimum(side, ahead), Odometry(stamp=0.0, speed=0.0, steering_angle=0.0))

@@ -8,7 +8,7 @@ from runtime import keys
 from runtime.bus import Node
 from runtime.params import CarParams, PerceptionParams, load
 from schemas import LaserScan, Odometry, WallEstimate
-from services.perception.estimate import ScanPerception
+from services.perception.estimate import ScanPerception, warm_up
 
 DESCRIPTION = "Perception: fits the left and right walls to each scan, publishes perception/wall."
 
@@ -31,6 +31,7 @@ def configure(args: argparse.Namespace) -> PerceptionConfig:
 class PerceptionService:
     def __init__(self, node: Node, config: PerceptionConfig) -> None:
         self.config = config
+        warm_up(config.params, config.car)
         self.wall_pub = node.publisher(keys.WALL, WallEstimate)
         self.perception = ScanPerception(config.params, config.car)
         self.odometry: Odometry | None = None

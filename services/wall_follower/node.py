@@ -13,6 +13,7 @@ from runtime.param_server import ParamServer
 from runtime.params import CarParams, WallFollowerParams, load
 from runtime.sim_time import SimTime
 from schemas import DriveCommand, FollowerParamsUpdate, FollowerStatus, MuxStatus, ParamsReply, WallEstimate
+from services.wall_follower import path_kernels
 from services.wall_follower.followers import make_follower
 from services.wall_follower.updates import updated
 
@@ -46,6 +47,7 @@ class FollowerService:
     def __init__(self, node: Node, config: FollowerConfig) -> None:
         self.node = node
         self.car = config.car
+        path_kernels.warm_up()
         self.drive_pub = node.publisher(keys.DRIVE_NAV, DriveCommand)
         self.status_pub = node.publisher(keys.FOLLOWER_STATUS, FollowerStatus)
         self.params = config.params

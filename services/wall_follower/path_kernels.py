@@ -9,6 +9,8 @@ import math
 import numba
 import numpy as np
 
+WARM_UP_STEP_M, WARM_UP_LENGTH_M = 0.1, 1.0  # `warm_up`'s path: any will do, these are short
+
 
 @numba.njit(cache=True, nogil=True)
 def sample_path(foot_x, foot_y, dir_x, dir_y, turns, start_x, start_y, centre_x, centre_y, end_x, end_y,
@@ -51,3 +53,11 @@ def lookahead_index(path, lookahead):  # pragma: no cover - compiled
         if path[i, 0] > 0.0 and math.hypot(path[i, 0], path[i, 1]) >= lookahead:
             return i
     return path.shape[0] - 1
+
+
+def warm_up() -> None:
+    """Run both kernels once on a made-up quarter turn: numba loads them from its cache or, on a
+    fresh install, compiles them now, before the node listens, not on the first scan."""
+    path = sample_path(0.0, 0.0, 1.0, 0.0, True, 1.0, 0.0, 1.0, 1.0, 2.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0,
+                       WARM_UP_STEP_M, WARM_UP_LENGTH_M, WARM_UP_STEP_M)
+    lookahead_index(path, WARM_UP_STEP_M)
