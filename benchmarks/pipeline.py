@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from racecar.launch import Stack, StackSpec
+from racecar.launch import ALIVE_TIMEOUT_S, Stack, StackSpec
 from runtime import keys
 from runtime.access import SERVICES
 from runtime.bus import BusConfig, Node
@@ -54,7 +54,6 @@ from schemas import DriveCommand, NodeHealth, ParamsReply, ParamsUpdate, SimCont
 
 FLOOR = "floor"  # the floor's keys: the stack's, under this prefix
 RUN, HALT = b"1", b"0"  # benchmarks/bare_relay.py's control payloads
-ALIVE_TIMEOUT_S = 60.0  # numba compiles the sim's ray caster at start; on a loaded 2-core machine, slowly
 QUERY_TIMEOUT_S = 5.0
 SETTLE_S = 1.0  # after a switch (resume, the source on, the safety rule), before counting: the chain refills
 STOP_SETTLE_S = 1.5  # the seed's rule engaging and the car braking to rest

@@ -24,7 +24,10 @@ VIEW = "view"  # the live view's process name (racecar/view)
 STOP_TIMEOUT_S = 10.0  # SIGTERM grace before SIGKILL
 ROUTER_START_TIMEOUT_S = 15.0
 LOG_TAIL_LINES = 10  # of a process that died, shown to the user
-ALIVE_TIMEOUT_S = 30.0  # wall seconds for every service to declare its liveliness token (numba compiles at start)
+# Wall seconds for every service to declare its liveliness token: on a fresh install numba first
+# compiles perception's and the sim's kernels (10-20 s on a loaded 2-core machine; ahead of time:
+# python -m racecar.compile_kernels).
+ALIVE_TIMEOUT_S = 60.0
 
 
 def flags(**values: object) -> list[str]:
