@@ -10,47 +10,33 @@ import math
 import numpy as np
 
 from runtime.params import CarParams, PerceptionParams
-from schemas import ArcClearance, LaserScan, LineFeature, Odometry, Opening, WallEstimate
-from services.perception import kernels
+from schemas import ArcClearance, LaserScan, Odometry, WallEstimate
 from services.perception.beams import Beams, BeamTable
+from services.perception.features import Features, line_feature, settings
 from services.perception.local_map import LocalMap
-from services.perception.openings import opening_past_end
-from services.perception.robust_fit import Line, front_line, side_line
-from services.perception.wall_fit import seed_line
-
-
-def feature(line: Line | None, opening: Opening | None = None) -> LineFeature | None:
-    if line is None:
-        return None
-    return LineFeature(normal=(line.nx, line.ny), distance=line.c, angle=line.angle, inliers=line.inliers,
-                       along_min=line.along_min, along_max=line.along_max, rms_residual=line.rms, opening=opening)
-
-
-def side_feature(beams: Beams, side: int, params: PerceptionParams) -> LineFeature | None:
-    line = side_line(beams, side, params)
-    return feature(line, opening_past_end(line, beams, params) if line is not None else None)
 
 
 def estimate(stamp: float, angles: np.ndarray, ranges: np.ndarray, params: PerceptionParams,
              odometry: Odometry | None = None, clearance: list[ArcClearance] | None = None) -> WallEstimate:
     """`estimate_beams` of one scan (`ranges` has NaN for invalid beams)."""
-    return estimate_beams(stamp, Beams.of(angles, ranges), params, odometry, clearance)
+    return estimate_beams(stamp, Beams.of(angles, ranges), settings(params), odometry, clearance)
 
 
-def estimate_beams(stamp: float, beams: Beams, params: PerceptionParams, odometry: Odometry | None = None,
+def estimate_beams(stamp: float, beams: Beams, kernel_settings: np.ndarray, odometry: Odometry | None = None,
                    clearance: list[ArcClearance] | None = None) -> WallEstimate:
-    half = params.front_half_angle
-    front_min, lane = kernels.nearest_ahead(beams.angles, beams.ranges, beams.x, beams.y, -half, half,
-                                            params.free_ahead_half_width)
+    """The scan's features from one compiled call (`features`), `kernel_settings` being
+    `features.settings` of the perception parameters."""
+    found = Features(beams, kernel_settings)
+    front_min, lane = found.nearest()
     return WallEstimate(
         stamp=stamp,
-        left=seed_line(beams, +1, params),
-        right=seed_line(beams, -1, params),
-        left_robust=side_feature(beams, +1, params),
-        right_robust=side_feature(beams, -1, params),
-        front=feature(front_line(beams, params)),
-        front_min_range=None if math.isnan(front_min) else front_min,
-        free_ahead=None if math.isnan(lane) else lane,
+        left=found.seed(+1),
+        right=found.seed(-1),
+        left_robust=line_feature(*found.side(+1)),
+        right_robust=line_feature(*found.side(-1)),
+        front=line_feature(found.front()),
+        front_min_range=front_min,
+        free_ahead=lane,
         odometry=odometry,
         clearance=clearance,
     )
@@ -62,6 +48,7 @@ class Perception:
 
     def __init__(self, params: PerceptionParams, car: CarParams, angles: np.ndarray) -> None:
         self.params = params
+        self.kernel_settings = settings(params)
         self.table = BeamTable.of(angles)
         self.local_map = LocalMap(params.local_map, car, angles)
 
@@ -70,7 +57,7 @@ class Perception:
         self.local_map.update(stamp, ranges, odometry)
         slow = odometry is not None and abs(odometry.speed) <= self.params.local_map.max_speed
         clearance = self.local_map.clearances() if slow else None
-        return estimate_beams(stamp, self.table.beams(ranges), self.params, odometry, clearance)
+        return estimate_beams(stamp, self.table.beams(ranges), self.kernel_settings, odometry, clearance)
 
 
 class ScanPerception:

@@ -207,3 +207,74 @@ def nearest_ahead(angles, ranges, x, y, lo, hi, half_width):  # pragma: no cover
         if x[i] > 0.0 and abs(y[i]) <= half_width and not x[i] >= lane:
             lane = x[i]
     return sector, lane
+
+
+# scan_features' settings, in one array built once per perception (features.settings).
+(S_SEED_LEFT_LO, S_SEED_LEFT_HI, S_SEED_RIGHT_LO, S_SEED_RIGHT_HI, S_MAX_FIT_RANGE, S_MIN_POINTS,
+ S_SIDE_LEFT_LO, S_SIDE_LEFT_HI, S_SIDE_RIGHT_LO, S_SIDE_RIGHT_HI, S_ROBUST_MAX_RANGE, S_ROBUST_FRONT_HALF,
+ S_ROBUST_FRONT_RANGE, S_SIDE_SIN_LIMIT, S_INLIER_DISTANCE, S_SEGMENT_GAP, S_PAIR_GAP, S_STRIDE,
+ S_OPENING_TOLERANCE, S_OPENING_STEP, S_OPENING_CHECK_LENGTH, S_DEPTH_PERCENTILE, S_FRONT_HALF,
+ S_LANE_HALF_WIDTH, SETTINGS) = range(25)
+# Its output, one row: the seed's lines (ok, slope, intercept, rms, points), the robust side walls
+# (ok, nx, ny, c, inliers, along_min, along_max, rms, then the opening past their end: seen, start,
+# far side, depth), the front wall (ok, ... rms), the nearest returns (front sector, lane ahead; NaN none).
+SEED_FIELDS, LINE_FIELDS, OPENING_FIELDS = 5, 8, 4
+F_SEED_LEFT, F_SEED_RIGHT = 0, SEED_FIELDS
+F_ROBUST_LEFT = 2 * SEED_FIELDS
+F_ROBUST_RIGHT = F_ROBUST_LEFT + LINE_FIELDS + OPENING_FIELDS
+F_FRONT = F_ROBUST_RIGHT + LINE_FIELDS + OPENING_FIELDS
+F_NEAREST = F_FRONT + LINE_FIELDS
+FEATURES = F_NEAREST + 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _seed_into(out, at, angles, ranges, x, y, lo, hi, s):  # pragma: no cover - compiled
+    px, py = window_points(angles, ranges, x, y, lo, hi, s[S_MAX_FIT_RANGE])
+    if px.shape[0] < s[S_MIN_POINTS]:
+        return
+    ok, slope, intercept, rms = least_squares_line(px, py)
+    if ok:
+        out[at], out[at + 1], out[at + 2], out[at + 3], out[at + 4] = 1.0, slope, intercept, rms, px.shape[0]
+
+
+@numba.njit(cache=True, nogil=True)
+def _line_into(out, at, angles, ranges, x, y, lo, hi, max_range, along, s):  # pragma: no cover - compiled
+    px, py = window_points(angles, ranges, x, y, lo, hi, max_range)
+    ok, nx, ny, c, inliers, along_min, along_max, rms = ransac_line(
+        px, py, int(s[S_PAIR_GAP]), int(s[S_STRIDE]), s[S_SIDE_SIN_LIMIT], along, s[S_INLIER_DISTANCE],
+        s[S_SEGMENT_GAP], int(s[S_MIN_POINTS]))
+    if ok:
+        out[at], out[at + 1], out[at + 2], out[at + 3] = 1.0, nx, ny, c
+        out[at + 4], out[at + 5], out[at + 6], out[at + 7] = inliers, along_min, along_max, rms
+    return ok
+
+
+@numba.njit(cache=True, nogil=True)
+def _opening_into(out, at, ranges, x, y, s):  # pragma: no cover - compiled
+    """The opening past the forward end of the line in out[at:] (runtime.lines.forward_end)."""
+    nx, ny, c, along_min, along_max = out[at + 1], out[at + 2], out[at + 3], out[at + 5], out[at + 6]
+    ahead = -ny >= 0.0  # the line's direction (-ny, nx) points ahead
+    tx, ty, end = (-ny, nx, along_max) if ahead else (ny, -nx, -along_min)
+    seen, far_side, depth = opening_past(ranges, x, y, nx, ny, c, tx, ty, end, s[S_OPENING_TOLERANCE],
+                                         s[S_OPENING_STEP], s[S_OPENING_CHECK_LENGTH], s[S_DEPTH_PERCENTILE])
+    if seen:
+        o = at + LINE_FIELDS
+        out[o], out[o + 1], out[o + 2], out[o + 3] = 1.0, end, far_side, depth
+
+
+@numba.njit(cache=True, nogil=True)
+def scan_features(angles, ranges, x, y, s):  # pragma: no cover - compiled
+    """Every feature perception reports of one scan, in one call (one row, FEATURES long): the
+    same fits as the functions above called one by one, without Python between them."""
+    out = np.full(FEATURES, np.nan)
+    _seed_into(out, F_SEED_LEFT, angles, ranges, x, y, s[S_SEED_LEFT_LO], s[S_SEED_LEFT_HI], s)
+    _seed_into(out, F_SEED_RIGHT, angles, ranges, x, y, s[S_SEED_RIGHT_LO], s[S_SEED_RIGHT_HI], s)
+    for at, lo, hi in ((F_ROBUST_LEFT, s[S_SIDE_LEFT_LO], s[S_SIDE_LEFT_HI]),
+                       (F_ROBUST_RIGHT, s[S_SIDE_RIGHT_LO], s[S_SIDE_RIGHT_HI])):
+        if _line_into(out, at, angles, ranges, x, y, lo, hi, s[S_ROBUST_MAX_RANGE], True, s):
+            _opening_into(out, at, ranges, x, y, s)
+    half = s[S_ROBUST_FRONT_HALF]
+    _line_into(out, F_FRONT, angles, ranges, x, y, -half, half, s[S_ROBUST_FRONT_RANGE], False, s)
+    out[F_NEAREST], out[F_NEAREST + 1] = nearest_ahead(angles, ranges, x, y, -s[S_FRONT_HALF], s[S_FRONT_HALF],
+                                                       s[S_LANE_HALF_WIDTH])
+    return out

@@ -37,8 +37,11 @@ def opening_past_end(line: Line, beams: Beams, params: PerceptionParams) -> Open
     seen, far_side, depth = kernels.opening_past(
         beams.ranges, beams.x, beams.y, line.nx, line.ny, line.c, float(t[0]), float(t[1]), end,
         params.opening_tolerance, params.opening_step, params.opening_check_length, DEPTH_PERCENTILE)
-    if not seen:
-        return None
+    return opening(end, far_side, depth) if seen else None
+
+
+def opening(end: float, far_side: float, depth: float) -> Opening:
+    """The opening from the wall's end to where it resumes, as perception reports it (to 0.1 mm)."""
     return Opening(start=round(float(end), 4), width=round(far_side - end, 4), depth=round(depth, 4))
 
 

@@ -26,10 +26,13 @@ def seed_line(beams: Beams, side: int, params: PerceptionParams) -> WallLine | N
     if len(x) < params.min_points:
         return None
     ok, slope, intercept, rms = kernels.least_squares_line(x, y)
-    if not ok:
-        return None
+    return wall_line(slope, intercept, rms, len(x)) if ok else None
+
+
+def wall_line(slope: float, intercept: float, rms: float, points: int) -> WallLine:
+    """The fit y = slope x + intercept as perception reports it."""
     return WallLine(distance=abs(intercept) / math.sqrt(1.0 + slope * slope), slope=slope, intercept=intercept,
-                    angle=math.atan(slope), points=len(x), rms_residual=rms)
+                    angle=math.atan(slope), points=points, rms_residual=rms)
 
 
 def fit_wall(angles: np.ndarray, ranges: np.ndarray, side: int, params: PerceptionParams) -> WallLine | None:

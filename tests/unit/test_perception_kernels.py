@@ -1,7 +1,8 @@
 """The compiled kernels of services/perception/kernels.py against plain numpy
 statements of the same maths (the vectorised implementation they replaced),
 on scans of random rooms: the same lines, inliers, openings and nearest
-returns, so compiling changed the speed and nothing else."""
+returns, so compiling changed the speed and nothing else; and perception's one
+compiled call per scan against the fits called one by one."""
 from __future__ import annotations
 
 import math
@@ -13,9 +14,10 @@ from runtime.params import LidarParams, PerceptionParams, load
 from services.perception import kernels
 from services.perception.beams import Beams
 from services.perception.estimate import estimate
-from services.perception.openings import DEPTH_PERCENTILE
-from services.perception.robust_fit import fit_front, fit_side, side_window
-from services.perception.wall_fit import fit_wall, window
+from services.perception.features import line_feature
+from services.perception.openings import DEPTH_PERCENTILE, opening_past_end
+from services.perception.robust_fit import fit_front, fit_side, front_line, side_line, side_window
+from services.perception.wall_fit import fit_wall, seed_line, window
 from services.sim.geometry import cast_segments
 
 PARAMS = load(PerceptionParams)
@@ -183,3 +185,17 @@ def test_nearest_returns_are_the_numpy_statement_s():
         x, y = ranges * np.cos(ANGLES), ranges * np.sin(ANGLES)
         lane = ~np.isnan(ranges) & (x > 0) & (np.abs(y) <= PARAMS.free_ahead_half_width)
         assert got.free_ahead == pytest.approx(float(x[lane].min()) if lane.any() else None, abs=CLOSE)
+
+
+def test_the_one_call_gives_what_the_fits_one_by_one_give():
+    """estimate's single compiled call (kernels.scan_features) against seed_line, side_line,
+    opening_past_end and front_line called one at a time."""
+    for ranges in SCANS:
+        beams = Beams.of(ANGLES, ranges)
+        got = estimate(0.0, ANGLES, ranges, PARAMS)
+        assert got.left == seed_line(beams, 1, PARAMS) and got.right == seed_line(beams, -1, PARAMS)
+        for side, robust in ((1, got.left_robust), (-1, got.right_robust)):
+            line = side_line(beams, side, PARAMS)
+            opening = opening_past_end(line, beams, PARAMS) if line is not None else None
+            assert robust == line_feature(line, opening)
+        assert got.front == line_feature(front_line(beams, PARAMS))

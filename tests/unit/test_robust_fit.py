@@ -15,7 +15,8 @@ import pytest
 
 from runtime.params import CarParams, LidarParams, PerceptionParams, load
 from schemas import LineFeature, WallEstimate
-from services.perception.estimate import estimate, feature
+from services.perception.estimate import estimate
+from services.perception.features import line_feature
 from services.perception.robust_fit import Line, fit_front, fit_side, largest_run, points, side_window
 from services.perception.wall_fit import fit_wall
 from services.sim.courses import corridor, u_course
@@ -364,9 +365,9 @@ def test_estimate_fills_the_robust_fields():
     est = estimate(2.0, ANGLES, ranges, PARAMS)
     assert isinstance(est, WallEstimate)
     assert isinstance(est.left_robust, LineFeature) and isinstance(est.right_robust, LineFeature)
-    assert est.left_robust == feature(fit_side(ANGLES, ranges, 1, PARAMS))
-    assert est.right_robust == feature(fit_side(ANGLES, ranges, -1, PARAMS))
-    assert est.front == feature(fit_front(ANGLES, ranges, PARAMS))
+    assert est.left_robust == line_feature(fit_side(ANGLES, ranges, 1, PARAMS))
+    assert est.right_robust == line_feature(fit_side(ANGLES, ranges, -1, PARAMS))
+    assert est.front == line_feature(fit_front(ANGLES, ranges, PARAMS))
     assert est.robust(1) is est.left_robust and est.robust(-1) is est.right_robust
     assert est.left_robust.distance == pytest.approx(1.5, abs=DIST_TOL)
     assert est.right_robust.distance == pytest.approx(1.0, abs=DIST_TOL)
@@ -378,11 +379,11 @@ def test_estimate_fills_the_robust_fields():
 
 def test_feature_copies_the_line():
     line = Line(0.6, -0.8, 1.25, 42, -2.0, 3.0, 0.004)
-    f = feature(line)
+    f = line_feature(line)
     assert f.normal == (0.6, -0.8)
     assert (f.distance, f.angle, f.inliers, f.along_min, f.along_max, f.rms_residual) == (
         1.25, line.angle, 42, -2.0, 3.0, 0.004)
-    assert feature(None) is None
+    assert line_feature(None) is None
 
 
 def test_estimate_free_ahead_is_the_wall_ahead():
