@@ -102,9 +102,10 @@ class LaserScan(Message):
         [range_min, range_max]) set to NaN, as REP 117 asks consumers to treat them
         (a fresh array each call: the caller may change it). Computed on first use, so on the
         node's thread rather than in the decoder on Zenoh's."""
-        derived = self._ranges_array  # a private attribute is a lookup through pydantic: once, not thrice
+        private = self.__pydantic_private__  # read directly: `self._x` is a Python-level lookup in pydantic
+        derived = private["_ranges_array"]
         if derived.value is None:
-            source = self._ranges_source.value
+            source = private["_ranges_source"].value
             r = np.array(self.ranges, dtype=float) if source is None else source.astype(float)  # None -> nan
             # Out of [range_min, range_max] (inf included) -> NaN; a NaN fails both tests and stays NaN.
             r[(r < self.range_min) | (r > self.range_max)] = np.nan
@@ -115,7 +116,7 @@ class LaserScan(Message):
         """Start ranges_array() from `ranges` (one per beam, as `ranges` holds them; float32 as the
         binary decoder reads them, schemas/wire.py) rather than from the list: one numpy cast instead
         of reading a thousand Python floats. Kept as it is (a read-only view of the payload will do)."""
-        self._ranges_source.value = ranges
+        self.__pydantic_private__["_ranges_source"].value = ranges  # as in ranges_array: no pydantic lookup
 
 
 class DriveCommand(Message):
