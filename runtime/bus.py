@@ -24,7 +24,6 @@ import argparse
 import json
 import logging
 import os
-import queue
 import signal
 import threading
 import time
@@ -204,40 +203,41 @@ class _Source:
 
 
 class _Inbox:
-    """Every source's pending items, and the queue of sources with some, in arrival order.
-
-    The node's thread sleeps in `SimpleQueue.get` (C: one lock, no Python on the hand-off) and a
-    Zenoh thread wakes it with one `put`, only when a source goes from idle to pending: so the
-    ready queue holds each source at most once, and memory stays bounded by the sources' depths
-    however fast items come. `_lock` guards the pending deques and the `scheduled` flags."""
+    """Every source's pending items and the sources with some, under one Condition. The node's thread
+    waits in Condition.wait, whose timed lock ends at its timeout even when a signal is handled
+    meanwhile; not in queue.SimpleQueue.get(timeout), which in CPython 3.11 then waits forever if the
+    handling ends past the deadline (getting the GIL back from busy Zenoh threads can take that long):
+    a service that never exits on SIGTERM (tests/unit/test_bus_inbox.py)."""
 
     def __init__(self, counters: Counters) -> None:
-        self._lock = threading.Lock()
-        self._ready: queue.SimpleQueue[_Source] = queue.SimpleQueue()
+        self._cond = threading.Condition()
+        self._ready: deque[_Source] = deque()
         self._counters = counters
 
     def push(self, source: _Source, item: object) -> None:
         # Runs on a Zenoh thread: constant time, never blocks for long.
-        with self._lock:
+        with self._cond:
             if len(source.pending) == source.pending.maxlen:
                 self._counters.add(f"{source.label}.dropped")
             source.pending.append(item)
             if not source.scheduled:
                 source.scheduled = True
-                self._ready.put(source)
+                self._ready.append(source)
+            self._cond.notify()
 
     def pop(self, timeout: float) -> tuple[_Source, object] | None:
-        try:
-            source = self._ready.get(timeout=timeout)
-        except queue.Empty:
-            return None
-        with self._lock:
-            item = source.pending.popleft()  # a scheduled source has an item: only pop() takes them
+        with self._cond:
+            if not self._ready:
+                self._cond.wait(timeout)
+                if not self._ready:
+                    return None
+            source = self._ready.popleft()
+            item = source.pending.popleft()
             if source.pending:
-                self._ready.put(source)  # round robin between sources
+                self._ready.append(source)  # round robin between sources
             else:
                 source.scheduled = False
-        return source, item
+            return source, item
 
 
 # -------------------------------------------------------------------- node

@@ -2,7 +2,9 @@
 the node's, bounded per source, newest kept, drops counted, sources taken in turn."""
 from __future__ import annotations
 
+import signal
 import threading
+import time
 
 from runtime.bus import Counters, _Inbox, _Source
 
@@ -62,3 +64,27 @@ def test_a_pop_waiting_on_another_thread_gets_the_push():
     assert not waiting.is_alive()
     assert got == [(scan, "first")]
     assert inbox.pop(NO_WAIT_S) is None  # the item was handed over once
+
+
+SIGNAL_AFTER_S = 0.02  # into the pop's wait
+HANDLER_BUSY_S = 0.1  # the handler outlasts the wait, as getting the GIL back from busy Zenoh threads may
+POP_TIMEOUT_S = 0.05
+RESCUE_AFTER_S = 5.0  # a pop stuck past its timeout is handed an item then, so the test fails instead of hanging
+
+
+def test_a_signal_handled_past_the_deadline_still_ends_the_wait():
+    """A node's thread waits in pop() while SIGTERM arrives (Shutdown's handler then sets the flag
+    `spin` checks after each wait): the wait must end at its timeout even when handling the signal
+    took longer than the wait had left. (queue.SimpleQueue.get(timeout) in CPython 3.11 then waits
+    forever, seen as services that never exited on SIGTERM.)"""
+    inbox, scan = _Inbox(Counters()), source("scan", depth=1)
+    rescue = threading.Timer(RESCUE_AFTER_S, lambda: inbox.push(scan, "rescue"))
+    previous = signal.signal(signal.SIGALRM, lambda *_: time.sleep(HANDLER_BUSY_S))  # a slow handler, not a wait
+    try:
+        rescue.start()
+        signal.setitimer(signal.ITIMER_REAL, SIGNAL_AFTER_S)
+        assert inbox.pop(POP_TIMEOUT_S) is None
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+        rescue.cancel()
