@@ -81,9 +81,10 @@ def swept_contact(points: np.ndarray, curvature: float, car: CarParams, max_dist
     yaw = np.concatenate([[0.0], np.cumsum(kappa[:-1] * step)])
     px = np.concatenate([[0.0], np.cumsum(np.cos(yaw[:-1] + kappa[:-1] * step / 2) * step)])
     py = np.concatenate([[0.0], np.cumsum(np.sin(yaw[:-1] + kappa[:-1] * step / 2) * step)])
-    # A point inside the footprint at a pose is within the footprint's farthest corner of that pose's
-    # rear axle, so within that of the path's bounding box: only those are tested against every pose
-    # below (the walls beside a straight path are not), which changes no result.
+    # A point inside the footprint at a pose is no farther from that pose's rear axle than the
+    # footprint's farthest corner, so no farther than that from the path's bounding box: only such
+    # points are tested against every pose below (the walls beside a straight path are not), which
+    # changes no result.
     corner = math.hypot(max(front, -back), half) + PRUNE_SLACK_M
     nx, ny = near[:, 0], near[:, 1]
     near = near[(nx >= px.min() - corner) & (nx <= px.max() + corner)
