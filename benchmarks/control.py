@@ -11,7 +11,10 @@ scan in microseconds, on one core:
     returns, the local map's keyframes) and the pursuit controller, at the
     follower's cruising speed;
   - the same below the local map's max_speed, where perception also gives the
-    free travel along the steering arcs (stops and slow manoeuvres).
+    free travel along the steering arcs (stops and slow manoeuvres);
+  - the same at cruising speed with one scan per LiDAR period, as a node gets
+    them: the caches have gone cold between two scans, which on a shared
+    machine costs several times the back-to-back figure.
 """
 from __future__ import annotations
 
@@ -21,7 +24,7 @@ import numpy as np
 
 from benchmarks import cli
 from racecar.closed_loop import run_loop
-from runtime.params import CarParams, PerceptionParams, WallFollowerParams, load
+from runtime.params import CarParams, LidarParams, PerceptionParams, WallFollowerParams, load
 from schemas import Odometry, WallEstimate
 from services.perception.estimate import Perception
 from services.perception.wall_fit import fit_wall
@@ -30,6 +33,7 @@ from services.wall_follower.controller import SeedPD
 from services.wall_follower.pursuit import Pursuit
 
 TARGET_MEDIAN_US, TARGET_P99_US = 150.0, 500.0  # issue 14: perception + pursuit per scan
+IDLE_SCANS = 200  # scans timed one LiDAR period apart: 5 s at 40 Hz
 
 
 def record_scans(count: int) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -52,11 +56,15 @@ def record_scans(count: int) -> tuple[np.ndarray, list[np.ndarray]]:
     return angles, scans
 
 
-def timed(label: str, fn, scans: list[np.ndarray], baseline: float | None = None) -> tuple[float, float]:
+def timed(label: str, fn, scans: list[np.ndarray], baseline: float | None = None,
+          idle_s: float = 0.0) -> tuple[float, float]:
+    """Median and p99 of `fn` per scan, back to back or each call `idle_s` after the last."""
     for r in scans[:20]:
         fn(r)  # warm up (and compile)
     samples = []
     for r in scans:
+        if idle_s:
+            time.sleep(idle_s)  # the pause between two scans a node has, not a wait for anything
         start = time.perf_counter_ns()
         fn(r)
         samples.append((time.perf_counter_ns() - start) / 1000.0)
@@ -95,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
                         scans, base)
     slow = perception.local_map.max_speed
     timed(f"node: the same below {slow:g} m/s (+ local map arcs)", node_pipeline(slow), scans, base)
+    period = 1.0 / load(LidarParams).rate_hz
+    timed(f"node: at {follower.velocity:g} m/s, a scan every {period * 1000:g} ms", node_pipeline(follower.velocity),
+          scans[:IDLE_SCANS], idle_s=period)
     print(f"perception + pursuit: median {median:.1f} us (target <= {TARGET_MEDIAN_US:g}), "
           f"p99 {p99:.1f} us (target <= {TARGET_P99_US:g})")
     return 0
