@@ -7,8 +7,10 @@ import numpy as np
 
 
 def scan_points(angles: np.ndarray, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Beams as (x, y) points in the laser frame (x forward, y left)."""
-    return ranges * np.cos(angles), ranges * np.sin(angles)
+    """Beams as (x, y) points in the laser frame (x forward, y left); NaN for a beam with no
+    return (inf) along an axis, where inf * 0 is no point."""
+    with np.errstate(invalid="ignore"):
+        return ranges * np.cos(angles), ranges * np.sin(angles)
 
 
 def sector_min(angles: np.ndarray, ranges: np.ndarray, lo: float, hi: float) -> float | None:
