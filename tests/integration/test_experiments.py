@@ -58,22 +58,21 @@ def test_table2_the_seed_threshold_crashes_where_the_report_did_and_the_predicti
 
 
 def test_buildings_subset_never_collides_never_stuck_and_turns_round_at_the_dead_end(tmp_path):
-    """Part of `racecar experiment buildings` (realistic LiDAR, the whole stack):
-    the dead end on both walls and the closed loop on both walls, at 2 m/s."""
+    """Part of `racecar experiment buildings` (realistic LiDAR, the whole stack): the dead end on
+    both walls at 2 m/s, in, a multi-point turn at the closed end, and back out of the mouth. (The
+    laps of the loop, 45 s each, are left to the experiment itself, to keep pytest under 10
+    minutes; the loop is driven in the access, remote and web view tests.)"""
     out = tmp_path / "buildings"
     result = subprocess.run([sys.executable, "-m", "racecar.cli", "experiment", "buildings", "--maps", "dead_end",
-                             "loop", "--velocities", "2", "--controllers", "pursuit", "--json", "--time-scale", "2",
+                             "--velocities", "2", "--controllers", "pursuit", "--json", "--time-scale", "2",
                              "--out", str(out)], capture_output=True, text=True, timeout=2 * RUN_TIMEOUT_S, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     rows = json.loads(result.stdout)
     print(f"\n{rows}")
-    assert [r["route"] for r in rows] == ["dead_end right", "dead_end left", "loop right", "loop left"]
+    assert [r["route"] for r in rows] == ["dead_end right", "dead_end left"]
     for r in rows:
         assert not r["collided"] and r["stuck_s"] == 0.0, r
         assert r["mean_abs_error_m"] <= 0.08, r  # the issue's target at 1-2 m/s
-    for r in rows[:2]:
         assert r["reached_end"], r  # in, turned round, back out of the mouth
-    for r in rows[2:]:
-        assert r["reached_end"] is None and r["distance_m"] > 70.0, r  # 45 s at 2 m/s round the ring
-    for name in ("buildings.csv", "buildings.md", "path_dead_end_right.png", "path_loop_left.png"):
+    for name in ("buildings.csv", "buildings.md", "path_dead_end_right.png", "path_dead_end_left.png"):
         assert (out / name).stat().st_size > 0, name
