@@ -30,7 +30,7 @@ from scipy.ndimage import distance_transform_edt
 from benchmarks import cli
 from benchmarks.exact_traversal import LEAK_TOLERANCE_CELLS, compare, exact_ranges
 from runtime.params import LidarParams, load
-from services.sim.beams import BeamFan
+from runtime.scan_geometry import BeamFan
 from services.sim.geometry import Pose
 from services.sim.grid import GridMap, rasterize
 from services.sim.maps import builtin_name, load_map, load_map_file

@@ -3,6 +3,8 @@ sim (the safety node reads the scan itself, so it cannot share perception's
 output). Ranges carry NaN for beams with no valid return."""
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 
@@ -11,6 +13,35 @@ def scan_points(angles: np.ndarray, ranges: np.ndarray) -> tuple[np.ndarray, np.
     return (inf) along an axis, where inf * 0 is no point."""
     with np.errstate(invalid="ignore"):
         return ranges * np.cos(angles), ranges * np.sin(angles)
+
+
+@dataclass(frozen=True)
+class BeamFan:
+    """A fixed fan of beam angles (relative to the sensor's heading) with their cosines and sines
+    worked out once, for a scanner whose beams do not change from scan to scan: a scan's points
+    are then two multiplications, and a fan at heading yaw is turned by one cos/sin of yaw."""
+
+    angles: np.ndarray
+    cos: np.ndarray = field(init=False, repr=False)
+    sin: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        angles = np.ascontiguousarray(self.angles, dtype=np.float64)
+        object.__setattr__(self, "angles", angles)
+        object.__setattr__(self, "cos", np.cos(angles))
+        object.__setattr__(self, "sin", np.sin(angles))
+
+    def __len__(self) -> int:
+        return len(self.angles)
+
+    def at(self, yaw: float) -> np.ndarray:
+        """The beams' angles in the world when the sensor heads along `yaw`."""
+        return yaw + self.angles
+
+    def points(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`scan_points` of these beams."""
+        with np.errstate(invalid="ignore"):  # an infinite range on an axis: inf * 0 is NaN, no point
+            return ranges * self.cos, ranges * self.sin
 
 
 def sector_min(angles: np.ndarray, ranges: np.ndarray, lo: float, hi: float) -> float | None:

@@ -10,8 +10,9 @@ import math
 import numpy as np
 
 from runtime.params import CarParams, PerceptionParams
+from runtime.scan_geometry import BeamFan
 from schemas import ArcClearance, LaserScan, Odometry, WallEstimate
-from services.perception.beams import Beams, BeamTable
+from services.perception.beams import Beams
 from services.perception.features import Features, line_feature, settings
 from services.perception.local_map import LocalMap
 
@@ -49,7 +50,7 @@ class Perception:
     def __init__(self, params: PerceptionParams, car: CarParams, angles: np.ndarray) -> None:
         self.params = params
         self.kernel_settings = settings(params)
-        self.table = BeamTable.of(angles)
+        self.fan = BeamFan(angles)
         self.local_map = LocalMap(params.local_map, car, angles)
 
     def update(self, stamp: float, ranges: np.ndarray, odometry: Odometry | None) -> WallEstimate:
@@ -57,7 +58,7 @@ class Perception:
         self.local_map.update(stamp, ranges, odometry)
         slow = odometry is not None and abs(odometry.speed) <= self.params.local_map.max_speed
         clearance = self.local_map.clearances() if slow else None
-        return estimate_beams(stamp, self.table.beams(ranges), self.kernel_settings, odometry, clearance)
+        return estimate_beams(stamp, Beams.on(self.fan, ranges), self.kernel_settings, odometry, clearance)
 
 
 class ScanPerception:

@@ -1,7 +1,7 @@
 """What the safety policies derive from a scan's beam angles alone (the beams' cosines and
-sines, the front cone's beams), built once per scan geometry instead of with every scan: the
-safety controller runs on every scan, on the path from the scan to the stop, and its beams do not
-change from one scan to the next."""
+sines, runtime.scan_geometry.BeamFan; the front cone's beams), built once per scan geometry
+instead of with every scan: the safety controller runs on every scan, on the path from the scan
+to the stop, and its beams do not change from one scan to the next."""
 from __future__ import annotations
 
 from typing import Callable, Generic, TypeVar
@@ -11,14 +11,6 @@ import numpy as np
 from schemas import LaserScan
 
 T = TypeVar("T")
-
-
-class BeamTrig:
-    """The beams' cosines and sines."""
-
-    def __init__(self, angles: np.ndarray) -> None:
-        self.cos = np.cos(angles)
-        self.sin = np.sin(angles)
 
 
 class PerBeams(Generic[T]):

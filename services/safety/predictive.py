@@ -31,8 +31,9 @@ import numpy as np
 
 from runtime.frames import to_frame
 from runtime.params import CarParams, SafetyParams
+from runtime.scan_geometry import BeamFan
 from services.safety.assessment import Assessment, Motion
-from services.safety.beams import BeamTrig, PerBeams
+from services.safety.beams import PerBeams
 
 FOOTPRINT_PAD_M = 0.0  # the footprint is the car's own: the margin is in d_stop
 # Slack on the footprint's reach when points are pruned by the path's bounding box: far above the
@@ -104,7 +105,7 @@ class PredictiveSafety:
         self.car = car
         self.scan_period = scan_period
         self.engaged_since: float | None = None
-        self._trig = PerBeams(BeamTrig)
+        self._trig = PerBeams(BeamFan)
 
     @property
     def engaged(self) -> bool:

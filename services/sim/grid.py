@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from runtime.frames import from_frame, to_frame
-from services.sim.beams import BeamFan
+from runtime.scan_geometry import BeamFan
 from services.sim.geometry import Footprint, Pose
 from services.sim.grid_raycast import cast_fan, leap_field
 

@@ -8,8 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from runtime.params import LidarParams
-from runtime.scan_geometry import scan_points
-from services.sim.beams import BeamFan
+from runtime.scan_geometry import BeamFan, scan_points
 from services.sim.geometry import Pose
 from services.sim.lidar_artifacts import incidence, lost_returns, mixed_pixels
 from services.sim.world import World

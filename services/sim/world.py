@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from services.sim.beams import BeamFan
+from runtime.scan_geometry import BeamFan
 from services.sim.geometry import (
     Footprint,
     Pose,

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from runtime.params import CarParams, load
-from services.sim.beams import BeamFan
+from runtime.scan_geometry import BeamFan
 from services.sim.geometry import Footprint, Pose, cast_circles, cast_segments
 from services.sim.grid import RASTER_THICKNESS_CELLS, GridMap, rasterize
 from services.sim.world import SegmentMap, World

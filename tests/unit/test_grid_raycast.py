@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from benchmarks.exact_traversal import compare, exact_ranges
-from services.sim.beams import BeamFan
+from runtime.scan_geometry import BeamFan
 from services.sim.geometry import Pose
 from services.sim.grid import GridMap, rasterize
 from services.sim.grid_raycast import OCCUPIED, leap_field

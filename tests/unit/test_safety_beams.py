@@ -7,8 +7,9 @@ import pytest
 
 from runtime.frames import to_frame
 from runtime.params import CarParams, LidarParams, load
+from runtime.scan_geometry import BeamFan
 from schemas import LaserScan
-from services.safety.beams import BeamTrig, PerBeams, ScanAngles
+from services.safety.beams import PerBeams, ScanAngles
 from services.safety.predictive import swept_contact
 
 CAR = load(CarParams)
@@ -35,7 +36,7 @@ def test_scan_angles_are_the_scans_own_read_only_and_kept_while_the_geometry_sta
 
 def test_per_beams_builds_again_only_for_other_angles():
     built = []
-    trig = PerBeams(lambda a: built.append(a) or BeamTrig(a))
+    trig = PerBeams(lambda a: built.append(a) or BeamFan(a))
     angles = ScanAngles().of(scan())
     np.testing.assert_array_equal(trig.of(angles).cos, np.cos(angles))
     trig.of(angles)
