@@ -27,7 +27,7 @@ from racecar.closed_loop import run_loop
 from runtime.params import CarParams, LidarParams, PerceptionParams, WallFollowerParams, load
 from schemas import Odometry, WallEstimate
 from services.perception.estimate import Perception
-from services.perception.wall_fit import fit_wall
+from services.perception.features import fit_wall
 from services.sim.courses import u_course
 from services.wall_follower.controller import SeedPD
 from services.wall_follower.pursuit import Pursuit

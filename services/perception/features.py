@@ -1,7 +1,6 @@
 """Perception's features of one scan from its one compiled call
-(`kernels.scan_features`): the settings it takes, and its row read back as
-the lines and messages the one-by-one functions (`wall_fit.seed_line`,
-`robust_fit.side_line`, `front_line`, `openings.opening_past_end`) return."""
+(`kernels.scan_features`): the settings it takes, its row read back as lines
+and messages, and (`fit_wall`, `fit_side`, `fit_front`) one of them at a time."""
 from __future__ import annotations
 
 import math
@@ -73,3 +72,23 @@ def line_feature(line: Line | None, opening: Opening | None = None) -> LineFeatu
         return None
     return LineFeature(normal=(line.nx, line.ny), distance=line.c, angle=line.angle, inliers=line.inliers,
                        along_min=line.along_min, along_max=line.along_max, rms_residual=line.rms, opening=opening)
+
+
+def scan_features(angles: np.ndarray, ranges: np.ndarray, params: PerceptionParams) -> Features:
+    """`Features` of one scan (`ranges` has NaN for invalid beams)."""
+    return Features(Beams.of(angles, ranges), settings(params))
+
+
+def fit_wall(angles: np.ndarray, ranges: np.ndarray, side: int, params: PerceptionParams) -> WallLine | None:
+    """The seed's least-squares wall on `side` (+1 left); None when too few beams are usable."""
+    return scan_features(angles, ranges, params).seed(side)
+
+
+def fit_side(angles: np.ndarray, ranges: np.ndarray, side: int, params: PerceptionParams) -> Line | None:
+    """The robust side wall on `side`."""
+    return scan_features(angles, ranges, params).side(side)[0]
+
+
+def fit_front(angles: np.ndarray, ranges: np.ndarray, params: PerceptionParams) -> Line | None:
+    """The robust wall ahead."""
+    return scan_features(angles, ranges, params).front()

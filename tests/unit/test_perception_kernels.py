@@ -1,8 +1,9 @@
 """The compiled kernels of services/perception/kernels.py against plain numpy
 statements of the same maths (the vectorised implementation they replaced),
 on scans of random rooms: the same lines, inliers, openings and nearest
-returns, so compiling changed the speed and nothing else; and perception's one
-compiled call per scan against the fits called one by one."""
+returns, so compiling changed the speed and nothing else. The fits are read
+from perception's one compiled call per scan (services/perception/features.py),
+so these check that call too."""
 from __future__ import annotations
 
 import math
@@ -14,10 +15,10 @@ from runtime.params import LidarParams, PerceptionParams, load
 from services.perception import kernels
 from services.perception.beams import Beams
 from services.perception.estimate import estimate
-from services.perception.features import line_feature
-from services.perception.openings import DEPTH_PERCENTILE, opening_past_end
-from services.perception.robust_fit import fit_front, fit_side, front_line, side_line, side_window
-from services.perception.wall_fit import fit_wall, seed_line, window
+from services.perception.features import fit_front, fit_side, fit_wall
+from services.perception.openings import DEPTH_PERCENTILE, opening
+from services.perception.robust_fit import side_window
+from services.perception.wall_fit import window
 from services.sim.geometry import cast_segments
 
 PARAMS = load(PerceptionParams)
@@ -146,10 +147,12 @@ def test_seed_fits_are_polyfit_s(side):
 
 
 def test_openings_are_the_numpy_statement_s():
-    """Past each robust side wall's end: the far side and the depth percentile of the beams seen through."""
+    """Past each robust side wall's end: the far side and the depth percentile of the beams seen
+    through, from the kernel and as the estimate reports it."""
     p, checked = PARAMS, 0
     for ranges in SCANS:
         beams = Beams.of(ANGLES, ranges)
+        reported = estimate(0.0, ANGLES, ranges, p)
         for side in (1, -1):
             line = fit_side(ANGLES, ranges, side, p)
             if line is None:
@@ -169,10 +172,16 @@ def test_openings_are_the_numpy_statement_s():
                 beams.ranges, beams.x, beams.y, line.nx, line.ny, line.c, t[0], t[1], end, p.opening_tolerance,
                 p.opening_step, p.opening_check_length, DEPTH_PERCENTILE)
             assert seen == bool(through.any())
+            wall = reported.robust(side)
             if seen:
                 checked += 1
                 assert got_far == pytest.approx(far_side, abs=CLOSE)
                 assert depth == pytest.approx(np.percentile(behind[through], DEPTH_PERCENTILE), abs=CLOSE)
+                expected = opening(end, far_side, np.percentile(behind[through], DEPTH_PERCENTILE))
+                assert wall.opening.start == expected.start and wall.opening.width == pytest.approx(expected.width)
+                assert wall.opening.depth == pytest.approx(expected.depth)
+            else:
+                assert wall.opening is None
     assert checked > 0  # the rooms' doorways do show openings
 
 
@@ -186,16 +195,3 @@ def test_nearest_returns_are_the_numpy_statement_s():
         lane = ~np.isnan(ranges) & (x > 0) & (np.abs(y) <= PARAMS.free_ahead_half_width)
         assert got.free_ahead == pytest.approx(float(x[lane].min()) if lane.any() else None, abs=CLOSE)
 
-
-def test_the_one_call_gives_what_the_fits_one_by_one_give():
-    """estimate's single compiled call (kernels.scan_features) against seed_line, side_line,
-    opening_past_end and front_line called one at a time."""
-    for ranges in SCANS:
-        beams = Beams.of(ANGLES, ranges)
-        got = estimate(0.0, ANGLES, ranges, PARAMS)
-        assert got.left == seed_line(beams, 1, PARAMS) and got.right == seed_line(beams, -1, PARAMS)
-        for side, robust in ((1, got.left_robust), (-1, got.right_robust)):
-            line = side_line(beams, side, PARAMS)
-            opening = opening_past_end(line, beams, PARAMS) if line is not None else None
-            assert robust == line_feature(line, opening)
-        assert got.front == line_feature(front_line(beams, PARAMS))

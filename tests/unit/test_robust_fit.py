@@ -16,9 +16,8 @@ import pytest
 from runtime.params import CarParams, LidarParams, PerceptionParams, load
 from schemas import LineFeature, WallEstimate
 from services.perception.estimate import estimate
-from services.perception.features import line_feature
-from services.perception.robust_fit import Line, fit_front, fit_side, largest_run, points, side_window
-from services.perception.wall_fit import fit_wall
+from services.perception.features import fit_front, fit_side, fit_wall, line_feature
+from services.perception.robust_fit import Line, largest_run, points, side_window
 from services.sim.courses import corridor, u_course
 from services.sim.geometry import cast_circles, cast_segments
 from services.sim.simulator import Simulator

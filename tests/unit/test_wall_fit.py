@@ -13,7 +13,8 @@ import pytest
 from runtime.params import LidarParams, PerceptionParams, load
 from schemas import WallEstimate, WallLine
 from services.perception.estimate import estimate
-from services.perception.wall_fit import fit_wall, window
+from services.perception.features import fit_wall
+from services.perception.wall_fit import window
 
 PARAMS = load(PerceptionParams)
 LIDAR = load(LidarParams)
