@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from schemas import LaserScan
+
 
 def scan_points(angles: np.ndarray, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Beams as (x, y) points in the laser frame (x forward, y left); NaN for a beam with no
@@ -26,7 +28,9 @@ class BeamFan:
     sin: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        angles = np.ascontiguousarray(self.angles, dtype=np.float64)
+        # Its own contiguous float64 copy, writeable: numba compiles one signature per array kind, and a
+        # read-only array (what ScanAngles hands out) would be another kind than the warm-up's.
+        angles = np.array(self.angles, dtype=np.float64)
         object.__setattr__(self, "angles", angles)
         object.__setattr__(self, "cos", np.cos(angles))
         object.__setattr__(self, "sin", np.sin(angles))
@@ -55,3 +59,28 @@ def free_ahead(angles: np.ndarray, ranges: np.ndarray, half_width: float) -> flo
     x, y = scan_points(angles, ranges)
     in_lane = ~np.isnan(ranges) & (x > 0) & (np.abs(y) <= half_width)
     return float(x[in_lane].min()) if in_lane.any() else None
+
+
+class ScanAngles:
+    """Each scan's `LaserScan.angles()`: one read-only array while the scan geometry (first angle,
+    spacing, beam count) stays, so whatever is built on the beams is built again only when that
+    array changes."""
+
+    def __init__(self) -> None:
+        self._geometry: tuple[float, float, int] | None = None
+        self._angles = np.empty(0)
+
+    def of(self, scan: LaserScan) -> np.ndarray:
+        geometry = (scan.angle_min, scan.angle_increment, len(scan.ranges))
+        if geometry != self._geometry:
+            self._geometry, self._angles = geometry, read_only(scan.angles())
+        return self._angles
+
+
+def read_only(values: np.ndarray) -> np.ndarray:
+    """`values` itself if it is read-only already, else a read-only copy: nobody can change it under a cache."""
+    if not values.flags.writeable:
+        return values
+    frozen = values.copy()
+    frozen.flags.writeable = False
+    return frozen

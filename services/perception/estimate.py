@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from runtime.params import CarParams, PerceptionParams
-from runtime.scan_geometry import BeamFan
+from runtime.scan_geometry import BeamFan, ScanAngles
 from schemas import ArcClearance, LaserScan, Odometry, WallEstimate
 from services.perception.beams import Beams
 from services.perception.features import Features, line_feature, settings
@@ -68,15 +68,15 @@ class ScanPerception:
 
     def __init__(self, params: PerceptionParams, car: CarParams) -> None:
         self.params, self.car = params, car
+        self.scan_angles = ScanAngles()
         self.perception: Perception | None = None
-        self.geometry: tuple[float, float, int] | None = None  # the beams the perception was built for
+        self.angles: np.ndarray | None = None  # the beams the perception was built for
 
     def on_scan(self, scan: LaserScan, odometry: Odometry | None) -> WallEstimate:
-        ranges = scan.ranges_array()
-        geometry = (scan.angle_min, scan.angle_increment, len(ranges))
-        if self.perception is None or geometry != self.geometry:
-            self.perception, self.geometry = Perception(self.params, self.car, scan.angles()), geometry
-        return self.perception.update(scan.stamp, ranges, odometry)
+        angles = self.scan_angles.of(scan)
+        if self.perception is None or angles is not self.angles:
+            self.perception, self.angles = Perception(self.params, self.car, angles), angles
+        return self.perception.update(scan.stamp, scan.ranges_array(), odometry)
 
 
 # A made-up scan for `warm_up`: a corridor 1 m either side, closed 3 m ahead, seen over 270 degrees.

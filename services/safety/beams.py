@@ -8,7 +8,7 @@ from typing import Callable, Generic, TypeVar
 
 import numpy as np
 
-from schemas import LaserScan
+from runtime.scan_geometry import read_only
 
 T = TypeVar("T")
 
@@ -28,26 +28,3 @@ class PerBeams(Generic[T]):
             self._angles = read_only(angles)
             self._value = self._build(self._angles)
         return self._value
-
-
-class ScanAngles:
-    """Each scan's `LaserScan.angles()`: one read-only array while the scan geometry stays."""
-
-    def __init__(self) -> None:
-        self._geometry: tuple[float, float, int] | None = None
-        self._angles = np.empty(0)
-
-    def of(self, scan: LaserScan) -> np.ndarray:
-        geometry = (scan.angle_min, scan.angle_increment, len(scan.ranges))
-        if geometry != self._geometry:
-            self._geometry, self._angles = geometry, read_only(scan.angles())
-        return self._angles
-
-
-def read_only(values: np.ndarray) -> np.ndarray:
-    """`values` itself if it is read-only already, else a read-only copy: nobody can change it under a cache."""
-    if not values.flags.writeable:
-        return values
-    frozen = values.copy()
-    frozen.flags.writeable = False
-    return frozen

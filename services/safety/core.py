@@ -5,10 +5,10 @@ fail-safe's stop; a clock that jumps back is a new sim, and everything starts ov
 from __future__ import annotations
 
 from runtime.params import CarParams, SafetyParams
+from runtime.scan_geometry import ScanAngles
 from runtime.sim_time import SimTime
 from schemas import DriveCommand, LaserScan, Odometry, SafetyStatus
 from services.safety.assessment import Assessment, motion
-from services.safety.beams import ScanAngles
 from services.safety.policies import make_policy
 
 

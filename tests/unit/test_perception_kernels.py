@@ -11,10 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from runtime.params import LidarParams, PerceptionParams, load
-from services.perception import kernels
+from runtime.params import CarParams, LidarParams, PerceptionParams, load
+from schemas import LaserScan, Odometry, decode, encode
+from services.perception import kernels, local_map_kernels
 from services.perception.beams import Beams
-from services.perception.estimate import estimate
+from services.perception.estimate import ScanPerception, estimate, warm_up
 from services.perception.features import fit_front, fit_side, fit_wall
 from services.perception.openings import DEPTH_PERCENTILE, opening
 from services.perception.robust_fit import side_window
@@ -23,6 +24,7 @@ from services.sim.geometry import cast_segments
 
 PARAMS = load(PerceptionParams)
 LIDAR = load(LidarParams)
+CAR = load(CarParams)
 ANGLES = LIDAR.beam_angles
 ROOMS = 40  # random rooms, each a scan
 NOISE_M = 0.01  # the UST-10LX's range noise
@@ -195,3 +197,22 @@ def test_nearest_returns_are_the_numpy_statement_s():
         lane = ~np.isnan(ranges) & (x > 0) & (np.abs(y) <= PARAMS.free_ahead_half_width)
         assert got.free_ahead == pytest.approx(float(x[lane].min()) if lane.any() else None, abs=CLOSE)
 
+
+
+def test_after_the_warm_up_a_scan_off_the_wire_compiles_nothing_more():
+    """The node's warm-up covers the kinds of array a real scan brings (a read-only array would
+    be another numba signature, compiled on the first slow scan: the dead end's failure)."""
+    warm_up(PARAMS, CAR)
+
+    def signatures() -> dict[str, int]:
+        return {f"{m.__name__}.{name}": len(fn.signatures) for m in (kernels, local_map_kernels)
+                for name, fn in vars(m).items() if hasattr(fn, "signatures")}
+
+    before = signatures()
+    scan = LaserScan(stamp=1.0, angle_min=LIDAR.angle_min, angle_max=float(ANGLES[-1]),
+                     angle_increment=LIDAR.angle_increment, scan_time=1.0 / LIDAR.rate_hz,
+                     range_min=LIDAR.range_min, range_max=LIDAR.range_max,
+                     ranges=[None if np.isnan(r) else float(r) for r in SCANS[0]])
+    at_rest = Odometry(stamp=1.0, speed=0.0, steering_angle=0.0)
+    ScanPerception(PARAMS, CAR).on_scan(decode(LaserScan, encode(scan)), at_rest)
+    assert signatures() == before

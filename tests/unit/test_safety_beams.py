@@ -7,9 +7,9 @@ import pytest
 
 from runtime.frames import to_frame
 from runtime.params import CarParams, LidarParams, load
-from runtime.scan_geometry import BeamFan
+from runtime.scan_geometry import BeamFan, ScanAngles
 from schemas import LaserScan
-from services.safety.beams import PerBeams, ScanAngles
+from services.safety.beams import PerBeams
 from services.safety.predictive import swept_contact
 
 CAR = load(CarParams)
