@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 
+STRAIGHT_CURVATURE = 1e-9  # 1/m, below this an arc is a straight line (its sin(k s)/k is s to rounding)
+
 
 def rotate(x, y, angle):
     """(x, y) rotated by `angle`."""
@@ -24,7 +26,7 @@ def arc_poses(curvature: float, lengths):
     """Poses (x, y, yaw) reached after signed arc lengths along a constant-curvature path
     that starts at the origin heading along x (the bicycle model's rear axle)."""
     yaw = curvature * lengths
-    if abs(curvature) < 1e-9:
+    if abs(curvature) < STRAIGHT_CURVATURE:
         return lengths, np.zeros_like(lengths), yaw
     return np.sin(yaw) / curvature, (1.0 - np.cos(yaw)) / curvature, yaw
 
@@ -38,7 +40,7 @@ def from_frame(x, y, origin_x, origin_y, yaw):
 def arc_pose(curvature: float, length: float) -> tuple[float, float, float]:
     """`arc_poses` of one length, in plain floats (a control loop's per-scan prediction: no arrays)."""
     yaw = curvature * length
-    if abs(curvature) < 1e-9:
+    if abs(curvature) < STRAIGHT_CURVATURE:
         return length, 0.0, yaw
     return math.sin(yaw) / curvature, (1.0 - math.cos(yaw)) / curvature, yaw
 

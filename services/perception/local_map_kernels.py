@@ -10,7 +10,7 @@ import math
 import numba
 import numpy as np
 
-STRAIGHT_CURVATURE = 1e-9  # 1/m, below this an arc is a straight line (runtime.frames.arc_poses)
+from runtime.frames import STRAIGHT_CURVATURE
 
 
 @numba.njit(cache=True, nogil=True)
