@@ -38,7 +38,8 @@ COMPOSE_FILES = ("docker-compose.yml", "docker-compose.offline.yml")
 DAEMON_START_S = 60.0
 BASE_BUILD_S = 600.0  # debootstrap took ~40 s here; a slow mirror gets more
 IMAGE_BUILD_S = 900.0  # ~1.5 min on vfs here
-HEALTHY_S = 240.0  # every container healthy: numba compiles on first start (compose start_period is 90 s)
+IMAGE_REMOVE_S = 120.0  # docker rmi of a 1 GB image on vfs
+HEALTHY_S = 240.0  # every container healthy (compose start_period is 90 s; the image carries numba's compiled kernels)
 MOTION_S = 120.0
 STOP_S = 30.0  # the car at rest after a crash: the mux's or the sim watchdog's stop, in wall s
 RESTART_S = 120.0
@@ -91,7 +92,13 @@ def docker():
 
 
 def image_exists(name: str) -> bool:
-    return subprocess.run(["docker", "image", "inspect", name], capture_output=True, timeout=30).returncode == 0
+    return image_id(name) is not None
+
+
+def image_id(name: str) -> str | None:
+    inspected = subprocess.run(["docker", "image", "inspect", "-f", "{{.Id}}", name], capture_output=True, text=True,
+                               timeout=30)
+    return inspected.stdout.strip() if inspected.returncode == 0 else None
 
 
 @pytest.fixture(scope="module")
@@ -116,8 +123,13 @@ def image(docker):
     run(sys.executable, "-m", "pip", "wheel", "-q", ".[view]", "-w", str(wheels), timeout=IMAGE_BUILD_S)
     timings["wheels"] = time.monotonic() - mark
     mark = time.monotonic()
+    replaced = image_id(IMAGE)
     run("docker", "build", "-q", "--build-arg", f"BASE={BASE_IMAGE}", "-t", IMAGE, ".", timeout=IMAGE_BUILD_S)
     timings["image build"] = time.monotonic() - mark
+    if replaced is not None and replaced != image_id(IMAGE):
+        # The image this build replaced, left untagged: on the vfs driver each keeps full copies of its
+        # layers, so a test run's leftovers would fill the disk within a day of CI runs.
+        run("docker", "rmi", replaced, timeout=IMAGE_REMOVE_S, check=False)
     yield timings
 
 
