@@ -12,7 +12,9 @@ safety its stop with the scan's, and the mux forwards a command with its
 stamp), so the latency of a scan is the first arrival of a command with its
 stamp minus the scan's arrival:
   - scan -> drive/out while the wall follower drives (sim -> perception ->
-    wall_follower -> mux),
+    wall_follower -> mux), counted once the car cruises at the follower's
+    velocity (below local_map.max_speed perception adds the local map's arcs,
+    whose cost benchmarks.control gives),
   - scan -> drive/safety while the safety controller stops the car (switched
     at run time to the seed's rule with a threshold beyond every wall, so it
     stops on every scan).
@@ -28,7 +30,11 @@ message over the run): decode (on Zenoh's thread), the inbox hand-off to the
 node's thread, compute (the handler less its publishing), encode and put of
 the key the chain goes on; the hop at the probe less all of these is
 transport (and what the timers do not see: the Zenoh callback's hand-over,
-the router).
+the router); beside them, the handler's CPU time.
+
+The services hold the CPUs' wake-up latency at host.yaml's figure
+(runtime/cpu_wake.py) while they run, so the floor's blocks, in between, run
+under the same setting.
 """
 from __future__ import annotations
 
@@ -50,7 +56,17 @@ from runtime import keys
 from runtime.access import SERVICES
 from runtime.bus import BusConfig, Node
 from runtime.params import LidarParams, SafetyParams, WallFollowerParams, load
-from schemas import DriveCommand, NodeHealth, ParamsReply, ParamsUpdate, SimControlReply, decode, encode
+from schemas import (
+    DriveCommand,
+    NodeHealth,
+    Odometry,
+    ParamsReply,
+    ParamsUpdate,
+    SimControlReply,
+    WallEstimate,
+    decode,
+    encode,
+)
 
 FLOOR = "floor"  # the floor's keys: the stack's, under this prefix
 RUN, HALT = b"1", b"0"  # benchmarks/bare_relay.py's control payloads
@@ -58,6 +74,8 @@ QUERY_TIMEOUT_S = 5.0
 SETTLE_S = 1.0  # after a switch (resume, the source on, the safety rule), before counting: the chain refills
 STOP_SETTLE_S = 1.5  # the seed's rule engaging and the car braking to rest
 HEALTH_WAIT_S = 1.5  # a fresh NodeHealth from every node (they report every HEALTH_PERIOD_S = 1 s)
+CRUISE_FRACTION = 0.9  # of the follower's velocity: the car is cruising (it accelerates from rest after a stop block)
+CRUISE_WAIT_S = 10.0  # deadline for getting up to it
 WARM_UP_S = 3.0  # driving before the first block: caches, the pursuit's state, the car up to speed
 PERCENTILES = (50, 90, 99)
 # The safety controller switched to the seed's rule with a threshold past the LiDAR's range: every scan
@@ -71,6 +89,7 @@ HOP_NODES = {keys.WALL: ("perception", keys.SCAN), keys.DRIVE_NAV: ("wall_follow
              keys.DRIVE_OUT: ("mux", keys.DRIVE_NAV), keys.DRIVE_SAFETY: ("safety", keys.SCAN)}
 PROBED = (keys.SCAN, keys.WALL, keys.DRIVE_NAV, keys.DRIVE_SAFETY, keys.DRIVE_OUT)
 STAMP = struct.Struct("<d")  # the floor's payloads start with the stamp
+STAGES = ("decode", "inbox", "compute", "encode", "put", "transport", "cpu")  # the per-stage table's columns
 
 
 # ------------------------------------------------------------------ probe
@@ -113,6 +132,7 @@ class Timeline:
     first: dict[str, dict[float, int]] = field(default_factory=lambda: {k: {} for k in PROBED})
     sizes: dict[str, list[int]] = field(default_factory=lambda: {k: [] for k in PROBED})
     counters: dict[str, dict[str, int]] = field(default_factory=dict)  # the nodes' counters' change over it
+    estimates_with_arcs: int = 0  # perception's estimates carrying the local map's arcs (the car below their speed)
 
     def add(self, arrivals: list[tuple[str, int, bytes]], stamp_of) -> None:
         for key, t, payload in arrivals:
@@ -172,6 +192,7 @@ def stage_means(timeline: Timeline, hops: tuple[str, ...]) -> dict[str, dict[str
         }
         in_node = sum(v for v in stages.values() if np.isfinite(v))
         stages["transport"] = hop_ms.get(published, float("nan")) * 1000.0 - in_node
+        stages["cpu"] = per(service, f"{received}.handle_cpu_ns", f"{received}.handled")
         out[f"{service} ({received} -> {published})"] = stages
     if keys.WALL in hops:  # the chain from the sim
         out["sim (scan)"] = {"encode": per("sim", f"{keys.SCAN}.encode_ns", f"{keys.SCAN}.sent"),
@@ -203,6 +224,35 @@ class Bench:
         self.relays: list[subprocess.Popen] = []
         self.node: Node | None = None
         self.health: dict[str, bytes] = {}
+        self.odometry = b""  # the latest payload, decoded when waited on (the callback stays short)
+        self.cruise = CRUISE_FRACTION * follower.velocity
+
+    def _on_odometry(self, sample) -> None:
+        self.odometry = sample.payload.to_bytes()
+
+    def speed(self) -> float:
+        return decode(Odometry, self.odometry).speed if self.odometry else 0.0
+
+    def fresh_health(self) -> dict[str, dict[str, int]]:
+        """The counters of every node's next health report."""
+        last = dict(self.health)
+        deadline = time.monotonic() + HEALTH_WAIT_S * 2
+        while any(self.health.get(key) is payload for key, payload in last.items()):
+            if time.monotonic() > deadline:
+                raise TimeoutError("no fresh health report from every node")
+            time.sleep(0.05)
+        return counters_of(self.health)
+
+    def wait_cruising(self) -> None:
+        """Until the car drives at the follower's velocity: perception's cruise path, not the local map's
+        arcs it adds below their max_speed (the start from rest after a stop block; benchmarks.control has
+        their cost)."""
+        deadline = time.monotonic() + CRUISE_WAIT_S
+        while self.speed() < self.cruise:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"the car did not reach {self.cruise:g} m/s within {CRUISE_WAIT_S} s "
+                                   f"(at {self.speed():.2f})")
+            time.sleep(0.05)
 
     def start(self) -> None:
         self.router.start()
@@ -210,6 +260,7 @@ class Bench:
         self.node = Node("probe", BusConfig(connect=(self.router.spec.endpoint,)), health=False)
         self.node.session.declare_subscriber(self.node.key(keys.HEALTH.format(service="*")),
                                              lambda s: self.health.__setitem__(str(s.key_expr), s.payload.to_bytes()))
+        self.node.session.declare_subscriber(self.node.key(keys.ODOM), self._on_odometry)
         self.stack_probe = Probe(self.node)
         self.floor_probe = Probe(self.node, f"{FLOOR}/")
         deadline = time.monotonic() + ALIVE_TIMEOUT_S
@@ -267,15 +318,21 @@ class Bench:
         return probe.take()
 
     def stack_block(self, timeline: Timeline, seconds: float, stopping: bool) -> None:
-        """A block of the stack running, between health reports of it paused: the change of the nodes'
-        counters over the block is all the block's (nothing flows while the sim is paused)."""
+        """A block of the stack running, between health reports of it paused (or, driving, of it cruising):
+        the change of the nodes' counters over the block is all the block's (nothing flows while the sim
+        is paused)."""
         before = counters_of(self.health)
         self.sim(keys.SIM_RESUME)
+        if not stopping:
+            self.wait_cruising()
+            before = self.fresh_health()  # from here on: the counters of the cruise alone
         time.sleep(STOP_SETTLE_S if stopping else SETTLE_S)
         arrivals = self.record(self.stack_probe, seconds)
         self.sim(keys.SIM_PAUSE)
         self.stack.check_running()
         timeline.add(arrivals, stack_stamp)
+        timeline.estimates_with_arcs += sum(decode(WallEstimate, payload).clearance is not None
+                                            for key, _, payload in arrivals if key == keys.WALL)
         time.sleep(HEALTH_WAIT_S)
         timeline.count(before, counters_of(self.health))
 
@@ -312,7 +369,7 @@ class Bench:
         hops = hop_means(drive, (NAV_CHAIN,)) | hop_means(stop, (SAFETY_CHAIN,))
         floor_hops = hop_means(floor, (NAV_CHAIN, SAFETY_CHAIN))
         result = {"cores": os.cpu_count(), "load_average_start": load_start, "load_average_end": load_end,
-                  "seconds_per_kind": args.seconds, "blocks": args.blocks,
+                  "seconds_per_kind": args.seconds, "blocks": args.blocks, "cruise_speed": self.cruise,
                   "payload_bytes": {k: v for k, v in sizes.items()}, "paths": {}}
         for name, (start, end), stack_line in (("scan -> drive/out", (keys.SCAN, keys.DRIVE_OUT), drive),
                                                  ("scan -> drive/safety", (keys.SCAN, keys.DRIVE_SAFETY), stop)):
@@ -321,6 +378,7 @@ class Bench:
             result["paths"][name] = {"stack": s, "floor": f, "answered": answered, "scans": scans,
                                      "ratio": {p: s[p] / f[p] for p in s if p != "samples" and f[p] > 0}}
         result["hops_ms"] = {"stack": hops, "floor": floor_hops}
+        result["estimates"] = {"with_arcs": drive.estimates_with_arcs, "all": len(drive.first[keys.WALL])}
         result["stages_us"] = stage_means(drive, NAV_CHAIN[1:]) | stage_means(stop, SAFETY_CHAIN[1:])
         return result
 
@@ -354,15 +412,17 @@ def report(result: dict) -> str:
         lines.append(f"{'  stack / floor':<24}" + "".join(f"{path['ratio'].get(f'p{q}', float('nan')):8.2f}x"
                                                           for q in PERCENTILES)
                      + f"   ({path['answered']} of {path['scans']} scans answered)")
+    lines.append(f"  (driving at {result['cruise_speed']:g} m/s or more; {result['estimates']['with_arcs']} of "
+                 f"{result['estimates']['all']} estimates carried the local map's arcs)")
     lines += ["", "per hop at the probe (mean ms): stack / floor"]
     for key, ms in result["hops_ms"]["stack"].items():
         lines.append(f"  -> {key:<20}{ms:8.3f} / {result['hops_ms']['floor'].get(key, float('nan')):.3f}")
-    lines += ["", "per stage (mean us per message, the nodes' own timers; transport = the hop less the rest)",
-              f"  {'node':<46}" + "".join(f"{s:>10}" for s in ("decode", "inbox", "compute", "encode", "put",
-                                                                 "transport"))]
+    lines += ["", "per stage (mean us per message, the nodes' own timers; transport = the hop less the rest;",
+              "  cpu = the handler's CPU time, compute + encode + put less any wait for a core)",
+              f"  {'node':<46}" + "".join(f"{s:>10}" for s in STAGES)]
     for node, stages in result["stages_us"].items():
         lines.append(f"  {node:<46}" + "".join(f"{stages[s]:10.1f}" if s in stages else f"{'':>10}"
-                                               for s in ("decode", "inbox", "compute", "encode", "put", "transport")))
+                                               for s in STAGES))
     return "\n".join(lines)
 
 

@@ -23,7 +23,8 @@ of one by the change of the other over any window): per subscribed key
 `<key>.decode_ns` (Zenoh's thread), `<key>.queue_ns` (from decoded to handled:
 waiting in the inbox for the node's thread, or next to nothing when handled at
 once), `<key>.handle_ns` (the handler) of which `<key>.publish_ns` went to
-publishing, over `<key>.handled`; per published key `<key>.encode_ns` and
+publishing and `<key>.handle_cpu_ns` was the thread's CPU time (the rest: waiting for
+a core), over `<key>.handled`; per published key `<key>.encode_ns` and
 `<key>.put_ns` over `<key>.sent`. `benchmarks/pipeline.py` reads them.
 """
 from __future__ import annotations
@@ -43,8 +44,8 @@ from typing import Callable, Generic, TypeVar
 import zenoh
 from pydantic import BaseModel
 
-from runtime import access, keys
-from runtime.params import ParamError
+from runtime import access, cpu_wake, keys
+from runtime.params import HostParams, ParamError, load
 from schemas import NodeHealth, WireError, decode, encode
 from schemas.wire import media_type
 
@@ -103,6 +104,13 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
                             "required by a router that authenticates (env RACECAR_CREDENTIALS)")
     group.add_argument("--open-timeout", type=float, default=30.0,
                        help="seconds to keep trying to reach the router at start (default %(default)s)")
+
+
+def add_host_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument_group("host").add_argument(
+        "--host-params", default=os.environ.get("RACECAR_HOST_PARAMS"),
+        help="what the service asks of the machine, e.g. its CPUs' wake-up latency (default: packaged "
+             "host.yaml; env RACECAR_HOST_PARAMS)")
 
 
 def zenoh_config(mode: str, connect: tuple[str, ...] = (), listen: tuple[str, ...] = (),
@@ -359,6 +367,7 @@ class Node:
         received, decode_ns = f"{key}.received", f"{key}.decode_ns"
         queue_ns, handle_ns, publish_ns, handled = (f"{key}.queue_ns", f"{key}.handle_ns", f"{key}.publish_ns",
                                                     f"{key}.handled")
+        handle_cpu_ns = f"{key}.handle_cpu_ns"
 
         def on_zenoh(sample: zenoh.Sample) -> None:  # a Zenoh thread: decode, count, queue
             start = time.perf_counter_ns()
@@ -377,14 +386,14 @@ class Node:
 
         def dispatch(item: tuple[T, int]) -> None:  # the node's thread
             message, queued = item
-            start = time.perf_counter_ns()
+            start, cpu_start = time.perf_counter_ns(), time.thread_time_ns()
             published = self.publish_ns
             try:
                 handler(message)
             finally:
-                done = time.perf_counter_ns()
+                done, cpu_done = time.perf_counter_ns(), time.thread_time_ns()
                 self.counters.add_all((handled, 1), (queue_ns, start - queued), (handle_ns, done - start),
-                                      (publish_ns, self.publish_ns - published))
+                                      (publish_ns, self.publish_ns - published), (handle_cpu_ns, cpu_done - cpu_start))
 
         source = _Source(key, depth, dispatch)
         self._declared.append(self.session.declare_subscriber(self.key(key), on_zenoh))
@@ -567,23 +576,35 @@ def service_main(name: str, description: str, add_arguments: Callable[[argparse.
     parser = argparse.ArgumentParser(prog=f"python -m services.{name}", description=description)
     add_arguments(parser)
     add_bus_arguments(parser)
+    add_host_arguments(parser)
     args = parser.parse_args(argv)
     setup_logging()
     logger = logging.getLogger(name)
     try:
         config = configure(args)
+        host = load(HostParams, args.host_params)
     except (ParamError, ValueError) as exc:
         logger.error("bad configuration: %s", exc)
         return 2
     shutdown = Shutdown().install()
+    wake = cpu_wake.hold(host.cpu_wake_latency_us)
     try:
-        node = Node(name, BusConfig.from_args(args), shutdown)
-    except access.CredentialsError as exc:
-        logger.error("bad credentials: %s", exc)
-        return 2
-    except ConnectionError as exc:
-        logger.error("%s", exc)
-        return 1
-    with node:
-        run(node, config)
-    return 0
+        if wake.held:
+            logger.info("CPU wake-up latency held at %d us while running", wake.latency_us)
+        elif wake.latency_us is not None:
+            logger.warning("CPU wake-up latency not held (%s): the first work after each idle period runs "
+                           "with cold caches", wake.reason)
+        try:
+            node = Node(name, BusConfig.from_args(args), shutdown)
+        except access.CredentialsError as exc:
+            logger.error("bad credentials: %s", exc)
+            return 2
+        except ConnectionError as exc:
+            logger.error("%s", exc)
+            return 1
+        node.counters.add("cpu_wake_latency.held", int(wake.held))
+        with node:
+            run(node, config)
+        return 0
+    finally:
+        wake.release()

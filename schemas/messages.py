@@ -102,15 +102,19 @@ class LaserScan(Message):
         [range_min, range_max]) set to NaN, as REP 117 asks consumers to treat them
         (a fresh array each call: the caller may change it). Computed on first use, so on the
         node's thread rather than in the decoder on Zenoh's."""
-        private = self.__pydantic_private__  # read directly: `self._x` is a Python-level lookup in pydantic
-        derived = private["_ranges_array"]
+        derived = self.__pydantic_private__["_ranges_array"]  # directly: `self._x` is a Python-level lookup
         if derived.value is None:
-            source = private["_ranges_source"].value
-            r = np.array(self.ranges, dtype=float) if source is None else source.astype(float)  # None -> nan
+            r = self.ranges_raw()
             # Out of [range_min, range_max] (inf included) -> NaN; a NaN fails both tests and stays NaN.
             r[(r < self.range_min) | (r > self.range_max)] = np.nan
             derived.value = r
         return derived.value.copy()
+
+    def ranges_raw(self) -> np.ndarray:
+        """Ranges as sent, as a fresh float64 array, None as NaN, nothing else masked: for a consumer
+        that masks them itself on the way to something else (perception's beams, in one pass)."""
+        source = self.__pydantic_private__["_ranges_source"].value
+        return np.array(self.ranges, dtype=np.float64) if source is None else source.astype(np.float64)
 
     def keep_ranges_source(self, ranges: np.ndarray) -> None:
         """Start ranges_array() from `ranges` (one per beam, as `ranges` holds them; float32 as the

@@ -317,6 +317,10 @@ class CarProfile(Params):
     ros2: Ros2Params
 
 
+class HostParams(Params):
+    cpu_wake_latency_us: Optional[Annotated[int, Field(ge=0, le=2**31 - 1)]]
+
+
 FILES: dict[type[Params], str] = {
     CarParams: "car.yaml",
     LidarParams: "lidar.yaml",
@@ -328,6 +332,7 @@ FILES: dict[type[Params], str] = {
     TeleopParams: "teleop.yaml",
     ViewParams: "view.yaml",
     Ros2Params: "ros2.yaml",
+    HostParams: "host.yaml",
 }
 CARS_DIR = PARAM_DIR / "cars"  # one file per real car (CarProfile)
 

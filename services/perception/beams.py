@@ -5,9 +5,26 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from runtime.scan_geometry import BeamFan
+from schemas import LaserScan
+
+
+@numba.njit(cache=True, nogil=True)
+def masked_points(raw, range_min, range_max, cos, sin):  # pragma: no cover - compiled
+    """`raw` ranges with those outside [range_min, range_max] (and NaN) set to NaN, as
+    LaserScan.ranges_array does, and their points: one pass instead of a numpy call per step."""
+    n = raw.shape[0]
+    ranges, x, y = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        r = raw[i]
+        if r >= range_min and r <= range_max:
+            ranges[i], x[i], y[i] = r, r * cos[i], r * sin[i]
+        else:
+            ranges[i], x[i], y[i] = np.nan, np.nan, np.nan
+    return ranges, x, y
 
 
 @dataclass(frozen=True)
@@ -25,3 +42,8 @@ class Beams:
     @classmethod
     def of(cls, angles: np.ndarray, ranges: np.ndarray) -> Beams:
         return cls.on(BeamFan(angles), ranges)
+
+    @classmethod
+    def of_scan(cls, fan: BeamFan, scan: LaserScan) -> Beams:
+        """The beams of `scan`, whose beams are the fan's, its ranges masked as ranges_array() does."""
+        return cls(fan.angles, *masked_points(scan.ranges_raw(), scan.range_min, scan.range_max, fan.cos, fan.sin))

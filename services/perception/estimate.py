@@ -12,7 +12,7 @@ import numpy as np
 from runtime.params import CarParams, PerceptionParams
 from runtime.scan_geometry import BeamFan, ScanAngles
 from schemas import ArcClearance, LaserScan, Odometry, WallEstimate
-from services.perception.beams import Beams
+from services.perception.beams import Beams, masked_points
 from services.perception.features import Features, line_feature, settings
 from services.perception.local_map import LocalMap
 
@@ -55,10 +55,14 @@ class Perception:
 
     def update(self, stamp: float, ranges: np.ndarray, odometry: Odometry | None) -> WallEstimate:
         """`ranges` (NaN: no return) of a scan whose beams are at this perception's angles."""
-        self.local_map.update(stamp, ranges, odometry)
+        return self.update_beams(stamp, Beams.on(self.fan, ranges), odometry)
+
+    def update_beams(self, stamp: float, beams: Beams, odometry: Odometry | None) -> WallEstimate:
+        """`update` of a scan's beams (on this perception's fan)."""
+        self.local_map.update(stamp, beams.ranges, odometry)
         slow = odometry is not None and abs(odometry.speed) <= self.params.local_map.max_speed
         clearance = self.local_map.clearances() if slow else None
-        return estimate_beams(stamp, Beams.on(self.fan, ranges), self.kernel_settings, odometry, clearance)
+        return estimate_beams(stamp, beams, self.kernel_settings, odometry, clearance)
 
 
 class ScanPerception:
@@ -76,7 +80,7 @@ class ScanPerception:
         angles = self.scan_angles.of(scan)
         if self.perception is None or angles is not self.angles:
             self.perception, self.angles = Perception(self.params, self.car, angles), angles
-        return self.perception.update(scan.stamp, scan.ranges_array(), odometry)
+        return self.perception.update_beams(scan.stamp, Beams.of_scan(self.perception.fan, scan), odometry)
 
 
 # A made-up scan for `warm_up`: a corridor 1 m either side, closed 3 m ahead, seen over 270 degrees.
@@ -95,3 +99,4 @@ def warm_up(params: PerceptionParams, car: CarParams) -> None:
         ahead = np.where(np.cos(angles) > 0, WARM_UP_AHEAD_M / np.cos(angles), np.inf)
     perception = Perception(params, car, angles)
     perception.update(0.0, np.minimum(side, ahead), Odometry(stamp=0.0, speed=0.0, steering_angle=0.0))
+    masked_points(np.minimum(side, ahead), 0.0, WARM_UP_AHEAD_M, perception.fan.cos, perception.fan.sin)

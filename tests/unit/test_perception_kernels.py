@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from runtime.params import CarParams, LidarParams, PerceptionParams, load
+from runtime.scan_geometry import BeamFan
 from schemas import LaserScan, Odometry, decode, encode
-from services.perception import kernels, local_map_kernels
+from services.perception import beams, kernels, local_map_kernels
 from services.perception.beams import Beams
 from services.perception.estimate import ScanPerception, estimate, warm_up
 from services.perception.features import fit_front, fit_side, fit_wall
@@ -205,7 +206,7 @@ def test_after_the_warm_up_a_scan_off_the_wire_compiles_nothing_more():
     warm_up(PARAMS, CAR)
 
     def signatures() -> dict[str, int]:
-        return {f"{m.__name__}.{name}": len(fn.signatures) for m in (kernels, local_map_kernels)
+        return {f"{m.__name__}.{name}": len(fn.signatures) for m in (beams, kernels, local_map_kernels)
                 for name, fn in vars(m).items() if hasattr(fn, "signatures")}
 
     before = signatures()
@@ -216,3 +217,26 @@ def test_after_the_warm_up_a_scan_off_the_wire_compiles_nothing_more():
     at_rest = Odometry(stamp=1.0, speed=0.0, steering_angle=0.0)
     ScanPerception(PARAMS, CAR).on_scan(decode(LaserScan, encode(scan)), at_rest)
     assert signatures() == before
+
+
+@pytest.mark.parametrize("wire", ["binary", "json"])
+def test_a_scans_beams_in_one_pass_are_its_masked_ranges_and_their_points(wire):
+    """Beams.of_scan (one compiled pass) against LaserScan.ranges_array and BeamFan.points: the same
+    ranges, NaN where a return is missing, infinite, NaN or outside [range_min, range_max]."""
+    rng = np.random.default_rng(7)
+    raw = rng.uniform(0.0, 1.2 * LIDAR.range_max, len(ANGLES))
+    raw[::50], raw[5::50], raw[9::50] = np.inf, np.nan, LIDAR.range_min / 2
+    raw[1], raw[2] = 1.5 * LIDAR.range_min, LIDAR.range_max  # near and at a bound: valid returns
+    scan = LaserScan(stamp=1.0, angle_min=LIDAR.angle_min, angle_max=float(ANGLES[-1]),
+                     angle_increment=LIDAR.angle_increment, scan_time=1.0 / LIDAR.rate_hz,
+                     range_min=LIDAR.range_min, range_max=LIDAR.range_max,
+                     ranges=[None if np.isnan(r) else float(np.float32(r)) for r in raw])
+    payload = encode(scan) if wire == "binary" else scan.model_dump_json().encode()
+    received = decode(LaserScan, payload)
+    fan = BeamFan(ANGLES)
+    one_pass = Beams.of_scan(fan, received)
+    expected = Beams.on(fan, received.ranges_array())
+    for got, want in ((one_pass.ranges, expected.ranges), (one_pass.x, expected.x), (one_pass.y, expected.y)):
+        np.testing.assert_array_equal(got, want)  # NaN where the other has NaN, the rest bit for bit
+    assert np.isnan(one_pass.ranges).sum() > 3 * len(ANGLES) // 50  # the masked beams are there
+    assert one_pass.ranges[1] == np.float32(1.5 * LIDAR.range_min) and one_pass.ranges[2] == LIDAR.range_max
