@@ -1,7 +1,8 @@
 """One bare zenoh-python relay of `benchmarks.pipeline`'s floor: it forwards
 bytes and does nothing else, in Zenoh's callback (no decoding, no hand-off to
 another thread), with the publisher settings the stack's control loop uses
-(runtime/bus.py: client mode, interactive-high priority, express).
+(runtime/bus.py: client mode, interactive-high priority, express), and the
+scheduling host.yaml gives the process it stands in for.
 
     python -m benchmarks.bare_relay --connect EP --sub floor/scan --pub floor/perception/wall --size 1142
     python -m benchmarks.bare_relay --connect EP --pub floor/scan --size 9032 --source-hz 40 --control floor/run
@@ -21,6 +22,7 @@ import time
 import zenoh
 
 from runtime.bus import CONTROL_PRIORITY, zenoh_config
+from runtime.host_tuning import set_scheduling
 
 STAMP = struct.Struct("<d")  # the stamp every floor payload starts with
 RUN = b"1"  # the control key's payload that starts the source; anything else stops it
@@ -36,7 +38,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--size", type=int, required=True, help="bytes of each payload published")
     parser.add_argument("--source-hz", type=float, help="publish on our own at this rate instead of forwarding")
     parser.add_argument("--control", help="the source runs while the last payload here was b'1'")
+    parser.add_argument("--realtime-priority", type=int,
+                        help="SCHED_FIFO priority, as host.yaml gives the process this relay stands in for "
+                             "(default: the normal scheduler)")
     args = parser.parse_args(argv)
+    refused = set_scheduling(args.realtime_priority)  # before the session: its threads inherit it
+    if refused is not None:
+        print(f"bare_relay: normal scheduling ({refused})", flush=True)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

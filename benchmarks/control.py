@@ -14,7 +14,9 @@ scan in microseconds, on one core:
     free travel along the steering arcs (stops and slow manoeuvres);
   - the same at cruising speed with one scan per LiDAR period, as a node gets
     them: the caches have gone cold between two scans, which on a shared
-    machine costs several times the back-to-back figure.
+    machine costs several times the back-to-back figure;
+  - the same with the CPUs' wake-up latency held as the services hold it
+    (host.yaml, runtime/cpu_wake.py), where this process may.
 """
 from __future__ import annotations
 
@@ -24,7 +26,8 @@ import numpy as np
 
 from benchmarks import cli
 from racecar.closed_loop import run_loop
-from runtime.params import CarParams, LidarParams, PerceptionParams, WallFollowerParams, load
+from runtime import host_tuning
+from runtime.params import CarParams, HostParams, LidarParams, PerceptionParams, WallFollowerParams, load
 from schemas import Odometry, WallEstimate
 from services.perception.estimate import Perception
 from services.perception.features import fit_wall
@@ -106,6 +109,16 @@ def main(argv: list[str] | None = None) -> int:
     period = 1.0 / load(LidarParams).rate_hz
     timed(f"node: at {follower.velocity:g} m/s, a scan every {period * 1000:g} ms", node_pipeline(follower.velocity),
           scans[:IDLE_SCANS], idle_s=period)
+    wake = host_tuning.hold(load(HostParams).cpu_wake_latency_us)  # as every service holds it while it runs
+    try:
+        label = (f"  the same, CPU wake-up latency held at {wake.latency_us} us" if wake.held
+                 else f"  (the same with the CPU wake-up latency held: not run, {wake.reason})")
+        if wake.held:
+            timed(label.strip(), node_pipeline(follower.velocity), scans[:IDLE_SCANS], idle_s=period)
+        else:
+            print(label)
+    finally:
+        wake.release()
     print(f"perception + pursuit: median {median:.1f} us (target <= {TARGET_MEDIAN_US:g}), "
           f"p99 {p99:.1f} us (target <= {TARGET_P99_US:g})")
     return 0

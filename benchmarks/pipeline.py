@@ -55,7 +55,8 @@ from racecar.launch import ALIVE_TIMEOUT_S, Stack, StackSpec
 from runtime import keys
 from runtime.access import SERVICES
 from runtime.bus import BusConfig, Node
-from runtime.params import LidarParams, SafetyParams, WallFollowerParams, load
+from runtime.host_tuning import set_scheduling
+from runtime.params import HostParams, LidarParams, SafetyParams, WallFollowerParams, load
 from schemas import (
     DriveCommand,
     NodeHealth,
@@ -257,6 +258,12 @@ class Bench:
     def start(self) -> None:
         self.router.start()
         self.stack.start()
+        # The probe's arrival times are the measure: it is scheduled as the router is, so a busy core
+        # does not delay them, for the stack and the floor alike (after starting the stack, whose
+        # processes would inherit it; the relays, started later, set their own).
+        refused = set_scheduling(load(HostParams).realtime_priority.get("router"))
+        if refused is not None:
+            print(f"probe: normal scheduling ({refused})", file=sys.stderr)
         self.node = Node("probe", BusConfig(connect=(self.router.spec.endpoint,)), health=False)
         self.node.session.declare_subscriber(self.node.key(keys.HEALTH.format(service="*")),
                                              lambda s: self.health.__setitem__(str(s.key_expr), s.payload.to_bytes()))
@@ -282,16 +289,21 @@ class Bench:
         def floor(key: str) -> str:
             return f"{FLOOR}/{key}"
 
-        roles = [
-            ["--pub", floor(keys.SCAN), "--size", sizes[keys.SCAN], "--source-hz", load(LidarParams).rate_hz,
-             "--control", floor("run")],
-            ["--sub", floor(keys.SCAN), "--pub", floor(keys.WALL), "--size", sizes[keys.WALL]],
-            ["--sub", floor(keys.WALL), "--pub", floor(keys.DRIVE_NAV), "--size", sizes[keys.DRIVE_NAV]],
-            ["--sub", floor(keys.DRIVE_NAV), "--listen", floor(keys.DRIVE_SAFETY), "--pub", floor(keys.DRIVE_OUT),
-             "--size", sizes[keys.DRIVE_OUT]],
-            ["--sub", floor(keys.SCAN), "--pub", floor(keys.DRIVE_SAFETY), "--size", sizes[keys.DRIVE_SAFETY]],
-        ]
-        for k, role in enumerate(roles):
+        roles = {
+            "sim": ["--pub", floor(keys.SCAN), "--size", sizes[keys.SCAN], "--source-hz", load(LidarParams).rate_hz,
+                    "--control", floor("run")],
+            "perception": ["--sub", floor(keys.SCAN), "--pub", floor(keys.WALL), "--size", sizes[keys.WALL]],
+            "wall_follower": ["--sub", floor(keys.WALL), "--pub", floor(keys.DRIVE_NAV), "--size",
+                              sizes[keys.DRIVE_NAV]],
+            "mux": ["--sub", floor(keys.DRIVE_NAV), "--listen", floor(keys.DRIVE_SAFETY), "--pub",
+                    floor(keys.DRIVE_OUT), "--size", sizes[keys.DRIVE_OUT]],
+            "safety": ["--sub", floor(keys.SCAN), "--pub", floor(keys.DRIVE_SAFETY), "--size",
+                       sizes[keys.DRIVE_SAFETY]],
+        }
+        priorities = load(HostParams).realtime_priority
+        for k, (service, role) in enumerate(roles.items()):
+            if priorities.get(service) is not None:
+                role = [*role, "--realtime-priority", priorities[service]]
             log = open(self.log_dir / f"relay{k}.log", "ab")
             self.relays.append(subprocess.Popen(
                 [sys.executable, "-m", "benchmarks.bare_relay", "--connect", endpoint, *map(str, role)],

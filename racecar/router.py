@@ -20,8 +20,10 @@ from pathlib import Path
 import zenoh
 
 from racecar.certificates import router_tls
+from runtime import host_tuning
 from runtime.access import CredentialsError, check_exposure, router_acl, router_auth
-from runtime.bus import DEFAULT_ENDPOINT, Shutdown, setup_logging, zenoh_config
+from runtime.bus import DEFAULT_ENDPOINT, Shutdown, add_host_arguments, setup_logging, zenoh_config
+from runtime.params import HostParams, ParamError, load
 
 BAD_USAGE = 2
 
@@ -38,6 +40,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="the car's key prefix, which the roles' grants are scoped to (env RACECAR_NAMESPACE)")
     parser.add_argument("--zenoh-config", default=os.environ.get("RACECAR_ZENOH_CONFIG"),
                         help="JSON5 Zenoh config file (e.g. TLS); --listen overrides its endpoints")
+    add_host_arguments(parser)
     args = parser.parse_args(argv)
     setup_logging()
     log = logging.getLogger("router")
@@ -45,7 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         check_exposure(listen, args.credentials)
         auth = router_auth(args.credentials) if args.credentials else None
-    except CredentialsError as exc:
+        host = load(HostParams, args.host_params)
+    except (CredentialsError, ParamError) as exc:
         log.error("%s", exc)
         return BAD_USAGE
     tls = router_tls(Path(args.credentials)) if args.credentials else None
@@ -56,20 +60,24 @@ def main(argv: list[str] | None = None) -> int:
     if auth is not None:
         config.insert_json5("access_control", json.dumps(router_acl(args.namespace.strip("/"))))
     shutdown = Shutdown().install()
+    tuning = host_tuning.tune("router", host, log)  # before the session: its threads inherit the scheduling
     try:
-        session = zenoh.open(config)
-    except zenoh.ZError as exc:
-        log.error("cannot start the router on %s: %s", args.listen, exc)
-        return 1
-    log.info("listening on %s%s", args.listen, ", authenticated, roles enforced" if auth else
-             " (no authentication: loopback only)")
-    try:
-        while not shutdown.requested:
-            time.sleep(0.1)  # nothing to do but stay up; the signal handler sets the flag
+        try:
+            session = zenoh.open(config)
+        except zenoh.ZError as exc:
+            log.error("cannot start the router on %s: %s", args.listen, exc)
+            return 1
+        log.info("listening on %s%s", args.listen, ", authenticated, roles enforced" if auth else
+                 " (no authentication: loopback only)")
+        try:
+            while not shutdown.requested:
+                time.sleep(0.1)  # nothing to do but stay up; the signal handler sets the flag
+        finally:
+            session.close()
+            log.info("closed (%s)", shutdown.signal_name or "done")
+        return 0
     finally:
-        session.close()
-        log.info("closed (%s)", shutdown.signal_name or "done")
-    return 0
+        tuning.release()
 
 
 if __name__ == "__main__":

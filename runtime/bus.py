@@ -44,7 +44,7 @@ from typing import Callable, Generic, TypeVar
 import zenoh
 from pydantic import BaseModel
 
-from runtime import access, cpu_wake, keys
+from runtime import access, host_tuning, keys
 from runtime.params import HostParams, ParamError, load
 from schemas import NodeHealth, WireError, decode, encode
 from schemas.wire import media_type
@@ -109,8 +109,8 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
 def add_host_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument_group("host").add_argument(
         "--host-params", default=os.environ.get("RACECAR_HOST_PARAMS"),
-        help="what the service asks of the machine, e.g. its CPUs' wake-up latency (default: packaged "
-             "host.yaml; env RACECAR_HOST_PARAMS)")
+        help="what the service asks of the machine: its CPUs' wake-up latency, real-time scheduling "
+             "(default: packaged host.yaml; env RACECAR_HOST_PARAMS)")
 
 
 def zenoh_config(mode: str, connect: tuple[str, ...] = (), listen: tuple[str, ...] = (),
@@ -587,13 +587,8 @@ def service_main(name: str, description: str, add_arguments: Callable[[argparse.
         logger.error("bad configuration: %s", exc)
         return 2
     shutdown = Shutdown().install()
-    wake = cpu_wake.hold(host.cpu_wake_latency_us)
+    tuning = host_tuning.tune(name, host, logger)  # before the session: its threads inherit the scheduling
     try:
-        if wake.held:
-            logger.info("CPU wake-up latency held at %d us while running", wake.latency_us)
-        elif wake.latency_us is not None:
-            logger.warning("CPU wake-up latency not held (%s): the first work after each idle period runs "
-                           "with cold caches", wake.reason)
         try:
             node = Node(name, BusConfig.from_args(args), shutdown)
         except access.CredentialsError as exc:
@@ -602,9 +597,9 @@ def service_main(name: str, description: str, add_arguments: Callable[[argparse.
         except ConnectionError as exc:
             logger.error("%s", exc)
             return 1
-        node.counters.add("cpu_wake_latency.held", int(wake.held))
+        node.counters.add_all(("cpu_wake_latency.held", int(tuning.wake.held)), ("realtime_priority", tuning.realtime))
         with node:
             run(node, config)
         return 0
     finally:
-        wake.release()
+        tuning.release()

@@ -319,6 +319,8 @@ class CarProfile(Params):
 
 class HostParams(Params):
     cpu_wake_latency_us: Optional[Annotated[int, Field(ge=0, le=2**31 - 1)]]
+    # SCHED_FIFO priorities are 1..99 (sched(7)); a process not named runs under the normal scheduler.
+    realtime_priority: dict[str, Optional[Annotated[int, Field(ge=1, le=99)]]] = Field(default_factory=dict)
 
 
 FILES: dict[type[Params], str] = {

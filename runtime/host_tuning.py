@@ -1,0 +1,114 @@
+"""What a process of the car asks of the machine it runs on (host.yaml), for
+the control loop's latency: the CPUs' wake-up latency held down, and real-time
+scheduling.
+
+Wake-up latency (Linux PM QoS): writing a 32-bit microsecond figure to
+/dev/cpu_dma_latency asks the kernel to use no idle state slower to leave than
+that, for as long as the file stays open: the request ends when the holder
+closes it or dies, so a crashed service never leaves the machine polling.
+Every service holds its own (the kernel takes the smallest).
+
+Real-time scheduling (SCHED_FIFO, sched(7)): a process of the control loop
+runs the moment a message reaches it, ahead of every normally scheduled one
+(the sim, a tool, a build), in the order of the priorities. Set before the
+Zenoh session opens, so its threads, started then, inherit it.
+
+Where either is refused (a container without the device or CAP_SYS_NICE, a
+user without the right) the process runs on without it, with a warning."""
+from __future__ import annotations
+
+import logging
+import os
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+from runtime.params import HostParams
+
+PM_QOS_DEVICE = Path("/dev/cpu_dma_latency")
+REQUEST = struct.Struct("=i")  # the device takes the figure as a native 32-bit int
+
+
+@dataclass
+class CpuWakeHold:
+    """An open PM QoS request, or why there is none."""
+
+    latency_us: int | None
+    device: BinaryIO | None = None
+    reason: str = ""
+
+    @property
+    def held(self) -> bool:
+        return self.device is not None
+
+    def release(self) -> None:
+        if self.device is not None:
+            self.device.close()
+            self.device = None
+
+
+def hold(latency_us: int | None, device: Path = PM_QOS_DEVICE) -> CpuWakeHold:
+    """Ask for at most `latency_us` of CPU wake-up latency (None: ask nothing)."""
+    if latency_us is None:
+        return CpuWakeHold(None, reason="not asked (host.yaml cpu_wake_latency_us: null)")
+    try:
+        # Never created: open() for writing would leave a plain file where the device was missing.
+        handle = os.fdopen(os.open(device, os.O_WRONLY), "wb", buffering=0)
+    except OSError as exc:
+        return CpuWakeHold(latency_us, reason=f"cannot open {device}: {exc.strerror}")
+    try:
+        handle.write(REQUEST.pack(latency_us))
+    except OSError as exc:
+        handle.close()
+        return CpuWakeHold(latency_us, reason=f"{device} refused {latency_us} us: {exc.strerror}")
+    return CpuWakeHold(latency_us, handle)
+
+
+def set_scheduling(priority: int | None) -> str | None:
+    """Put this thread, and the threads and processes it starts from now on, under SCHED_FIFO at
+    `priority`, or (None) the normal scheduler, whatever it inherited; None if done, else why not."""
+    try:
+        if priority is None:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        else:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError as exc:
+        return f"{'SCHED_OTHER' if priority is None else f'SCHED_FIFO {priority}'} refused: {exc.strerror}"
+    return None
+
+
+@dataclass
+class HostTuning:
+    """What one process holds of the machine while it runs."""
+
+    wake: CpuWakeHold
+    realtime_priority: int | None
+    realtime_refused: str | None
+
+    @property
+    def realtime(self) -> int:
+        """The SCHED_FIFO priority in effect, 0 for the normal scheduler."""
+        return self.realtime_priority if self.realtime_priority is not None and self.realtime_refused is None else 0
+
+    def release(self) -> None:
+        self.wake.release()
+
+
+def tune(process: str, params: HostParams, log: logging.Logger, device: Path = PM_QOS_DEVICE) -> HostTuning:
+    """Apply host.yaml for `process` (a service, the router; one not named there gets the normal
+    scheduler, even if it inherited another), log what took effect and what was refused. Before the
+    process opens its Zenoh session."""
+    priority = params.realtime_priority.get(process)
+    refused = set_scheduling(priority)
+    if priority is not None and refused is None:
+        log.info("real-time scheduling: SCHED_FIFO priority %d", priority)
+    elif refused is not None:
+        log.warning("normal scheduling (%s): messages may wait behind other processes for a core", refused)
+    wake = hold(params.cpu_wake_latency_us, device)
+    if wake.held:
+        log.info("CPU wake-up latency held at %d us while running", wake.latency_us)
+    elif wake.latency_us is not None:
+        log.warning("CPU wake-up latency not held (%s): the first work after each idle period runs "
+                    "with cold caches", wake.reason)
+    return HostTuning(wake, priority, refused)
