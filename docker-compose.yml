@@ -22,6 +22,10 @@ x-service: &service
   restart: unless-stopped
   stop_signal: SIGTERM
   stop_grace_period: 10s
+  # The real-time scheduling of runtime/params/host.yaml (SCHED_FIFO for the control loop); refused, a
+  # service runs on under the normal scheduler and says so. Holding the CPUs' wake-up latency as well
+  # takes the host's device: `devices: ["/dev/cpu_dma_latency"]` (README "Real-time tuning").
+  cap_add: [SYS_NICE]
 
 # Healthy: its liveliness token and its own health reports are on the bus (racecar/healthcheck.py).
 # start_period covers numba compiling the sim's and perception's kernels on a first start.

@@ -16,7 +16,7 @@ scan in microseconds, on one core:
     them: the caches have gone cold between two scans, which on a shared
     machine costs several times the back-to-back figure;
   - the same with the CPUs' wake-up latency held as the services hold it
-    (host.yaml, runtime/cpu_wake.py), where this process may.
+    (host.yaml, runtime/host_tuning.py), where this process may.
 """
 from __future__ import annotations
 

@@ -32,9 +32,10 @@ the key the chain goes on; the hop at the probe less all of these is
 transport (and what the timers do not see: the Zenoh callback's hand-over,
 the router); beside them, the handler's CPU time.
 
-The services hold the CPUs' wake-up latency at host.yaml's figure
-(runtime/cpu_wake.py) while they run, so the floor's blocks, in between, run
-under the same setting.
+The services and the router apply host.yaml as they always do
+(runtime/host_tuning.py: the CPUs' wake-up latency held, SCHED_FIFO for the
+control loop); the floor's relays are scheduled as the processes they stand in
+for, and the probe as the router, so the floor runs under the same settings.
 """
 from __future__ import annotations
 
