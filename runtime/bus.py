@@ -558,11 +558,18 @@ class Node:
         if self._closed:
             return
         self._closed = True
-        if self._token is not None:
-            self._token.undeclare()
-        for entity in reversed(self._declared):
-            entity.undeclare()
-        self.session.close()
+        try:
+            for entity in ([self._token] if self._token is not None else []) + self._declared[::-1]:
+                try:
+                    entity.undeclare()
+                except Exception as exc:  # noqa: BLE001 - e.g. "Already borrowed": in use on a Zenoh thread
+                    # The session's close undeclares it anyway; one refusal must not leave the session open,
+                    # which would hang the process at exit.
+                    self.counters.add("close.undeclare_failed")
+                    self.log.warning("at close, %s refused to undeclare (%s); closing the session regardless",
+                                     type(entity).__name__, exc)
+        finally:
+            self.session.close()
         self.log.info("closed (%s)", self.shutdown.signal_name or "done")
 
 

@@ -62,8 +62,9 @@ class FakeCar:
         node.subscribe(keys.SCAN, LaserScan, self.on_scan)
         node.subscribe(keys.ODOM, Odometry, self.on_odometry)
         node.subscribe(keys.CLOCK, Clock, self.on_clock)
-        # The car's keys are not under the sim's namespace: declared on the session itself.
-        node.session.declare_subscriber(key(p.drive_topic, DRIVE), self.on_drive)
+        # The car's keys are not under the sim's namespace: declared on the session itself, and undeclared
+        # (close) before the node undeclares the publisher its callback uses.
+        self.raw = [node.session.declare_subscriber(key(p.drive_topic, DRIVE), self.on_drive)]
 
     def time(self, t: float):
         ns = round(t * 1e9)
@@ -102,6 +103,10 @@ class FakeCar:
     def on_clock(self, clock: Clock) -> None:
         self.put(self.t[CLOCK](clock=self.time(clock.stamp)), CLOCK)
 
+    def close(self) -> None:
+        for subscriber in self.raw:
+            subscriber.undeclare()
+
     def on_drive(self, sample: zenoh.Sample) -> None:
         """The car's drive input, applied to the sim at once (a Zenoh thread; the publisher is thread-safe)."""
         try:
@@ -137,10 +142,11 @@ def main() -> int:
         car = FakeCar(node, args.layout)
         if args.layout == "rmw_zenoh":  # count what rmw_zenoh would drop: drive samples without its attachment
             drive_key = ros_key("rmw_zenoh", car.store, car.params.domain_id, car.params.drive_topic, DRIVE)
-            node.session.declare_subscriber(
-                drive_key, lambda s: None if check_attachment(s) else node.counters.add("drive.no_attachment"))
+            car.raw.append(node.session.declare_subscriber(
+                drive_key, lambda s: None if check_attachment(s) else node.counters.add("drive.no_attachment")))
         node.announce()
         node.spin()
+        car.close()
         node.log.info("drive samples without rmw_zenoh's attachment: %d", node.counters["drive.no_attachment"])
     return 0
 

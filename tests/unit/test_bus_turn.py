@@ -133,3 +133,20 @@ def test_handlers_never_overlap_under_a_burst(bus):
     burst = [s for s in handled.speeds if s >= 0.0]
     assert burst == sorted(burst)  # one subscription's messages in order, inline or queued
     assert handled.most_at_once == 1
+
+
+class RefusingEntity:
+    """A declaration whose undeclare fails, as a publisher in use on a Zenoh thread does ("Already borrowed")."""
+
+    def undeclare(self) -> None:
+        raise RuntimeError("Already borrowed")
+
+
+def test_close_closes_the_session_even_when_a_declaration_refuses_to_undeclare(bus, caplog):
+    _, receiver = bus
+    receiver.publisher(KEY, DriveCommand)
+    receiver._declared.insert(0, RefusingEntity())
+    receiver.close()
+    assert receiver.session.is_closed()
+    assert receiver.counters["close.undeclare_failed"] == 1
+    assert "refused to undeclare (Already borrowed)" in caplog.text
