@@ -231,10 +231,14 @@ class FaultRig:
         first_rest = next((st for st in after if st.speed == 0.0), None)
         if case.target != "router" and first_rest is not None:
             rest, distance = round(first_rest.stamp - t0, 3), round(first_rest.distance_driven - d0, 3)
-        elif status is not None and status.came_to_rest_at is not None and status.came_to_rest_at > t0:
-            # Nothing reached the monitor while the router was down: the sim's own log of its stop.
-            rest = round(status.came_to_rest_at - t0, 3)
-            distance = round(status.distance_at_rest - d0, 3)
+        elif status is not None:
+            # Nothing reached the monitor while the router was down: the sim's own log of its stops, the
+            # first after the fault (the car may have moved and stopped again by the time this was read).
+            first = next(((t, d) for t, d in status.recent_rests if t > t0), None)
+            if first is None and status.came_to_rest_at is not None and status.came_to_rest_at > t0:
+                first = (status.came_to_rest_at, status.distance_at_rest)
+            if first is not None:
+                rest, distance = round(first[0] - t0, 3), round(first[1] - d0, 3)
         drive_on = round(moved.stamp - t_back, 3) if moved is not None and not moved.collided else None
         stop_bound, rest_bound = reaction_bound(case.speed)
         if outage_wall >= rest_bound:

@@ -357,6 +357,9 @@ class SimControlReply(Message):
     obstacle_id: Optional[int] = None
 
 
+MAX_RECENT_RESTS = 8  # SimStatus.recent_rests: a fault's stop, and the stops of a few restarts after it
+
+
 class SimStatus(Message):
     """The sim's own account of a run, about twice a second (wall clock)."""
 
@@ -373,6 +376,9 @@ class SimStatus(Message):
     watchdog_tripped_at: Optional[Finite] = Field(None, description="sim time the watchdog last braked the car")
     came_to_rest_at: Optional[Finite] = Field(None, description="sim time the car last stopped moving")
     distance_at_rest: Optional[Finite] = Field(None, description="distance driven when it did, m")
+    recent_rests: list[tuple[Finite, Finite]] = Field(
+        default_factory=list, max_length=MAX_RECENT_RESTS,
+        description="(sim time, distance driven in m) of the car's last stops, oldest first")
     obstacles: list[PlacedObstacle]
 
 

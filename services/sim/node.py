@@ -255,6 +255,7 @@ class SimService:
             watchdog_stops=self.sim.watchdog.trips, watchdog_engaged=self.sim.watchdog.engaged,
             watchdog_tripped_at=self.sim.watchdog.tripped_at,
             came_to_rest_at=rest[0] if rest else None, distance_at_rest=rest[1] if rest else None,
+            recent_rests=list(self.sim.truth.rests),
             obstacles=[PlacedObstacle(id=i, x=x, y=y, radius=r) for i, x, y, r in self.sim.world.obstacle_items()]))
 
 

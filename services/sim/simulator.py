@@ -3,11 +3,13 @@ every physics step, sensing. Pure: time advances only when `step()` is called.""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from runtime.params import CarParams, LidarParams
+from schemas.messages import MAX_RECENT_RESTS
 from services.sim.geometry import Footprint, Pose
 from services.sim.lidar import Lidar
 from services.sim.vehicle import Actuators, advance_arc
@@ -27,6 +29,13 @@ class Truth:
     distance: float = 0.0
     min_clearance: float | None = None  # footprint to nearest obstacle surface since the last read
     came_to_rest: tuple[float, float] | None = None  # (sim time, distance driven) when the car last stopped moving
+    # The same of its last few stops, oldest first: the first after a fault is then still there if the car
+    # has twitched and stopped again by the time anyone reads it (SimStatus.recent_rests).
+    rests: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=MAX_RECENT_RESTS))
+
+    def rest(self, time: float, distance: float) -> None:
+        self.came_to_rest = (time, distance)
+        self.rests.append(self.came_to_rest)
 
 
 class Simulator:
@@ -81,11 +90,11 @@ class Simulator:
         contact = self.world.contact(pose, self.footprint)
         if contact is not None:
             t.collided, t.collision_point, t.speed = True, contact, 0.0
-            t.came_to_rest = (self.time, t.distance)
+            t.rest(self.time, t.distance)
             self.actuators.stop_now()
             return
         if t.speed != 0.0 and speed == 0.0:
-            t.came_to_rest = (self.time, t.distance + abs(distance))
+            t.rest(self.time, t.distance + abs(distance))
         t.speed = speed
         t.distance += abs(distance)
         t.pose = pose

@@ -425,3 +425,18 @@ def test_min_clearance_is_tracked_and_taken():
     x = sim.truth.pose.x
     expected = math.hypot(max(0.0, 3.0 - (x + FRONT)), 0.5 - CAR.width / 2) - 0.1
     assert sim.take_min_clearance() == pytest.approx(expected, abs=1e-9)
+
+
+def test_every_stop_is_kept_in_order_beside_the_last():
+    """The sim's own log of its stops (SimStatus.recent_rests): a fault's stop is still there after
+    the car has moved and stopped again, where came_to_rest holds only the last."""
+    sim = empty_sim()
+    stops = []
+    for _ in range(3):
+        cruise(sim, 1.0)
+        sim.set_command(0.0, 0.0)
+        run_until(sim, lambda s: s.truth.speed == 0.0)
+        stops.append((sim.time, sim.truth.distance))
+    assert list(sim.truth.rests) == [pytest.approx(stop) for stop in stops]
+    assert sim.truth.came_to_rest == pytest.approx(stops[-1])
+    assert stops[0][0] < stops[1][0] < stops[2][0]
