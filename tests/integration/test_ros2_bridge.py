@@ -99,10 +99,16 @@ def test_the_car_follows_the_wall_and_stops_for_a_cone_through_the_bridge(tmp_pa
         for monitor in (car_mon, stack_mon):
             if monitor is not None:
                 monitor.close()
-        if fake_car is not None:
-            fake_car.terminate()
-            fake_car_code = fake_car.wait(STOP_TIMEOUT_S)
-        codes = stack.stop()
+        try:
+            if fake_car is not None:
+                fake_car.terminate()
+                try:
+                    fake_car_code = fake_car.wait(STOP_TIMEOUT_S)
+                except subprocess.TimeoutExpired:  # hung at exit: killed, and the test fails on its code
+                    fake_car.kill()
+                    fake_car_code = fake_car.wait()
+        finally:
+            codes = stack.stop()  # whatever the fake car did: nothing of the stack is left running
     print(f"\n{layout}: followed {followed}; stopped at {stop.stamp:.2f} s, "
           f"{bumper_to_cone(stop, cone):.3f} m from the cone; bridge counters {health['ros2_bridge']}")
     assert all(code == 0 for code in codes.values()), codes
