@@ -34,10 +34,11 @@ def test_table1_reproduces_the_protocol_and_the_new_controller_meets_its_targets
 
 def test_table2_the_seed_threshold_crashes_where_the_report_did_and_the_predictive_stop_never_does(tmp_path):
     out = tmp_path / "table2"
-    # The clean sensor: with the realistic one (the default) the seed's T = 0.4 at 1.25 m/s is a hair's breadth
-    # either way (crashed, or 4 mm short), and the predictive stop's figures are the README's realistic table.
-    result = subprocess.run([sys.executable, "-m", "racecar.cli", "experiment", "table2", "--seed-velocities", "1.25",
-                             "--thresholds", "0.4", "0.7", "--velocities", "3.0", "--json", "--time-scale", "2",
+    # The clean sensor (the predictive stop's figures with the realistic one are the README's realistic table).
+    # 1.5 m/s, where the real car crashed with every T up to 0.9 m and stopped with 1.0: at 1.25 m/s the seed's
+    # T = 0.4 is a hair's breadth either way here (crashed, or 4 mm short), as quick as the stack answers.
+    result = subprocess.run([sys.executable, "-m", "racecar.cli", "experiment", "table2", "--seed-velocities", "1.5",
+                             "--thresholds", "0.4", "1.0", "--velocities", "3.0", "--json", "--time-scale", "2",
                              "--lidar-params", "packaged", "--out", str(out)], capture_output=True, text=True,
                             timeout=RUN_TIMEOUT_S, cwd=ROOT)
     assert result.returncode == 0, result.stderr
@@ -47,7 +48,7 @@ def test_table2_the_seed_threshold_crashes_where_the_report_did_and_the_predicti
                for r in rows)
     seed = {r["threshold"]: r for r in rows if r["controller"] == "seed"}
     assert seed[0.4]["crashed"] and seed[0.4]["stopped_distance_m"] is None  # as on the real car (Table 2)
-    assert not seed[0.7]["crashed"] and seed[0.7]["stopped_distance_m"] > 0
+    assert not seed[1.0]["crashed"] and seed[1.0]["stopped_distance_m"] > 0  # likewise
     new = [r for r in rows if r["controller"] == "predictive"]
     assert {r["obstacle"] for r in new} == {"ahead", "offset", "enters at 1 m", "enters at 2 m"}
     for r in new:
