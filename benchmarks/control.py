@@ -111,12 +111,11 @@ def main(argv: list[str] | None = None) -> int:
           scans[:IDLE_SCANS], idle_s=period)
     wake = host_tuning.hold(load(HostParams).cpu_wake_latency_us)  # as every service holds it while it runs
     try:
-        label = (f"  the same, CPU wake-up latency held at {wake.latency_us} us" if wake.held
-                 else f"  (the same with the CPU wake-up latency held: not run, {wake.reason})")
         if wake.held:
-            timed(label.strip(), node_pipeline(follower.velocity), scans[:IDLE_SCANS], idle_s=period)
+            timed(f"the same, CPU wake-up latency held at {wake.latency_us} us", node_pipeline(follower.velocity),
+                  scans[:IDLE_SCANS], idle_s=period)
         else:
-            print(label)
+            print(f"  (the same with the CPU wake-up latency held: not run, {wake.reason})")
     finally:
         wake.release()
     print(f"perception + pursuit: median {median:.1f} us (target <= {TARGET_MEDIAN_US:g}), "

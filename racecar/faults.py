@@ -234,9 +234,7 @@ class FaultRig:
         elif status is not None:
             # Nothing reached the monitor while the router was down: the sim's own log of its stops, the
             # first after the fault (the car may have moved and stopped again by the time this was read).
-            first = next(((t, d) for t, d in status.recent_rests if t > t0), None)
-            if first is None and status.came_to_rest_at is not None and status.came_to_rest_at > t0:
-                first = (status.came_to_rest_at, status.distance_at_rest)
+            first = next(((t, d) for t, d in status.recent_rests if t > t0), None)  # the last one included
             if first is not None:
                 rest, distance = round(first[0] - t0, 3), round(first[1] - d0, 3)
         drive_on = round(moved.stamp - t_back, 3) if moved is not None and not moved.collided else None

@@ -83,13 +83,7 @@ class HostTuning:
     """What one process holds of the machine while it runs."""
 
     wake: CpuWakeHold
-    realtime_priority: int | None
-    realtime_refused: str | None
-
-    @property
-    def realtime(self) -> int:
-        """The SCHED_FIFO priority in effect, 0 for the normal scheduler."""
-        return self.realtime_priority if self.realtime_priority is not None and self.realtime_refused is None else 0
+    realtime: int  # the SCHED_FIFO priority in effect, 0 for the normal scheduler
 
     def release(self) -> None:
         self.wake.release()
@@ -111,4 +105,4 @@ def tune(process: str, params: HostParams, log: logging.Logger, device: Path = P
     elif wake.latency_us is not None:
         log.warning("CPU wake-up latency not held (%s): the first work after each idle period runs "
                     "with cold caches", wake.reason)
-    return HostTuning(wake, priority, refused)
+    return HostTuning(wake, priority if priority is not None and refused is None else 0)

@@ -28,14 +28,17 @@ class Truth:
     collision_point: tuple[float, float] | None = None
     distance: float = 0.0
     min_clearance: float | None = None  # footprint to nearest obstacle surface since the last read
-    came_to_rest: tuple[float, float] | None = None  # (sim time, distance driven) when the car last stopped moving
-    # The same of its last few stops, oldest first: the first after a fault is then still there if the car
-    # has twitched and stopped again by the time anyone reads it (SimStatus.recent_rests).
+    # (sim time, distance driven) of the car's last few stops, oldest first: the first after a fault is still
+    # there if the car has twitched and stopped again by the time anyone reads it (SimStatus.recent_rests).
     rests: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=MAX_RECENT_RESTS))
 
+    @property
+    def came_to_rest(self) -> tuple[float, float] | None:
+        """(sim time, distance driven) when the car last stopped moving."""
+        return self.rests[-1] if self.rests else None
+
     def rest(self, time: float, distance: float) -> None:
-        self.came_to_rest = (time, distance)
-        self.rests.append(self.came_to_rest)
+        self.rests.append((time, distance))
 
 
 class Simulator:
