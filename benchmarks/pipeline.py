@@ -69,8 +69,10 @@ from schemas import (
     decode,
     encode,
 )
+from schemas.wire import encode_json
 
 FLOOR = "floor"  # the floor's keys: the stack's, under this prefix
+TYPED = "typed"  # the typed floor's keys (benchmarks/typed_relay.py), likewise
 RUN, HALT = b"1", b"0"  # benchmarks/bare_relay.py's control payloads
 QUERY_TIMEOUT_S = 5.0
 SETTLE_S = 1.0  # after a switch (resume, the source on, the safety rule), before counting: the chain refills
@@ -135,11 +137,13 @@ class Timeline:
     sizes: dict[str, list[int]] = field(default_factory=lambda: {k: [] for k in PROBED})
     counters: dict[str, dict[str, int]] = field(default_factory=dict)  # the nodes' counters' change over it
     estimates_with_arcs: int = 0  # perception's estimates carrying the local map's arcs (the car below their speed)
+    last: dict[str, bytes] = field(default_factory=dict)  # the last payload on each key
 
     def add(self, arrivals: list[tuple[str, int, bytes]], stamp_of) -> None:
         for key, t, payload in arrivals:
             self.sizes[key].append(len(payload))
             self.first[key].setdefault(stamp_of(key, payload), t)
+            self.last[key] = payload
 
     def latencies_ms(self, start: str, end: str) -> np.ndarray:
         a, b = self.first[start], self.first[end]
@@ -224,6 +228,7 @@ class Bench:
         self.stack = Stack(StackSpec(port=spec.port, start_router=False, log_dir=log_dir, args={
             "sim": ["--paused", f"--map={args.map}"], "wall_follower": [f"--velocity={follower.velocity}"]}))
         self.relays: list[subprocess.Popen] = []
+        self.controls: dict[str, object] = {}  # FLOOR, TYPED -> the publisher that runs its source
         self.node: Node | None = None
         self.health: dict[str, bytes] = {}
         self.odometry = b""  # the latest payload, decoded when waited on (the callback stays short)
@@ -271,6 +276,7 @@ class Bench:
         self.node.session.declare_subscriber(self.node.key(keys.ODOM), self._on_odometry)
         self.stack_probe = Probe(self.node)
         self.floor_probe = Probe(self.node, f"{FLOOR}/")
+        self.typed_probe = Probe(self.node, f"{TYPED}/")
         deadline = time.monotonic() + ALIVE_TIMEOUT_S
         prefix = self.node.key(keys.ALIVE.format(service=""))
         while True:
@@ -283,33 +289,57 @@ class Bench:
                 raise TimeoutError(f"not alive after {ALIVE_TIMEOUT_S} s: {sorted(set(SERVICES) - alive)}")
             time.sleep(0.2)
 
-    def start_relays(self, sizes: dict[str, int]) -> None:
-        """The floor: a source and four relays, one process each, like the stack's."""
-        endpoint = self.router.spec.endpoint
+    def start_relays(self, sizes: dict[str, int], templates: dict[str, bytes]) -> None:
+        """The floors: for each, a source and four relays, one process each, like the stack's. The bare
+        floor's carry bytes of the stack's sizes; the typed floor's, messages like the stack's last ones."""
+        rate = load(LidarParams).rate_hz
 
-        def floor(key: str) -> str:
+        def bare(key: str) -> str:
             return f"{FLOOR}/{key}"
 
-        roles = {
-            "sim": ["--pub", floor(keys.SCAN), "--size", sizes[keys.SCAN], "--source-hz", load(LidarParams).rate_hz,
-                    "--control", floor("run")],
-            "perception": ["--sub", floor(keys.SCAN), "--pub", floor(keys.WALL), "--size", sizes[keys.WALL]],
-            "wall_follower": ["--sub", floor(keys.WALL), "--pub", floor(keys.DRIVE_NAV), "--size",
-                              sizes[keys.DRIVE_NAV]],
-            "mux": ["--sub", floor(keys.DRIVE_NAV), "--listen", floor(keys.DRIVE_SAFETY), "--pub",
-                    floor(keys.DRIVE_OUT), "--size", sizes[keys.DRIVE_OUT]],
-            "safety": ["--sub", floor(keys.SCAN), "--pub", floor(keys.DRIVE_SAFETY), "--size",
-                       sizes[keys.DRIVE_SAFETY]],
+        def typed(key: str) -> str:
+            return f"{TYPED}/{key}"
+
+        for key, payload in templates.items():
+            (self.log_dir / f"{key.replace('/', '_')}.json").write_bytes(payload)
+
+        def template(key: str) -> list:
+            return ["--template", self.log_dir / f"{key.replace('/', '_')}.json"]
+
+        floors = {  # module -> {the service a relay stands in for: its arguments}
+            "benchmarks.bare_relay": {
+                "sim": ["--pub", bare(keys.SCAN), "--size", sizes[keys.SCAN], "--source-hz", rate,
+                        "--control", bare("run")],
+                "perception": ["--sub", bare(keys.SCAN), "--pub", bare(keys.WALL), "--size", sizes[keys.WALL]],
+                "wall_follower": ["--sub", bare(keys.WALL), "--pub", bare(keys.DRIVE_NAV), "--size",
+                                  sizes[keys.DRIVE_NAV]],
+                "mux": ["--sub", bare(keys.DRIVE_NAV), "--listen", bare(keys.DRIVE_SAFETY), "--pub",
+                        bare(keys.DRIVE_OUT), "--size", sizes[keys.DRIVE_OUT]],
+                "safety": ["--sub", bare(keys.SCAN), "--pub", bare(keys.DRIVE_SAFETY), "--size",
+                           sizes[keys.DRIVE_SAFETY]],
+            },
+            "benchmarks.typed_relay": {
+                "sim": ["--pub", typed(keys.SCAN), *template(keys.SCAN), "--source-hz", rate,
+                        "--control", typed("run")],
+                "perception": ["--sub", typed(keys.SCAN), "--pub", typed(keys.WALL), *template(keys.WALL)],
+                "wall_follower": ["--sub", typed(keys.WALL), "--pub", typed(keys.DRIVE_NAV),
+                                  *template(keys.DRIVE_NAV)],
+                "mux": ["--sub", typed(keys.DRIVE_NAV), "--listen", typed(keys.DRIVE_SAFETY), "--pub",
+                        typed(keys.DRIVE_OUT), *template(keys.DRIVE_OUT)],
+                "safety": ["--sub", typed(keys.SCAN), "--pub", typed(keys.DRIVE_SAFETY),
+                           *template(keys.DRIVE_SAFETY)],
+            },
         }
         priorities = load(HostParams).realtime_priority
-        for k, (service, role) in enumerate(roles.items()):
-            if priorities.get(service) is not None:
-                role = [*role, "--realtime-priority", priorities[service]]
-            log = open(self.log_dir / f"relay{k}.log", "ab")
-            self.relays.append(subprocess.Popen(
-                [sys.executable, "-m", "benchmarks.bare_relay", "--connect", endpoint, *map(str, role)],
-                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True))
-        self.run_control = self.node.session.declare_publisher(f"{FLOOR}/run")
+        for module, roles in floors.items():
+            for service, role in roles.items():
+                if priorities.get(service) is not None:
+                    role = [*role, "--realtime-priority", priorities[service]]
+                log = open(self.log_dir / f"{module.split('.')[-1]}-{service}.log", "ab")
+                self.relays.append(subprocess.Popen(
+                    [sys.executable, "-m", module, "--connect", self.router.spec.endpoint, *map(str, role)],
+                    stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True))
+        self.controls = {prefix: self.node.session.declare_publisher(f"{prefix}/run") for prefix in (FLOOR, TYPED)}
         time.sleep(SETTLE_S)  # the relays' sessions open and their subscriptions reach the router
 
     def sim(self, key: str) -> None:
@@ -349,12 +379,14 @@ class Bench:
         time.sleep(HEALTH_WAIT_S)
         timeline.count(before, counters_of(self.health))
 
-    def floor_block(self, timeline: Timeline, seconds: float) -> None:
-        self.run_control.put(RUN)
+    def floor_block(self, timeline: Timeline, seconds: float, prefix: str = FLOOR) -> None:
+        """A block of one floor's source running (the bare floor's, or the typed floor's)."""
+        self.controls[prefix].put(RUN)
         time.sleep(SETTLE_S)
-        arrivals = self.record(self.floor_probe, seconds)
-        self.run_control.put(HALT)
-        timeline.add(arrivals, floor_stamp)
+        probe = self.floor_probe if prefix == FLOOR else self.typed_probe
+        arrivals = self.record(probe, seconds)
+        self.controls[prefix].put(HALT)
+        timeline.add(arrivals, floor_stamp if prefix == FLOOR else stack_stamp)
 
     def run(self) -> dict:
         args = self.args
@@ -363,21 +395,25 @@ class Bench:
         self.sim(keys.SIM_RESUME)
         time.sleep(WARM_UP_S)
         self.sim(keys.SIM_PAUSE)
-        drive, stop, floor = Timeline(), Timeline(), Timeline()
+        drive, stop, floor, typed = Timeline(), Timeline(), Timeline(), Timeline()
         time.sleep(HEALTH_WAIT_S)
         for block in range(args.blocks):
             if block > 0:
                 self.safety({"controller": load(SafetyParams).controller})  # back to driving
             self.stack_block(drive, block_s, stopping=False)
             if block == 0:  # the floor's payloads are the sizes the stack just sent
+                stop_command = DriveCommand(stamp=1.0, speed=0.0, steering_angle=0.0, source="safety")
                 sizes = {key: drive.size(key) for key in NAV_CHAIN}
-                sizes[keys.DRIVE_SAFETY] = len(encode(DriveCommand(stamp=1.0, speed=0.0, steering_angle=0.0,
-                                                                   source="safety")))
-                self.start_relays(sizes)
+                sizes[keys.DRIVE_SAFETY] = len(encode(stop_command))
+                templates = {key: encode_json(decode(keys.message_type(key), drive.last[key])) for key in NAV_CHAIN}
+                templates[keys.DRIVE_SAFETY] = encode_json(stop_command)
+                self.start_relays(sizes, templates)
             self.floor_block(floor, block_s)
+            self.floor_block(typed, block_s, TYPED)
             self.safety(STOP_ALWAYS)
             self.stack_block(stop, block_s, stopping=True)
             self.floor_block(floor, block_s)
+            self.floor_block(typed, block_s, TYPED)
         load_end = os.getloadavg()
         hops = hop_means(drive, (NAV_CHAIN,)) | hop_means(stop, (SAFETY_CHAIN,))
         floor_hops = hop_means(floor, (NAV_CHAIN, SAFETY_CHAIN))
@@ -387,10 +423,12 @@ class Bench:
         for name, (start, end), stack_line in (("scan -> drive/out", (keys.SCAN, keys.DRIVE_OUT), drive),
                                                  ("scan -> drive/safety", (keys.SCAN, keys.DRIVE_SAFETY), stop)):
             s, f = percentiles(stack_line.latencies_ms(start, end)), percentiles(floor.latencies_ms(start, end))
+            t = percentiles(typed.latencies_ms(start, end))
             answered, scans = stack_line.answered(start, end)
-            result["paths"][name] = {"stack": s, "floor": f, "answered": answered, "scans": scans,
-                                     "ratio": {p: s[p] / f[p] for p in s if p != "samples" and f[p] > 0}}
-        result["hops_ms"] = {"stack": hops, "floor": floor_hops}
+            result["paths"][name] = {"stack": s, "floor": f, "typed": t, "answered": answered, "scans": scans,
+                                     "ratio": {p: s[p] / f[p] for p in s if p != "samples" and f[p] > 0},
+                                     "typed_ratio": {p: t[p] / f[p] for p in t if p != "samples" and f[p] > 0}}
+        result["hops_ms"] = {"stack": hops, "floor": floor_hops, "typed": hop_means(typed, (NAV_CHAIN, SAFETY_CHAIN))}
         result["estimates"] = {"with_arcs": drive.estimates_with_arcs, "all": len(drive.first[keys.WALL])}
         result["stages_us"] = stage_means(drive, NAV_CHAIN[1:]) | stage_means(stop, SAFETY_CHAIN[1:])
         return result
@@ -418,18 +456,20 @@ def report(result: dict) -> str:
              "payloads: " + ", ".join(f"{k} {v} B" for k, v in result["payload_bytes"].items()), "",
              f"{'':<24}{'p50':>9}{'p90':>9}{'p99':>9}{'samples':>9}  (ms)"]
     for name, path in result["paths"].items():
-        for kind in ("stack", "floor"):
+        for kind, label in (("stack", f"{name} stack"), ("floor", "  floor"), ("typed", "  typed floor")):
             p = path[kind]
-            lines.append(f"{name + ' ' + kind if kind == 'stack' else '  floor':<24}"
-                         + "".join(f"{p[f'p{q}']:9.2f}" for q in PERCENTILES) + f"{p['samples']:9d}")
-        lines.append(f"{'  stack / floor':<24}" + "".join(f"{path['ratio'].get(f'p{q}', float('nan')):8.2f}x"
-                                                          for q in PERCENTILES)
-                     + f"   ({path['answered']} of {path['scans']} scans answered)")
+            lines.append(f"{label:<24}" + "".join(f"{p[f'p{q}']:9.2f}" for q in PERCENTILES) + f"{p['samples']:9d}")
+        for ratio, label in (("ratio", "  stack / floor"), ("typed_ratio", "  typed / floor")):
+            lines.append(f"{label:<24}" + "".join(f"{path[ratio].get(f'p{q}', float('nan')):8.2f}x"
+                                                  for q in PERCENTILES)
+                         + (f"   ({path['answered']} of {path['scans']} scans answered)" if ratio == "ratio" else ""))
     lines.append(f"  (driving at {result['cruise_speed']:g} m/s or more; {result['estimates']['with_arcs']} of "
                  f"{result['estimates']['all']} estimates carried the local map's arcs)")
-    lines += ["", "per hop at the probe (mean ms): stack / floor"]
-    for key, ms in result["hops_ms"]["stack"].items():
-        lines.append(f"  -> {key:<20}{ms:8.3f} / {result['hops_ms']['floor'].get(key, float('nan')):.3f}")
+    lines += ["", "per hop at the probe (mean ms): stack / floor / typed floor"]
+    hops = result["hops_ms"]
+    for key, ms in hops["stack"].items():
+        lines.append(f"  -> {key:<20}{ms:8.3f} / {hops['floor'].get(key, float('nan')):.3f}"
+                     f" / {hops['typed'].get(key, float('nan')):.3f}")
     lines += ["", "per stage (mean us per message, the nodes' own timers; transport = the hop less the rest;",
               "  cpu = the handler's CPU time, compute + encode + put less any wait for a core)",
               f"  {'node':<46}" + "".join(f"{s:>10}" for s in STAGES)]
