@@ -1,7 +1,8 @@
 """One relay of `benchmarks.pipeline`'s typed floor: the stack's bus and wire
 without its logic. Where benchmarks/bare_relay.py forwards bytes, this runs a
 runtime.bus Node, as a service does: each message is decoded and validated by
-schemas.wire on Zenoh's thread, handed to the node's handler (at once or via
+schemas.wire on Zenoh's thread (a scan as the perception and safety nodes read
+it, a ScanFrame), handed to the node's handler (at once or via
 its inbox), and answered with a message of the key's type built through its
 pydantic model (`--template`, a JSON file of one, given the input's stamp),
 encoded and put. So the typed floor costs what any Python service on this
@@ -21,6 +22,7 @@ from __future__ import annotations
 import argparse
 import threading
 import time
+from functools import partial
 from pathlib import Path
 
 from pydantic import BaseModel
@@ -28,6 +30,7 @@ from pydantic import BaseModel
 from runtime import keys
 from runtime.bus import BusConfig, Node, Shutdown
 from runtime.host_tuning import set_scheduling
+from schemas import LaserScan, decode, decode_scan_frame
 
 RUN = b"1"  # the control key's payload that starts the source, as benchmarks/bare_relay.py's
 
@@ -63,10 +66,15 @@ def main(argv: list[str] | None = None) -> int:
         def answer(message: BaseModel) -> None:
             publisher.put(out_type.model_validate({**template, "stamp": message.stamp}))
 
+        def subscribe(key: str, handler) -> None:
+            model = message_type(key)
+            decoder = decode_scan_frame if model is LaserScan else partial(decode, model)  # as the services read it
+            node.subscribe_decoded(key, decoder, handler)
+
         if args.sub:
-            node.subscribe(args.sub, message_type(args.sub), answer)
+            subscribe(args.sub, answer)
         for key in args.listen:
-            node.subscribe(key, message_type(key), lambda _message: None)
+            subscribe(key, lambda _message: None)
         running = threading.Event()
         if args.control:
             node.tap(args.control, lambda payload: running.set() if payload == RUN else running.clear())

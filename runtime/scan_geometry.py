@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from schemas import LaserScan
+from schemas import ScanHeader
 
 
 def scan_points(angles: np.ndarray, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -62,16 +62,16 @@ def free_ahead(angles: np.ndarray, ranges: np.ndarray, half_width: float) -> flo
 
 
 class ScanAngles:
-    """Each scan's `LaserScan.angles()`: one read-only array while the scan geometry (first angle,
-    spacing, beam count) stays, so whatever is built on the beams is built again only when that
-    array changes."""
+    """Each scan's `angles()` (a LaserScan's, or a ScanFrame's): one read-only array while the scan
+    geometry (first angle, spacing, beam count) stays, so whatever is built on the beams is built
+    again only when that array changes."""
 
     def __init__(self) -> None:
         self._geometry: tuple[float, float, int] | None = None
         self._angles = np.empty(0)
 
-    def of(self, scan: LaserScan) -> np.ndarray:
-        geometry = (scan.angle_min, scan.angle_increment, len(scan.ranges))
+    def of(self, scan: ScanHeader) -> np.ndarray:
+        geometry = (scan.angle_min, scan.angle_increment, scan.beams())
         if geometry != self._geometry:
             self._geometry, self._angles = geometry, read_only(scan.angles())
         return self._angles

@@ -26,13 +26,15 @@ from schemas.messages import (
     PlacedObstacle,
     Pose2D,
     SafetyStatus,
+    ScanFrame,
+    ScanHeader,
     SimControlReply,
     SimStatus,
     VehicleState,
     WallEstimate,
     WallLine,
 )
-from schemas.wire import WireError, decode, encode
+from schemas.wire import WireError, decode, decode_scan_frame, encode
 
 __all__ = [
     "MESSAGE_TYPES",
@@ -56,6 +58,8 @@ __all__ = [
     "PlacedObstacle",
     "Pose2D",
     "SafetyStatus",
+    "ScanFrame",
+    "ScanHeader",
     "SimControlReply",
     "SimStatus",
     "VehicleState",
@@ -63,5 +67,6 @@ __all__ = [
     "WallLine",
     "WireError",
     "decode",
+    "decode_scan_frame",
     "encode",
 ]

@@ -56,12 +56,10 @@ class Clock(Message):
     time_scale: Finite = Field(1.0, description="requested sim seconds per wall second; 0 = as fast as possible")
 
 
-class LaserScan(Message):
-    """sensor_msgs/LaserScan. A range outside [range_min, range_max], or null
-    (how JSON carries inf/NaN), means no valid return for that beam."""
-
-    # 1081 beams are about 9 KB of JSON; a 4096-beam scanner's would be under 100 KB.
-    max_payload_bytes: ClassVar[int] = 256 * 1024
+class ScanHeader(Message):
+    """A scan's fields but its ranges, with LaserScan's checks on them. `LaserScan` is the message;
+    `ScanFrame` is how the control loop reads one (its ranges kept as the float32 array off the
+    wire). What reads ranges (`ranges_raw`, `ranges_array`) reads them from either."""
 
     stamp: Stamp
     frame_id: str = "laser"
@@ -72,30 +70,36 @@ class LaserScan(Message):
     scan_time: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
     range_min: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
     range_max: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-    # Checked while parsing, so a payload of 85,000 bad entries costs one error, not one per entry.
-    ranges: list[Optional[float]] = Field(max_length=MAX_BEAMS)
     _ranges_array: _Derived = PrivateAttr(default_factory=_Derived)  # ranges_array(), once computed
-    _ranges_source: _Derived = PrivateAttr(default_factory=_Derived)  # the binary decoder's float32 ranges
 
     @model_validator(mode="after")
-    def _consistent(self) -> "LaserScan":
+    def _ordered(self) -> "ScanHeader":
         if self.angle_max <= self.angle_min:
             raise ValueError(f"angle_max ({self.angle_max}) must exceed angle_min ({self.angle_min})")
         if self.range_max <= self.range_min:
             raise ValueError(f"range_max ({self.range_max}) must exceed range_min ({self.range_min})")
-        expected = self.beam_count(self.angle_min, self.angle_max, self.angle_increment)
-        if len(self.ranges) != expected:
-            raise ValueError(
-                f"ranges has {len(self.ranges)} beams but the angles imply {expected}"
-            )
         return self
 
     @staticmethod
     def beam_count(angle_min: float, angle_max: float, angle_increment: float) -> int:
         return int(round((angle_max - angle_min) / angle_increment)) + 1
 
+    def beams(self) -> int:
+        """How many ranges the angles imply (how many a valid scan has)."""
+        return self.beam_count(self.angle_min, self.angle_max, self.angle_increment)
+
+    def beam_mismatch(self, count: int) -> str | None:
+        """Why `count` ranges do not fit the angles; None if they do."""
+        expected = self.beams()
+        return None if count == expected else f"ranges has {count} beams but the angles imply {expected}"
+
     def angles(self) -> np.ndarray:
-        return beam_angles(self.angle_min, self.angle_increment, len(self.ranges))
+        return beam_angles(self.angle_min, self.angle_increment, self.beams())
+
+    def ranges_raw(self) -> np.ndarray:
+        """Ranges as sent, as a fresh float64 array, no return as NaN, nothing else masked: for a consumer
+        that masks them itself on the way to something else (perception's beams, in one pass)."""
+        raise NotImplementedError("a header has no ranges: LaserScan and ScanFrame do")
 
     def ranges_array(self) -> np.ndarray:
         """Ranges as float64 with every invalid return (null, NaN, inf, out of
@@ -110,9 +114,26 @@ class LaserScan(Message):
             derived.value = r
         return derived.value.copy()
 
+
+class LaserScan(ScanHeader):
+    """sensor_msgs/LaserScan. A range outside [range_min, range_max], or null
+    (how JSON carries inf/NaN), means no valid return for that beam."""
+
+    # 1081 beams are about 9 KB of JSON; a 4096-beam scanner's would be under 100 KB.
+    max_payload_bytes: ClassVar[int] = 256 * 1024
+
+    # Checked while parsing, so a payload of 85,000 bad entries costs one error, not one per entry.
+    ranges: list[Optional[float]] = Field(max_length=MAX_BEAMS)
+    _ranges_source: _Derived = PrivateAttr(default_factory=_Derived)  # the binary decoder's float32 ranges
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "LaserScan":
+        mismatch = self.beam_mismatch(len(self.ranges))
+        if mismatch is not None:
+            raise ValueError(mismatch)
+        return self
+
     def ranges_raw(self) -> np.ndarray:
-        """Ranges as sent, as a fresh float64 array, None as NaN, nothing else masked: for a consumer
-        that masks them itself on the way to something else (perception's beams, in one pass)."""
         source = self.__pydantic_private__["_ranges_source"].value
         return np.array(self.ranges, dtype=np.float64) if source is None else source.astype(np.float64)
 
@@ -121,6 +142,38 @@ class LaserScan(Message):
         binary decoder reads them, schemas/wire.py) rather than from the list: one numpy cast instead
         of reading a thousand Python floats. Kept as it is (a read-only view of the payload will do)."""
         self.__pydantic_private__["_ranges_source"].value = ranges  # as in ranges_array: no pydantic lookup
+
+
+class ScanFrame(ScanHeader):
+    """A LaserScan as the control loop reads it (schemas.wire.decode_scan_frame): the header validated
+    as LaserScan's, the ranges the float32 array off the wire, never the list of a thousand Python
+    floats that building a LaserScan costs (most of a scan's decoding). Not a message of its own:
+    `message()` is the LaserScan it was read from."""
+
+    _ranges: _Derived = PrivateAttr(default_factory=_Derived)  # one per beam; NaN: no return
+
+    @classmethod
+    def of(cls, header: dict[str, Any], ranges: np.ndarray) -> "ScanFrame":
+        """The frame of a header's fields and its ranges (float32 or float64, NaN for no return, kept
+        as they are: a read-only view of a payload will do). pydantic's ValidationError for a bad
+        header, ValueError if the ranges' count does not fit its angles."""
+        frame = cls.model_validate(header)
+        mismatch = frame.beam_mismatch(len(ranges))
+        if mismatch is not None:
+            raise ValueError(mismatch)
+        frame.__pydantic_private__["_ranges"].value = ranges
+        return frame
+
+    @classmethod
+    def of_message(cls, scan: LaserScan) -> "ScanFrame":
+        return cls.of(scan.model_dump(exclude={"ranges"}), scan.ranges_raw())
+
+    def ranges_raw(self) -> np.ndarray:
+        return self.__pydantic_private__["_ranges"].value.astype(np.float64)
+
+    def message(self) -> LaserScan:
+        """The LaserScan (NaN ranges stay NaN: valid floats, and JSON's null)."""
+        return LaserScan.model_validate({**self.model_dump(), "ranges": self.ranges_raw().tolist()})
 
 
 class DriveCommand(Message):

@@ -26,7 +26,7 @@ from typing import TypeVar
 import numpy as np
 from pydantic import BaseModel, ValidationError
 
-from schemas.messages import MAX_BEAMS, LaserScan
+from schemas.messages import MAX_BEAMS, LaserScan, ScanFrame
 from schemas.validation import error_summary
 
 M = TypeVar("M", bound=BaseModel)
@@ -94,7 +94,9 @@ def _encode_scan(scan: LaserScan) -> bytes:
     return header + ranges.tobytes() + frame
 
 
-def _decode_scan(payload: bytes) -> LaserScan:
+def _scan_parts(payload: bytes) -> tuple[dict, np.ndarray]:
+    """A binary scan's header fields and its ranges (a read-only view of the payload, no copy), the
+    layout checked; the fields' own checks are the models'."""
     if len(payload) < SCAN_HEADER.size:
         raise WireError(f"invalid LaserScan: {len(payload)} bytes, shorter than the binary header "
                         f"({SCAN_HEADER.size} bytes)")
@@ -109,21 +111,41 @@ def _decode_scan(payload: bytes) -> LaserScan:
     if len(payload) != expected:
         raise WireError(f"invalid LaserScan: {len(payload)} bytes, but its header says {expected} "
                         f"({beams} beams, a frame id of {frame_bytes} bytes)")
-    # A view of the payload, no copy. Its float32 values as Python floats are exact (float32 -> float64
-    # loses nothing), so no float64 copy is needed for the list; ranges_array() casts it on first use,
-    # on the node's thread: this runs on Zenoh's, and only what validation needs happens here.
     ranges = np.frombuffer(payload, RANGE_DTYPE, beams, SCAN_HEADER.size)
     try:
         frame_id = payload[expected - frame_bytes:].decode()
     except UnicodeDecodeError:
         raise WireError("invalid LaserScan: frame_id is not UTF-8") from None
+    return {"frame_id": frame_id, **dict(zip(_SCAN_FIELDS, values))}, ranges
+
+
+def _decode_scan(payload: bytes) -> LaserScan:
+    header, ranges = _scan_parts(payload)
+    # Its float32 values as Python floats are exact (float32 -> float64 loses nothing), so no float64
+    # copy is needed for the list; ranges_array() casts the view on first use, on the node's thread:
+    # this runs on Zenoh's, and only what validation needs happens here.
     try:
-        scan = LaserScan.model_validate({"frame_id": frame_id, "ranges": ranges.tolist(),
-                                         **dict(zip(_SCAN_FIELDS, values))})
+        scan = LaserScan.model_validate({**header, "ranges": ranges.tolist()})
     except ValidationError as exc:
         raise WireError(f"invalid LaserScan: {error_summary(exc)}") from None
     scan.keep_ranges_source(ranges)
     return scan
+
+
+def decode_scan_frame(payload: bytes) -> ScanFrame:
+    """A LaserScan payload (binary, or JSON) read as the control loop reads it: its header validated,
+    its ranges the float32 array, no list built (schemas.messages.ScanFrame). WireError for a
+    payload that decode(LaserScan, ...) would refuse, with the same words."""
+    _check_size(LaserScan, payload)
+    if is_json_object(payload):
+        return ScanFrame.of_message(decode(LaserScan, payload))
+    header, ranges = _scan_parts(payload)
+    try:
+        return ScanFrame.of(header, ranges)
+    except ValidationError as exc:
+        raise WireError(f"invalid LaserScan: {error_summary(exc)}") from None
+    except ValueError as exc:  # the ranges' count
+        raise WireError(f"invalid LaserScan: {exc}") from None
 
 
 BINARY = {LaserScan: (_encode_scan, _decode_scan, SCAN_MAGIC)}  # message type -> (encode, decode, magic)
@@ -155,13 +177,17 @@ def encode_json(message: BaseModel) -> bytes:
     return message.model_dump_json().encode()
 
 
+def _check_size(model: type[BaseModel], payload: bytes) -> None:
+    limit = getattr(model, "max_payload_bytes", DEFAULT_MAX_PAYLOAD_BYTES)
+    if len(payload) > limit:
+        raise WireError(f"invalid {model.__name__}: {len(payload)} bytes, more than its limit of {limit}")
+
+
 def decode(model: type[M], payload: bytes) -> M:
     """The message in `payload`; WireError if it is not a valid `model`. A payload
     larger than the type's `max_payload_bytes` is refused unread: parsing a
     megabyte of JSON would stall the receiver and bloat its memory."""
-    limit = getattr(model, "max_payload_bytes", DEFAULT_MAX_PAYLOAD_BYTES)
-    if len(payload) > limit:
-        raise WireError(f"invalid {model.__name__}: {len(payload)} bytes, more than its limit of {limit}")
+    _check_size(model, payload)
     binary = BINARY.get(model)
     if binary is not None and not is_json_object(payload):
         return binary[1](payload)  # the magic is checked there, so garbage is named as such

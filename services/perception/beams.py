@@ -9,7 +9,7 @@ import numba
 import numpy as np
 
 from runtime.scan_geometry import BeamFan
-from schemas import LaserScan
+from schemas import ScanHeader
 
 
 @numba.njit(cache=True, nogil=True)
@@ -44,6 +44,7 @@ class Beams:
         return cls.on(BeamFan(angles), ranges)
 
     @classmethod
-    def of_scan(cls, fan: BeamFan, scan: LaserScan) -> Beams:
-        """The beams of `scan`, whose beams are the fan's, its ranges masked as ranges_array() does."""
+    def of_scan(cls, fan: BeamFan, scan: ScanHeader) -> Beams:
+        """The beams of `scan` (a LaserScan or a ScanFrame), whose beams are the fan's, its ranges masked
+        as ranges_array() does."""
         return cls(fan.angles, *masked_points(scan.ranges_raw(), scan.range_min, scan.range_max, fan.cos, fan.sin))

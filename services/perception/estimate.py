@@ -11,7 +11,7 @@ import numpy as np
 
 from runtime.params import CarParams, PerceptionParams
 from runtime.scan_geometry import BeamFan, ScanAngles
-from schemas import ArcClearance, LaserScan, Odometry, WallEstimate
+from schemas import ArcClearance, Odometry, ScanHeader, WallEstimate
 from services.perception.beams import Beams, masked_points
 from services.perception.features import Features, line_feature, settings
 from services.perception.local_map import LocalMap
@@ -76,7 +76,8 @@ class ScanPerception:
         self.perception: Perception | None = None
         self.angles: np.ndarray | None = None  # the beams the perception was built for
 
-    def on_scan(self, scan: LaserScan, odometry: Odometry | None) -> WallEstimate:
+    def on_scan(self, scan: ScanHeader, odometry: Odometry | None) -> WallEstimate:
+        """`scan`: a LaserScan, or the ScanFrame the node reads."""
         angles = self.scan_angles.of(scan)
         if self.perception is None or angles is not self.angles:
             self.perception, self.angles = Perception(self.params, self.car, angles), angles

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from runtime import keys
 from runtime.bus import Node
 from runtime.params import CarParams, PerceptionParams, load
-from schemas import LaserScan, Odometry, WallEstimate
+from schemas import Odometry, ScanFrame, WallEstimate, decode_scan_frame
 from services.perception.estimate import ScanPerception, warm_up
 
 DESCRIPTION = "Perception: fits the left and right walls to each scan, publishes perception/wall."
@@ -36,12 +36,12 @@ class PerceptionService:
         self.perception = ScanPerception(config.params, config.car)
         self.odometry: Odometry | None = None
         node.subscribe(keys.ODOM, Odometry, self.on_odometry)
-        node.subscribe(keys.SCAN, LaserScan, self.on_scan)
+        node.subscribe_decoded(keys.SCAN, decode_scan_frame, self.on_scan)  # no list of ranges: ScanFrame
 
     def on_odometry(self, odometry: Odometry) -> None:
         self.odometry = odometry
 
-    def on_scan(self, scan: LaserScan) -> None:
+    def on_scan(self, scan: ScanFrame) -> None:
         self.wall_pub.put(self.perception.on_scan(scan, self.odometry))
 
 

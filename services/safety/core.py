@@ -7,7 +7,7 @@ from __future__ import annotations
 from runtime.params import CarParams, SafetyParams
 from runtime.scan_geometry import ScanAngles
 from runtime.sim_time import SimTime
-from schemas import DriveCommand, LaserScan, Odometry, SafetyStatus
+from schemas import DriveCommand, Odometry, SafetyStatus, ScanHeader
 from services.safety.assessment import Assessment, motion
 from services.safety.policies import make_policy
 
@@ -37,7 +37,7 @@ class SafetyCore:
     def on_nav(self, command: DriveCommand) -> None:
         self.requested_speed, self.requested_steering = command.speed, command.steering_angle
 
-    def assess(self, scan: LaserScan) -> Assessment:
+    def assess(self, scan: ScanHeader) -> Assessment:
         """The verdict on this scan; `engaged`: stop the car (the node sends the stop before it
         builds the status: `status`)."""
         self.last_scan = scan.stamp
@@ -47,7 +47,7 @@ class SafetyCore:
     def status(self, verdict: Assessment, stamp: float) -> SafetyStatus:
         return verdict.status(stamp, self.params.controller)
 
-    def on_scan(self, scan: LaserScan) -> SafetyStatus:
+    def on_scan(self, scan: ScanHeader) -> SafetyStatus:
         """The verdict on this scan as its status; `engaged`: stop the car."""
         return self.status(self.assess(scan), scan.stamp)
 

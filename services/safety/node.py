@@ -13,7 +13,7 @@ from runtime import keys
 from runtime.bus import Node
 from runtime.param_server import ParamServer
 from runtime.params import CarParams, LidarParams, SafetyParams, load
-from schemas import Clock, DriveCommand, LaserScan, Odometry, SafetyStatus
+from schemas import Clock, DriveCommand, Odometry, SafetyStatus, ScanFrame, decode_scan_frame
 from services.safety.core import SafetyCore
 
 CONTROLLERS = get_args(SafetyParams.model_fields["controller"].annotation)
@@ -47,7 +47,7 @@ class SafetyService:
         self.node = node
         self.stop_pub = node.publisher(keys.DRIVE_SAFETY, DriveCommand)
         self.status_pub = node.publisher(keys.SAFETY_STATUS, SafetyStatus)
-        node.subscribe(keys.SCAN, LaserScan, self.on_scan)
+        node.subscribe_decoded(keys.SCAN, decode_scan_frame, self.on_scan)  # no list of ranges: ScanFrame
         node.subscribe(keys.ODOM, Odometry, self.core.on_odom)
         node.subscribe(keys.DRIVE_NAV, DriveCommand, self.core.on_nav)
         node.subscribe(keys.CLOCK, Clock, self.on_clock)
@@ -65,7 +65,7 @@ class SafetyService:
             self.stop(status.stamp)
         self.status_pub.put(status)
 
-    def on_scan(self, scan: LaserScan) -> None:
+    def on_scan(self, scan: ScanFrame) -> None:
         verdict = self.core.assess(scan)
         if verdict.engaged:  # the stop first: the status is built and sent after it, not on its way
             self.stop(scan.stamp)

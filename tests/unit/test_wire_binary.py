@@ -5,12 +5,13 @@ from __future__ import annotations
 import json
 import math
 import struct
+from functools import partial
 
 import numpy as np
 import pytest
 
 from runtime.params import LidarParams, load
-from schemas import LaserScan, WireError, decode, encode
+from schemas import LaserScan, ScanFrame, WireError, decode, decode_scan_frame, encode
 from schemas.export import rendered
 from schemas.messages import MAX_BEAMS
 from schemas.wire import (
@@ -25,6 +26,9 @@ from schemas.wire import (
 )
 
 LIDAR = load(LidarParams)
+# Both ways of reading a scan payload: the message, and the frame the control loop reads (no list).
+DECODERS = pytest.mark.parametrize("read", [partial(decode, LaserScan), decode_scan_frame],
+                                   ids=["LaserScan", "ScanFrame"])
 
 
 def full_scan(stamp: float = 12.025, seed: int = 0, inf: bool = True) -> LaserScan:
@@ -125,42 +129,48 @@ GOOD = encode(full_scan())
     (b"garbage that is long enough to hold a whole header of a binary scan, and more of it too.....",
      "neither"),
 ], ids=["short header", "one byte short", "truncated ranges", "one byte long", "wrong magic", "zeros", "text"])
-def test_malformed_binary_is_a_wire_error(data, says):
+@DECODERS
+def test_malformed_binary_is_a_wire_error(read, data, says):
     with pytest.raises(WireError, match="invalid LaserScan") as exc:
-        decode(LaserScan, data)
+        read(data)
     assert says in str(exc.value)
 
 
-def test_an_unknown_version_is_refused():
+@DECODERS
+def test_an_unknown_version_is_refused(read):
     with pytest.raises(WireError, match=f"version {SCAN_VERSION + 1}, this decoder reads {SCAN_VERSION}"):
-        decode(LaserScan, with_header(GOOD, version=SCAN_VERSION + 1))
+        read(with_header(GOOD, version=SCAN_VERSION + 1))
 
 
 @pytest.mark.parametrize("field", ["stamp", "angle_min", "angle_max", "angle_increment", "scan_time", "range_min",
                                    "range_max", "time_increment"])
 @pytest.mark.parametrize("value", [math.nan, math.inf])
-def test_a_non_finite_header_field_is_refused_by_name(field, value):
+@DECODERS
+def test_a_non_finite_header_field_is_refused_by_name(read, field, value):
     with pytest.raises(WireError, match="invalid LaserScan") as exc:
-        decode(LaserScan, with_header(GOOD, **{field: value}))
+        read(with_header(GOOD, **{field: value}))
     assert field in str(exc.value)
 
 
-def test_beams_over_the_maximum_are_refused_unread():
+@DECODERS
+def test_beams_over_the_maximum_are_refused_unread(read):
     data = with_header(GOOD, beams=MAX_BEAMS + 1)
     with pytest.raises(WireError, match=f"{MAX_BEAMS + 1} beams, more than {MAX_BEAMS}"):
-        decode(LaserScan, data)
+        read(data)
 
 
-def test_beams_disagreeing_with_the_angles_are_refused():
+@DECODERS
+def test_beams_disagreeing_with_the_angles_are_refused(read):
     short = full_scan().model_copy(update={"ranges": [1.0] * 10})  # not validated: built as a bad sender would
     with pytest.raises(WireError, match="ranges has 10 beams but the angles imply 1081"):
-        decode(LaserScan, encode(short))
+        read(encode(short))
 
 
-def test_a_frame_id_that_is_not_utf8_is_refused():
+@DECODERS
+def test_a_frame_id_that_is_not_utf8_is_refused(read):
     data = with_header(GOOD[:-len("laser")] + b"\xff\xfe", frame_id_bytes=2)
     with pytest.raises(WireError, match="frame_id is not UTF-8"):
-        decode(LaserScan, data)
+        read(data)
 
 
 def test_ranges_array_from_the_payload_is_the_one_from_the_list():
@@ -171,3 +181,26 @@ def test_ranges_array_from_the_payload_is_the_one_from_the_list():
     from_list = LaserScan.model_validate(back.model_dump())  # the same fields, no payload to start from
     np.testing.assert_array_equal(back.ranges_array(), from_list.ranges_array())  # NaN in the same places
     assert np.isnan(back.ranges_array()[[5, 8, 10, 12]]).all() and back.ranges_array()[9] == LIDAR.range_max
+
+
+@pytest.mark.parametrize("form", ["binary", "json"])
+def test_a_scan_frame_is_the_scan_without_its_list(form):
+    scan = full_scan()
+    payload = encode(scan) if form == "binary" else encode_json(scan)
+    frame, message = decode_scan_frame(payload), decode(LaserScan, payload)
+    assert isinstance(frame, ScanFrame) and not hasattr(frame, "ranges")
+    assert frame.model_dump() == message.model_dump(exclude={"ranges"})
+    np.testing.assert_array_equal(frame.ranges_raw(), message.ranges_raw())
+    np.testing.assert_array_equal(frame.ranges_array(), message.ranges_array())
+    np.testing.assert_array_equal(frame.angles(), message.angles())
+    # The message back: NaN where the message may have None, which JSON writes as null either way.
+    assert encode_json(frame.message()) == encode_json(message)
+
+
+def test_a_scan_frame_refuses_what_the_message_refuses():
+    with pytest.raises(WireError, match="more than its limit"):
+        decode_scan_frame(b"{" + b" " * LaserScan.max_payload_bytes + b"}")
+    with pytest.raises(WireError, match="invalid LaserScan: ranges: Field required"):
+        decode_scan_frame(encode_json(full_scan()).split(b',"ranges"')[0] + b"}")
+    with pytest.raises(ValueError, match="ranges has 3 beams"):
+        ScanFrame.of(full_scan().model_dump(exclude={"ranges"}), np.ones(3))
