@@ -27,10 +27,12 @@ see the same load on the machine; the ratio of the two is the figure.
 
 Per stage, from the nodes' own timing counters (runtime/bus.py; means per
 message over the run): decode (on Zenoh's thread), the inbox hand-off to the
-node's thread, compute (the handler less its publishing), encode and put of
-the key the chain goes on; the hop at the probe less all of these is
+node's thread, compute (the handler's time before the put of the key the
+chain goes on, less any earlier put: a status built after the command is not
+in it), encode and put of that key; the hop at the probe less all of these is
 transport (and what the timers do not see: the Zenoh callback's hand-over,
-the router); beside them, the handler's CPU time.
+the router); beside them, the whole handler's CPU time (the status
+included).
 
 The services and the router apply host.yaml as they always do
 (runtime/host_tuning.py: the CPUs' wake-up latency held, SCHED_FIFO for the
@@ -191,8 +193,7 @@ def stage_means(timeline: Timeline, hops: tuple[str, ...]) -> dict[str, dict[str
         stages = {
             "decode": per(service, f"{received}.decode_ns", f"{received}.received"),
             "inbox": per(service, f"{received}.queue_ns", f"{received}.handled"),
-            "compute": per(service, f"{received}.handle_ns", f"{received}.handled")
-            - per(service, f"{received}.publish_ns", f"{received}.handled"),
+            "compute": per(service, f"{published}.compute_ns", f"{published}.computed"),
             "encode": per(service, f"{published}.encode_ns", f"{published}.sent"),
             "put": per(service, f"{published}.put_ns", f"{published}.sent"),
         }
@@ -470,8 +471,9 @@ def report(result: dict) -> str:
     for key, ms in hops["stack"].items():
         lines.append(f"  -> {key:<20}{ms:8.3f} / {hops['floor'].get(key, float('nan')):.3f}"
                      f" / {hops['typed'].get(key, float('nan')):.3f}")
-    lines += ["", "per stage (mean us per message, the nodes' own timers; transport = the hop less the rest;",
-              "  cpu = the handler's CPU time, compute + encode + put less any wait for a core)",
+    lines += ["", "per stage (mean us per message, the nodes' own timers; compute = the handler up to the put;",
+              "  transport = the hop less the rest; cpu = the whole handler's CPU time, what it does after the put",
+              "  (a status) included)",
               f"  {'node':<46}" + "".join(f"{s:>10}" for s in STAGES)]
     for node, stages in result["stages_us"].items():
         lines.append(f"  {node:<46}" + "".join(f"{stages[s]:10.1f}" if s in stages else f"{'':>10}"

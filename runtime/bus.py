@@ -25,7 +25,11 @@ waiting in the inbox for the node's thread, or next to nothing when handled at
 once), `<key>.handle_ns` (the handler) of which `<key>.publish_ns` went to
 publishing and `<key>.handle_cpu_ns` was the thread's CPU time (the rest: waiting for
 a core), over `<key>.handled`; per published key `<key>.encode_ns` and
-`<key>.put_ns` over `<key>.sent`. `benchmarks/pipeline.py` reads them.
+`<key>.put_ns` over `<key>.sent`, and, for what a handler publishes,
+`<key>.compute_ns` over `<key>.computed`: the handler's time before that put
+began, less its earlier puts (what the message waited for; the work a handler
+does after it, a status once the command is out, is not on its way).
+`benchmarks/pipeline.py` reads them.
 """
 from __future__ import annotations
 
@@ -282,6 +286,7 @@ class TypedPublisher(Generic[M]):
         self._node = node
         self._publisher = publisher
         self._sent, self._encode_ns, self._put_ns = f"{key}.sent", f"{key}.encode_ns", f"{key}.put_ns"
+        self._computed, self._compute_ns = f"{key}.computed", f"{key}.compute_ns"
 
     def put(self, message: M) -> None:
         if not isinstance(message, self.model):
@@ -291,8 +296,13 @@ class TypedPublisher(Generic[M]):
         encoded = time.perf_counter_ns()
         self._publisher.put(payload)
         done = time.perf_counter_ns()
-        self._node.counters.add_all((self._sent, 1), (self._encode_ns, encoded - start), (self._put_ns, done - encoded))
-        self._node.publish_ns += done - start
+        node = self._node
+        timings = [(self._sent, 1), (self._encode_ns, encoded - start), (self._put_ns, done - encoded)]
+        if node.handling_since is not None:  # from a handler: what this message waited for in it
+            since, published_before = node.handling_since
+            timings += [(self._computed, 1), (self._compute_ns, start - since - (node.publish_ns - published_before))]
+        node.counters.add_all(*timings)
+        node.publish_ns += done - start
 
 
 class Node:
@@ -313,6 +323,7 @@ class Node:
         self._turn = threading.Lock()
         self._turn.acquire()
         self.publish_ns = 0  # time the node's thread spent publishing, for the handlers' timings
+        self.handling_since: tuple[int, int] | None = None  # a handler's start (ns) and publish_ns then
         self._warned: dict[str, float] = {}
         self._warn_lock = threading.Lock()
         self._declared: list = []
@@ -388,9 +399,11 @@ class Node:
             message, queued = item
             start, cpu_start = time.perf_counter_ns(), time.thread_time_ns()
             published = self.publish_ns
+            self.handling_since = (start, published)
             try:
                 handler(message)
             finally:
+                self.handling_since = None
                 done, cpu_done = time.perf_counter_ns(), time.thread_time_ns()
                 self.counters.add_all((handled, 1), (queue_ns, start - queued), (handle_ns, done - start),
                                       (publish_ns, self.publish_ns - published), (handle_cpu_ns, cpu_done - cpu_start))

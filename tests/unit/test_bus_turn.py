@@ -150,3 +150,35 @@ def test_close_closes_the_session_even_when_a_declaration_refuses_to_undeclare(b
     assert receiver.session.is_closed()
     assert receiver.counters["close.undeclare_failed"] == 1
     assert "refused to undeclare (Already borrowed)" in caplog.text
+
+
+def busy_for(seconds: float) -> None:
+    """Work that takes `seconds` of the handler's time (what a handler computes), not a wait for anything."""
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        pass
+
+
+def test_a_put_from_a_handler_is_timed_from_the_handlers_start_less_its_earlier_puts(bus):
+    sender, receiver = bus
+    first, second = receiver.publisher("first", DriveCommand), receiver.publisher("second", DriveCommand)
+    work_s = 0.002
+    handled = Handled()
+
+    def handler(message: DriveCommand) -> None:
+        busy_for(work_s)
+        first.put(message)
+        busy_for(work_s)
+        second.put(message)
+        handled(message)
+
+    receiver.subscribe(KEY, DriveCommand, handler, depth=4)
+    wait_for_subscriber(sender, receiver, handled)
+    c = receiver.counters.snapshot()
+    n = c[f"{KEY}.handled"]
+    assert c["first.computed"] == c["second.computed"] == n >= 1
+    assert c["first.compute_ns"] >= n * work_s * 1e9 and c["second.compute_ns"] >= 2 * n * work_s * 1e9
+    # The second put's wait excludes the first put: with both puts it fits in the handler's time.
+    puts = sum(c[f"{key}.{stage}_ns"] for key in ("first", "second") for stage in ("encode", "put"))
+    assert c["second.compute_ns"] + puts <= c[f"{KEY}.handle_ns"]
+    assert sender.counters[f"{KEY}.computed"] == 0  # a put from no handler has no wait to time
