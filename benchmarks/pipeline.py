@@ -193,7 +193,7 @@ def stage_means(timeline: Timeline, hops: tuple[str, ...]) -> dict[str, dict[str
         stages = {
             "decode": per(service, f"{received}.decode_ns", f"{received}.received"),
             "inbox": per(service, f"{received}.queue_ns", f"{received}.handled"),
-            "compute": per(service, f"{published}.compute_ns", f"{published}.computed"),
+            "compute": per(service, f"{received}->{published}.compute_ns", f"{received}->{published}.computed"),
             "encode": per(service, f"{published}.encode_ns", f"{published}.sent"),
             "put": per(service, f"{published}.put_ns", f"{published}.sent"),
         }

@@ -25,10 +25,11 @@ waiting in the inbox for the node's thread, or next to nothing when handled at
 once), `<key>.handle_ns` (the handler) of which `<key>.publish_ns` went to
 publishing and `<key>.handle_cpu_ns` was the thread's CPU time (the rest: waiting for
 a core), over `<key>.handled`; per published key `<key>.encode_ns` and
-`<key>.put_ns` over `<key>.sent`, and, for what a handler publishes,
-`<key>.compute_ns` over `<key>.computed`: the handler's time before that put
-began, less its earlier puts (what the message waited for; the work a handler
-does after it, a status once the command is out, is not on its way).
+`<key>.put_ns` over `<key>.sent`; and, for a key a handler of subscribed key
+`<in>` publishes, `<in>-><key>.compute_ns` over `<in>-><key>.computed`: the
+handler's time before that put began, less its earlier puts (what the message
+waited for; the work a handler does after it, a status once the command is
+out, is not on its way).
 `benchmarks/pipeline.py` reads them.
 """
 from __future__ import annotations
@@ -279,6 +280,17 @@ class _Inbox:
 
 
 # -------------------------------------------------------------------- node
+@dataclass(frozen=True)
+class _Handling:
+    """The handler running now: on which thread, for which subscribed key, since when (ns), and the
+    node's publish_ns then (what the puts of a handler's message waited for: TypedPublisher.put)."""
+
+    thread: int
+    key: str
+    start_ns: int
+    published_ns: int
+
+
 class TypedPublisher(Generic[M]):
     def __init__(self, node: "Node", key: str, model: type[M], publisher: zenoh.Publisher) -> None:
         self.key = key
@@ -286,7 +298,6 @@ class TypedPublisher(Generic[M]):
         self._node = node
         self._publisher = publisher
         self._sent, self._encode_ns, self._put_ns = f"{key}.sent", f"{key}.encode_ns", f"{key}.put_ns"
-        self._computed, self._compute_ns = f"{key}.computed", f"{key}.compute_ns"
 
     def put(self, message: M) -> None:
         if not isinstance(message, self.model):
@@ -298,9 +309,11 @@ class TypedPublisher(Generic[M]):
         done = time.perf_counter_ns()
         node = self._node
         timings = [(self._sent, 1), (self._encode_ns, encoded - start), (self._put_ns, done - encoded)]
-        if node.handling_since is not None:  # from a handler: what this message waited for in it
-            since, published_before = node.handling_since
-            timings += [(self._computed, 1), (self._compute_ns, start - since - (node.publish_ns - published_before))]
+        handling = node.handling  # read once: another thread's handler may end meanwhile
+        if handling is not None and handling.thread == threading.get_ident():  # this handler's put
+            hop = f"{handling.key}->{self.key}"
+            timings += [(f"{hop}.computed", 1),
+                        (f"{hop}.compute_ns", start - handling.start_ns - (node.publish_ns - handling.published_ns))]
         node.counters.add_all(*timings)
         node.publish_ns += done - start
 
@@ -323,7 +336,7 @@ class Node:
         self._turn = threading.Lock()
         self._turn.acquire()
         self.publish_ns = 0  # time the node's thread spent publishing, for the handlers' timings
-        self.handling_since: tuple[int, int] | None = None  # a handler's start (ns) and publish_ns then
+        self.handling: _Handling | None = None  # the handler running now, if any
         self._warned: dict[str, float] = {}
         self._warn_lock = threading.Lock()
         self._declared: list = []
@@ -399,11 +412,11 @@ class Node:
             message, queued = item
             start, cpu_start = time.perf_counter_ns(), time.thread_time_ns()
             published = self.publish_ns
-            self.handling_since = (start, published)
+            self.handling = _Handling(threading.get_ident(), key, start, published)
             try:
                 handler(message)
             finally:
-                self.handling_since = None
+                self.handling = None
                 done, cpu_done = time.perf_counter_ns(), time.thread_time_ns()
                 self.counters.add_all((handled, 1), (queue_ns, start - queued), (handle_ns, done - start),
                                       (publish_ns, self.publish_ns - published), (handle_cpu_ns, cpu_done - cpu_start))

@@ -78,11 +78,17 @@ class ScanHeader(Message):
             raise ValueError(f"angle_max ({self.angle_max}) must exceed angle_min ({self.angle_min})")
         if self.range_max <= self.range_min:
             raise ValueError(f"range_max ({self.range_max}) must exceed range_min ({self.range_min})")
+        self.beam_count(self.angle_min, self.angle_max, self.angle_increment)  # ValueError past MAX_BEAMS
         return self
 
     @staticmethod
     def beam_count(angle_min: float, angle_max: float, angle_increment: float) -> int:
-        return int(round((angle_max - angle_min) / angle_increment)) + 1
+        """How many beams the angles imply; ValueError past MAX_BEAMS. Finite angles can still imply
+        an infinite count (a span of 3e308, an increment of 5e-324), which int() cannot take."""
+        steps = (angle_max - angle_min) / angle_increment
+        if not steps < MAX_BEAMS:  # inf and NaN included
+            raise ValueError(f"the angles imply {steps:.4g} beams, more than {MAX_BEAMS}")
+        return int(round(steps)) + 1
 
     def beams(self) -> int:
         """How many ranges the angles imply (how many a valid scan has)."""
@@ -151,6 +157,15 @@ class ScanFrame(ScanHeader):
     `message()` is the LaserScan it was read from."""
 
     _ranges: _Derived = PrivateAttr(default_factory=_Derived)  # one per beam; NaN: no return
+
+    def __eq__(self, other: object) -> bool:
+        """The same header and the same ranges (NaN where the other has NaN)."""
+        if not isinstance(other, ScanFrame):
+            return NotImplemented
+        mine, theirs = self.__pydantic_private__["_ranges"].value, other.__pydantic_private__["_ranges"].value
+        return super().__eq__(other) and np.array_equal(mine, theirs, equal_nan=True)
+
+    __hash__ = None  # type: ignore[assignment]  # the ranges are an array: a frame is compared, not hashed
 
     @classmethod
     def of(cls, header: dict[str, Any], ranges: np.ndarray) -> "ScanFrame":

@@ -135,7 +135,7 @@ def _decode_scan(payload: bytes) -> LaserScan:
 def decode_scan_frame(payload: bytes) -> ScanFrame:
     """A LaserScan payload (binary, or JSON) read as the control loop reads it: its header validated,
     its ranges the float32 array, no list built (schemas.messages.ScanFrame). WireError for a
-    payload that decode(LaserScan, ...) would refuse, with the same words."""
+    payload that decode(LaserScan, ...) would refuse, naming the same problem."""
     _check_size(LaserScan, payload)
     if is_json_object(payload):
         return ScanFrame.of_message(decode(LaserScan, payload))

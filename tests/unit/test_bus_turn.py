@@ -176,9 +176,38 @@ def test_a_put_from_a_handler_is_timed_from_the_handlers_start_less_its_earlier_
     wait_for_subscriber(sender, receiver, handled)
     c = receiver.counters.snapshot()
     n = c[f"{KEY}.handled"]
-    assert c["first.computed"] == c["second.computed"] == n >= 1
-    assert c["first.compute_ns"] >= n * work_s * 1e9 and c["second.compute_ns"] >= 2 * n * work_s * 1e9
+    first_hop, second_hop = f"{KEY}->first", f"{KEY}->second"
+    assert c[f"{first_hop}.computed"] == c[f"{second_hop}.computed"] == n >= 1
+    assert c[f"{first_hop}.compute_ns"] >= n * work_s * 1e9 and c[f"{second_hop}.compute_ns"] >= 2 * n * work_s * 1e9
     # The second put's wait excludes the first put: with both puts it fits in the handler's time.
     puts = sum(c[f"{key}.{stage}_ns"] for key in ("first", "second") for stage in ("encode", "put"))
-    assert c["second.compute_ns"] + puts <= c[f"{KEY}.handle_ns"]
-    assert sender.counters[f"{KEY}.computed"] == 0  # a put from no handler has no wait to time
+    assert c[f"{second_hop}.compute_ns"] + puts <= c[f"{KEY}.handle_ns"]
+    assert not any(name.endswith(".computed") for name in sender.counters.snapshot())  # puts from no handler
+
+
+def test_a_put_from_another_thread_during_a_handler_is_not_timed_as_the_handlers(bus):
+    sender, receiver = bus
+    out = receiver.publisher("out", DriveCommand)
+    handled, inside, release = Handled(), threading.Event(), threading.Event()
+
+    def handler(message: DriveCommand) -> None:
+        if message.speed >= 0.0:  # not the probe messages of wait_for_subscriber
+            inside.set()
+            assert release.wait(TIMEOUT_S)
+        handled(message)
+
+    receiver.subscribe(KEY, DriveCommand, handler, depth=4)
+    pub = wait_for_subscriber(sender, receiver, handled)
+    pub.put(command(1.0))
+    def spin_until_released() -> None:  # the node's thread, here another than the test's
+        while not release.is_set():
+            receiver.spin_once(SPIN_SLICE_S)
+
+    spinner = threading.Thread(target=spin_until_released)
+    spinner.start()
+    assert inside.wait(TIMEOUT_S), "the handler never ran"
+    out.put(command(0.0))  # this thread, while the handler runs on another
+    release.set()
+    spinner.join(TIMEOUT_S)
+    assert receiver.counters["out.sent"] == 1
+    assert not any(name.endswith(".computed") for name in receiver.counters.snapshot())

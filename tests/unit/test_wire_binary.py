@@ -153,6 +153,18 @@ def test_a_non_finite_header_field_is_refused_by_name(read, field, value):
 
 
 @DECODERS
+@pytest.mark.parametrize("angles", [{"angle_min": 0.0, "angle_max": 1.0, "angle_increment": 5e-324},
+                                    {"angle_min": -1.7e308, "angle_max": 1.7e308}], ids=["tiny step", "huge span"])
+@pytest.mark.parametrize("form", ["binary", "json"])
+def test_finite_angles_implying_too_many_beams_are_refused(read, angles, form):
+    # Each field is finite, yet the beam count they imply is not: no OverflowError may escape.
+    payload = with_header(GOOD, **angles) if form == "binary" else json.dumps(
+        {**json.loads(encode_json(full_scan())), **angles}).encode()
+    with pytest.raises(WireError, match=f"invalid LaserScan: .*more than {MAX_BEAMS}"):
+        read(payload)
+
+
+@DECODERS
 def test_beams_over_the_maximum_are_refused_unread(read):
     data = with_header(GOOD, beams=MAX_BEAMS + 1)
     with pytest.raises(WireError, match=f"{MAX_BEAMS + 1} beams, more than {MAX_BEAMS}"):
@@ -204,3 +216,11 @@ def test_a_scan_frame_refuses_what_the_message_refuses():
         decode_scan_frame(encode_json(full_scan()).split(b',"ranges"')[0] + b"}")
     with pytest.raises(ValueError, match="ranges has 3 beams"):
         ScanFrame.of(full_scan().model_dump(exclude={"ranges"}), np.ones(3))
+
+
+def test_scan_frames_are_equal_when_their_ranges_are():
+    frame = decode_scan_frame(GOOD)
+    assert frame == decode_scan_frame(GOOD)  # NaN where the other has NaN
+    ranges = frame.ranges_raw()
+    ranges[1] += 0.5
+    assert frame != ScanFrame.of(frame.model_dump(), ranges)
