@@ -93,14 +93,35 @@ class SteeringEstimate:
         return self.angle
 
 
-def odometry_from_ros(msg: Any, steering: SteeringEstimate) -> Odometry:
-    """nav_msgs/Odometry -> ours: the forward speed is the twist's x in the child (body) frame
-    (REP 105); the steering angle comes from the yaw rate (`SteeringEstimate`, which it updates)."""
+@dataclass(frozen=True)
+class RosMotion:
+    """A nav_msgs/Odometry read and validated, all but the steering angle, which takes the bridge's
+    running estimate (`with_steering`): the part that is pure, so done on Zenoh's thread."""
+
+    odometry: Odometry  # steering_angle 0: not yet estimated
+    yaw_rate: float
+
+
+def motion_from_ros(msg: Any) -> RosMotion:
+    """nav_msgs/Odometry -> ours but its steering angle: the forward speed is the twist's x in the
+    child (body) frame (REP 105). ValueError (a ValidationError included) if it is no odometry of ours."""
     twist = msg.twist.twist
     speed, yaw_rate = float(twist.linear.x), float(twist.angular.z)
     if not (math.isfinite(speed) and math.isfinite(yaw_rate)):
         raise ValueError(f"odometry twist not finite: speed {speed}, yaw rate {yaw_rate}")
-    return Odometry(stamp=seconds(msg.header.stamp), speed=speed, steering_angle=steering.update(speed, yaw_rate))
+    return RosMotion(Odometry(stamp=seconds(msg.header.stamp), speed=speed, steering_angle=0.0), yaw_rate)
+
+
+def with_steering(motion: RosMotion, steering: SteeringEstimate) -> Odometry:
+    """The odometry with the steering angle behind its yaw rate (`steering`, which it updates). The
+    angle is finite and within the car's limits by construction, so the message stays valid."""
+    angle = steering.update(motion.odometry.speed, motion.yaw_rate)
+    return motion.odometry.model_copy(update={"steering_angle": angle})
+
+
+def odometry_from_ros(msg: Any, steering: SteeringEstimate) -> Odometry:
+    """nav_msgs/Odometry -> ours, the steering angle from the yaw rate (`SteeringEstimate`, which it updates)."""
+    return with_steering(motion_from_ros(msg), steering)
 
 
 def odometry_to_ros(codec: Codec, odom: Odometry, wheelbase: float) -> Any:

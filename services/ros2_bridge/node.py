@@ -10,7 +10,6 @@ import os
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any
 
 import zenoh
 import zenoh.ext
@@ -123,11 +122,8 @@ class BridgeService:
     def decode_scan(self, payload: bytes) -> tuple[LaserScan, float]:
         return convert.scan_from_ros(self.codec.decode(payload, LASER_SCAN)), time.monotonic()
 
-    def decode_odometry(self, payload: bytes) -> tuple[Any, float]:
-        msg = self.codec.decode(payload, ODOMETRY)
-        probe = convert.SteeringEstimate(self.steering.wheelbase, self.steering.min_speed, self.steering.max_angle)
-        convert.odometry_from_ros(msg, probe)  # ValueError if it is no valid odometry of ours
-        return msg, time.monotonic()
+    def decode_odometry(self, payload: bytes) -> tuple[convert.RosMotion, float]:
+        return convert.motion_from_ros(self.codec.decode(payload, ODOMETRY)), time.monotonic()
 
     def decode_clock(self, payload: bytes) -> Clock:
         return convert.clock_from_ros(self.codec.decode(payload, CLOCK))
@@ -138,9 +134,9 @@ class BridgeService:
         self.car_clock.observe(scan.stamp, arrival)
         self.scan_pub.put(scan)
 
-    def on_odometry(self, item: tuple[Any, float]) -> None:
-        msg, arrival = item
-        odometry = convert.odometry_from_ros(msg, self.steering)
+    def on_odometry(self, item: tuple[convert.RosMotion, float]) -> None:
+        motion, arrival = item
+        odometry = convert.with_steering(motion, self.steering)  # the estimate's state: the node's thread
         self.car_clock.observe(odometry.stamp, arrival)
         self.odom_pub.put(odometry)
 

@@ -151,6 +151,20 @@ def test_odometry_round_trips_and_recovers_the_steering_angle():
         convert.odometry_from_ros(msg, steering)
 
 
+def test_odometry_is_validated_without_the_steering_estimate_and_estimated_once():
+    steering = convert.SteeringEstimate(wheelbase=0.25, min_speed=0.1, max_angle=0.34)
+    msg = through_cdr(convert.odometry_to_ros(CODEC, Odometry(stamp=4.5, speed=2.0, steering_angle=0.2), 0.25),
+                      ODOMETRY)
+    motion = convert.motion_from_ros(msg)  # what the bridge does on Zenoh's thread
+    assert steering.angle == 0.0 and motion.odometry.steering_angle == 0.0  # the estimate untouched
+    odometry = convert.with_steering(motion, steering)  # the node's thread
+    assert odometry.steering_angle == pytest.approx(0.2, abs=1e-12) == steering.angle
+    assert (odometry.stamp, odometry.speed) == (4.5, 2.0)
+    msg.header.stamp.sec = -1  # before the epoch: no stamp of ours
+    with pytest.raises(ValueError):
+        convert.motion_from_ros(msg)
+
+
 def test_a_drive_command_round_trips_as_ackermann_drive_stamped():
     command = DriveCommand(stamp=7.125, speed=-0.75, steering_angle=0.25, source="mux")
     msg = through_cdr(convert.drive_to_ros(CODEC, command), ACKERMANN_DRIVE_STAMPED)
