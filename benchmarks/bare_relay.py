@@ -18,6 +18,7 @@ import signal
 import struct
 import threading
 import time
+from typing import Callable
 
 import zenoh
 
@@ -26,6 +27,23 @@ from runtime.host_tuning import set_scheduling
 
 STAMP = struct.Struct("<d")  # the stamp every floor payload starts with
 RUN = b"1"  # the control key's payload that starts the source; anything else stops it
+HALT = b"0"  # the payload the benchmark stops it with
+
+
+def run_source(running: threading.Event, alive: Callable[[], bool], rate_hz: float,
+               publish: Callable[[float], None]) -> None:
+    """A floor's source: while `alive()`, `publish(stamp)` at `rate_hz` whenever `running` is set, the
+    stamp counting periods; a pause restarts the schedule rather than catching up."""
+    period, count = 1.0 / rate_hz, 0
+    due = time.perf_counter()
+    while alive():
+        if not running.wait(0.1):
+            due = time.perf_counter()
+            continue
+        count += 1
+        publish(count * period)
+        due += period
+        time.sleep(max(0.0, due - time.perf_counter()))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,17 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         declared.append(session.declare_subscriber(
             args.control, lambda s: running.set() if s.payload.to_bytes() == RUN else running.clear()))
     if args.source_hz:
-        period = 1.0 / args.source_hz
-        count = 0
-        due = time.perf_counter()
-        while not stop.is_set():
-            if not running.wait(0.1):
-                due = time.perf_counter()
-                continue
-            count += 1
-            publisher.put(STAMP.pack(count * period) + padding)
-            due += period
-            time.sleep(max(0.0, due - time.perf_counter()))
+        run_source(running, lambda: not stop.is_set(), args.source_hz,
+                   lambda stamp: publisher.put(STAMP.pack(stamp) + padding))
     else:
         stop.wait()
     for entity in declared:

@@ -54,6 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.bare_relay import HALT, RUN
 from racecar.launch import ALIVE_TIMEOUT_S, Stack, StackSpec
 from runtime import keys
 from runtime.access import SERVICES
@@ -75,7 +76,6 @@ from schemas.wire import encode_json
 
 FLOOR = "floor"  # the floor's keys: the stack's, under this prefix
 TYPED = "typed"  # the typed floor's keys (benchmarks/typed_relay.py), likewise
-RUN, HALT = b"1", b"0"  # benchmarks/bare_relay.py's control payloads
 QUERY_TIMEOUT_S = 5.0
 SETTLE_S = 1.0  # after a switch (resume, the source on, the safety rule), before counting: the chain refills
 STOP_SETTLE_S = 1.5  # the seed's rule engaging and the car braking to rest
@@ -301,11 +301,12 @@ class Bench:
         def typed(key: str) -> str:
             return f"{TYPED}/{key}"
 
+        template_files = {key: self.log_dir / f"{key.replace('/', '_')}.json" for key in templates}
         for key, payload in templates.items():
-            (self.log_dir / f"{key.replace('/', '_')}.json").write_bytes(payload)
+            template_files[key].write_bytes(payload)
 
         def template(key: str) -> list:
-            return ["--template", self.log_dir / f"{key.replace('/', '_')}.json"]
+            return ["--template", template_files[key]]
 
         floors = {  # module -> {the service a relay stands in for: its arguments}
             "benchmarks.bare_relay": {

@@ -21,18 +21,16 @@ from __future__ import annotations
 
 import argparse
 import threading
-import time
 from functools import partial
 from pathlib import Path
 
 from pydantic import BaseModel
 
+from benchmarks.bare_relay import RUN, run_source
 from runtime import keys
 from runtime.bus import BusConfig, Node, Shutdown
 from runtime.host_tuning import set_scheduling
 from schemas import LaserScan, decode, decode_scan_frame
-
-RUN = b"1"  # the control key's payload that starts the source, as benchmarks/bare_relay.py's
 
 
 def message_type(key: str) -> type[BaseModel]:
@@ -79,16 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.control:
             node.tap(args.control, lambda payload: running.set() if payload == RUN else running.clear())
         if args.source_hz:
-            period, count = 1.0 / args.source_hz, 0
-            due = time.perf_counter()
-            while node.running:
-                if not running.wait(0.1):
-                    due = time.perf_counter()
-                    continue
-                count += 1
-                publisher.put(out_type.model_validate({**template, "stamp": count * period}))
-                due += period
-                time.sleep(max(0.0, due - time.perf_counter()))
+            run_source(running, lambda: node.running, args.source_hz,
+                       lambda stamp: publisher.put(out_type.model_validate({**template, "stamp": stamp})))
         else:
             node.spin()
     return 0

@@ -136,9 +136,9 @@ def decode_scan_frame(payload: bytes) -> ScanFrame:
     """A LaserScan payload (binary, or JSON) read as the control loop reads it: its header validated,
     its ranges the float32 array, no list built (schemas.messages.ScanFrame). WireError for a
     payload that decode(LaserScan, ...) would refuse, naming the same problem."""
-    _check_size(LaserScan, payload)
     if is_json_object(payload):
-        return ScanFrame.of_message(decode(LaserScan, payload))
+        return ScanFrame.of_message(decode(LaserScan, payload))  # which checks the size
+    _check_size(LaserScan, payload)
     header, ranges = _scan_parts(payload)
     try:
         return ScanFrame.of(header, ranges)
