@@ -26,7 +26,7 @@ from racecar import credentials, dashboard, echo, param, record, replay, runner,
 from racecar.launch import ALIVE_TIMEOUT_S, VIEW, Stack, StackSpec, flags, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
-from racecar.runner import RunFailed, run_scenario
+from racecar.runner import LOCKSTEP, RunFailed, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, ScenarioError, load_scenario
 from racecar.view import command as view_command
 from runtime import keys
@@ -57,6 +57,9 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
     up.add_argument("--start", help="named start pose or X,Y,YAW")
     up.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R", help="add a cone; repeatable")
     up.add_argument("--time-scale", type=float, help="sim seconds per wall second")
+    up.add_argument("--lockstep", action="store_true",
+                    help="the sim waits for the control loop's answer to every scan, then runs as fast as it can "
+                         "(deterministic; the car's world, faults and driving by hand, want real time: the default)")
     up.add_argument("--side", type=int, choices=(-1, 1), help="wall to follow: +1 left, -1 right")
     up.add_argument("--velocity", type=float, help="m/s")
     up.add_argument("--desired-distance", type=float, help="m")
@@ -101,7 +104,8 @@ def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerPar
         log_dir=args.log_dir or Path(tempfile.mkdtemp(prefix="racecar-")),
         args={
             "sim": ["--paused", *flags(map=args.map or load(SimParams).demo_map, start=start, obstacle=args.obstacle,
-                                        time_scale=args.time_scale)],
+                                        time_scale=args.time_scale,
+                                        clock=LOCKSTEP if getattr(args, "lockstep", False) else None)],
             "wall_follower": flags(side=follower.side, velocity=follower.velocity,
                                     desired_distance=follower.desired_distance),
             "safety": flags(threshold=args.threshold),
@@ -162,6 +166,10 @@ def cmd_up(args: argparse.Namespace) -> int:
     except CredentialsError as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 2
+    if args.lockstep and (args.time_scale is not None or args.ros2):
+        print("racecar: --lockstep runs the sim as fast as the loop answers: no --time-scale, and no real car "
+              "(--ros2)", file=sys.stderr)
+        return 2
     if args.ros2 and args.duration is not None:
         print("racecar: --duration counts the sim's seconds; on a real car (--ros2) stop with Ctrl-C", file=sys.stderr)
         return 2
@@ -213,13 +221,24 @@ def cmd_up(args: argparse.Namespace) -> int:
             print(f"racecar: processes that did not exit cleanly: {unclean}", file=sys.stderr)
 
 
+def add_clock_arguments(parser: argparse.ArgumentParser) -> None:
+    """An evaluation's clock (README, "Two clocks"): lockstep unless asked otherwise."""
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--lockstep", action="store_true",
+                       help="the default: each scan waits for the control loop's answer; deterministic, as fast "
+                            "as the CPUs allow")
+    which.add_argument("--realtime", action="store_true", help="step on the wall clock instead (at --time-scale)")
+    parser.add_argument("--time-scale", type=float,
+                        help="real time only: sim seconds per wall second (default from sim.yaml); implies --realtime")
+
+
 def _add_scenario(sub: argparse._SubParsersAction) -> None:
     sc = sub.add_parser("scenario", help="run a scenario file through the whole stack and print its metrics",
                         description="Start the multi-process stack on a scenario file, wait for its end, "
                                     "stop everything and print the metrics.")
     sc.add_argument("file", type=Path, help="scenario YAML file")
     sc.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
-    sc.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
+    add_clock_arguments(sc)
     sc.add_argument("--log-dir", type=Path, help="where each process writes its log (default: a temp dir)")
     sc.set_defaults(func=cmd_scenario)
 
@@ -233,7 +252,8 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         return 2
     runner.interrupted.install()  # Ctrl-C ends the wait; the runner still stops every process
     try:
-        metrics = run_scenario(loaded, args.time_scale, args.log_dir).metrics
+        clock = chosen_clock(args) if (args.lockstep or args.realtime or args.time_scale is not None) else None
+        metrics = run_scenario(loaded, clock, args.log_dir).metrics
     except RunFailed as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 1
@@ -253,7 +273,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     t1 = which.add_parser("table1", help="wall following on the U-course at 1.0..4.0 m/s, seed PD vs pursuit")
     t1.add_argument("--json", action="store_true", help="print one JSON array, a row per run")
     t1.add_argument("--out", type=Path, help="write table1.csv, table1.md and the Fig. 4 / Fig. 5 PNGs here")
-    t1.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
+    add_clock_arguments(t1)
     t1.add_argument("--velocities", type=float, nargs="+", help="instead of 1.0 1.25 1.5 1.75 2.0 2.5 3.0 3.5 4.0")
     t1.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
     t1.add_argument("--car-params", type=Path, help="a car parameter file for every service (e.g. a longer "
@@ -264,7 +284,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
                           help="a cone ahead: the seed's threshold stop over 0.4..1.2 m vs the predictive stop")
     t2.add_argument("--json", action="store_true", help="print one JSON array, a row per run")
     t2.add_argument("--out", type=Path, help="write table2.csv, table2.md and stopped_distance.png here")
-    t2.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
+    add_clock_arguments(t2)
     t2.add_argument("--seed-velocities", type=float, nargs="*", help="instead of 1.0 1.25 1.5 2.0 3.0 4.0")
     t2.add_argument("--velocities", type=float, nargs="*",
                     help="the predictive controller's speeds, instead of 0.5 1.0 ... 4.0")
@@ -276,7 +296,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
                                             "realistic LiDAR, both controllers, 1..4 m/s")
     bd.add_argument("--json", action="store_true", help="print one JSON array, a row per run")
     bd.add_argument("--out", type=Path, help="write buildings.csv, buildings.md and a path plot per route here")
-    bd.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
+    add_clock_arguments(bd)
     bd.add_argument("--maps", nargs="+", choices=buildings_maps(), help="instead of all of them")
     bd.add_argument("--velocities", type=float, nargs="+", help="instead of 1 2 3 4")
     bd.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")

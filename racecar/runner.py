@@ -2,6 +2,7 @@
 the engine of `racecar scenario` (and of the experiments built on it)."""
 from __future__ import annotations
 
+import argparse
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +20,30 @@ from schemas import FollowerStatus, MuxStatus, SafetyStatus, VehicleState
 
 STATUS_TIMEOUT_S = 5.0  # wall seconds to wait for the sim's closing status
 WALL_MARGIN = 3.0  # a run may take this many times its sim time limit (divided by the time scale) in wall time
+LOCKSTEP = "lockstep"
+REALTIME = "realtime"
+
+
+@dataclass(frozen=True)
+class Clocking:
+    """Which clock a run's sim keeps (README, "Two clocks"): lockstep, the default for evaluation
+    (each scan waits for the control loop's answer: the same run, the same answer, as fast as the
+    CPUs allow), or real time at a time scale (the car's world: what load and latency do to it)."""
+
+    lockstep: bool = True
+    time_scale: float | None = None  # real time only; None: sim.yaml's
+
+    @property
+    def name(self) -> str:
+        return LOCKSTEP if self.lockstep else REALTIME
+
+    def sim_flags(self) -> list[str]:
+        return flags(clock=self.name, time_scale=None if self.lockstep else self.time_scale)
+
+    def wall_budget(self, sim_s: float) -> float:
+        """Wall seconds a run of `sim_s` sim seconds may take; lockstep goes as fast as the loop answers,
+        which a loaded machine may slow below real time (its barrier fails fast on a silent service)."""
+        return ALIVE_TIMEOUT_S + WALL_MARGIN * sim_s / (1.0 if self.lockstep else (self.time_scale or 1.0))
 
 
 class RunFailed(RuntimeError):
@@ -41,7 +66,16 @@ class RunRecord:
     mux: list[MuxStatus] = field(default_factory=list)
 
 
-def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path,
+def chosen_clock(args: argparse.Namespace) -> Clocking:
+    """The clock a command's flags ask for (racecar.cli add_clock_arguments): lockstep unless
+    --realtime, or a --time-scale, which only the real-time clock has."""
+    if args.lockstep and args.time_scale is not None:
+        raise RunFailed("--time-scale paces the real-time clock; lockstep runs as fast as the loop answers: "
+                        "drop one of --lockstep and --time-scale")
+    return Clocking(lockstep=not (args.realtime or args.time_scale is not None), time_scale=args.time_scale)
+
+
+def stack_spec(loaded: LoadedScenario, clocking: Clocking, log_dir: Path,
                car_params: Path | None = None) -> StackSpec:
     s = loaded.scenario
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -53,9 +87,11 @@ def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path,
         sim.append("--no-course-obstacles")
         for o in s.obstacles:
             sim += flags(obstacle=f"{o.x},{o.y},{o.radius}")
-    if time_scale is not None:
-        sim += flags(time_scale=time_scale)
-    sim += flags(lidar_params=loaded.lidar_spec)
+    sim += clocking.sim_flags()
+    # The sim ends the run itself, at the step it happens: the same sim time however late anyone watches.
+    sim += flags(lidar_params=loaded.lidar_spec, end_time=s.time_limit,
+                 end_zone=f"{s.end.x},{s.end.y},{s.end.radius}" if s.end else None)
+    sim.append("--end-on-collision")
     follower = flags(params=follower_file)
     safety = flags(params=safety_file)
     perception: list[str] = []
@@ -66,19 +102,21 @@ def stack_spec(loaded: LoadedScenario, time_scale: float | None, log_dir: Path,
                                             "safety": safety})
 
 
-def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_dir: Path | None = None,
+def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_dir: Path | None = None,
                  car_params: Path | None = None, extra_args: dict[str, list[str]] | None = None,
                  until: Callable[[Monitor], bool] | None = None) -> RunRecord:
     """Start the stack on the scenario, wait for its end (end zone reached,
     collision, time limit, or `until(monitor)`, which may also act on the run,
-    e.g. drop an obstacle in), stop everything, return the metrics."""
+    e.g. drop an obstacle in), stop everything, return the metrics. The clock is
+    `clocking`'s, else the scenario file's, else lockstep."""
     s = loaded.scenario
+    clocking = clocking or Clocking(lockstep=s.clock != REALTIME)
     log_dir = log_dir or Path(tempfile.mkdtemp(prefix="racecar-scenario-"))
-    spec = stack_spec(loaded, time_scale, log_dir, car_params)
+    spec = stack_spec(loaded, clocking, log_dir, car_params)
     for service, args in (extra_args or {}).items():
         spec.args[service] = spec.args.get(service, []) + args
     end = (s.end.x, s.end.y, s.end.radius) if s.end else None
-    wall_budget = ALIVE_TIMEOUT_S + WALL_MARGIN * s.time_limit / (time_scale or 1.0)
+    wall_budget = clocking.wall_budget(s.time_limit)
     stack = Stack(spec)
     monitor: Monitor | None = None
     try:
@@ -91,9 +129,12 @@ def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_di
             if interrupted.requested:
                 raise RunFailed(f"interrupted ({interrupted.signal_name}); logs in {log_dir}")
             if stack.dead():
-                raise RunFailed(f"processes exited during the run: {stack.dead()} (logs in {log_dir})")
+                failure = monitor.sim_status.lockstep_error if monitor.sim_status else None
+                raise RunFailed(f"processes exited during the run: {stack.dead()}"
+                                + (f": {failure}" if failure else "") + f" (logs in {log_dir})")
             last = monitor.states[-1] if monitor.states else None
-            return last is not None and (last.collided or last.stamp >= s.time_limit
+            ended = monitor.sim_status is not None and monitor.sim_status.end_reason is not None
+            return last is not None and (ended or last.collided or last.stamp >= s.time_limit
                                          or (end is not None and reached(last, end))
                                          or (until is not None and until(monitor)))
 
@@ -121,6 +162,7 @@ def run_scenario(loaded: LoadedScenario, time_scale: float | None = None, log_di
     f = loaded.follower
     metrics = scenario_metrics(states, f.side, f.desired_distance, end, status.realtime_factor, status.late_commands)
     metrics["safety_stops"] = safety_stops(series[1])
+    metrics |= {"clock": status.clock, "trajectory_hash": status.trajectory_hash}
     return RunRecord(metrics, states, *series)
 
 

@@ -11,6 +11,7 @@ safety parameters, obstacles, end zone, time limit, seed).
     seed: 0
     lidar: realistic               # optional, the default: lidar_realistic.yaml; `packaged`: lidar.yaml's
                                    #   clean sensor; or a LiDAR parameter file of your own
+    clock: lockstep                # optional, the default (deterministic); realtime: on the wall clock
 
 A built-in course's own obstacles are used unless `obstacles` is given.
 """
@@ -68,6 +69,8 @@ class Scenario(_Strict):
     end: Optional[Circle] = None
     time_limit: Positive
     seed: int = Field(0, ge=0)
+    clock: Optional[Literal["lockstep", "realtime"]] = Field(
+        None, description="lockstep (the default: deterministic, as fast as the CPUs allow) or realtime")
     lidar: str = Field(DEFAULT_LIDAR, min_length=1,
                        description="a LiDAR parameter file (relative to the scenario) or a packaged profile: "
                                    "realistic (the default: the sensor as it behaves), packaged (lidar.yaml's "

@@ -48,7 +48,8 @@ def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
     params_set = tuple(keys.PARAMS_SET.format(service=s) for s in keys.PARAMETERISED)
     table = {
         "sim": Grants(publishes=(keys.SCAN, keys.CLOCK, keys.SIM_STATE, keys.ODOM, keys.SIM_STATUS),
-                      subscribes=(keys.DRIVE_OUT,), answers=(*sim_controls, keys.SIM_MAP)),
+                      subscribes=(keys.DRIVE_OUT, keys.LOOP_ACK.format(service="*")),
+                      answers=(*sim_controls, keys.SIM_MAP)),
         "perception": Grants(publishes=(keys.WALL,), subscribes=(keys.SCAN, keys.ODOM)),
         "wall_follower": Grants(publishes=(keys.DRIVE_NAV, keys.FOLLOWER_STATUS),
                                 subscribes=(keys.WALL, keys.MUX_STATUS), answers=(keys.FOLLOWER_PARAMS,)),
@@ -91,7 +92,8 @@ def router_acl(namespace: str = "", mux: MuxParams | None = None) -> dict:
     policies: list[dict] = []
     alive_all = _scoped(namespace, keys.ALIVE.format(service="*"))
     for role, g in grants(mux).items():
-        own = [_scoped(namespace, keys.HEALTH.format(service=role))] if role in NODES else []
+        own_keys = (keys.HEALTH, keys.LOOP_ACK) if role in NODES else ()  # its health report and loop account
+        own = [_scoped(namespace, k.format(service=role)) for k in own_keys]
         publishes = [_scoped(namespace, k) for k in g.publishes] + own
         subscribes = [_scoped(namespace, k) for k in g.subscribes]
         answers = [_scoped(namespace, k) for k in g.answers]

@@ -6,12 +6,12 @@ A node's code runs one piece at a time, whichever thread runs it: its
 handlers hold the node's *turn*, which the node's own thread holds except while
 it waits for input in `spin_once()`. A Zenoh callback decodes and validates the
 payload (pure, no node state), counts and drops it if invalid; then, if the
-node's thread is only waiting (the turn is free) and no older message of the
+node's thread is only waiting (the turn is free) and no older message of any
 subscription is pending, it calls the handler there and then, on the Zenoh
 thread that is already awake, sparing the hand-off to a sleeping thread;
-otherwise it puts the message into a bounded per-subscription inbox (newest
-kept, oldest dropped and counted) that the node's thread drains in
-`spin()`/`spin_once()`. Zenoh's thread never waits for the turn, and queries
+otherwise it puts the message into the node's inbox (bounded per subscription:
+newest kept, oldest dropped and counted), which the node's thread drains in
+`spin()`/`spin_once()` in the order the messages arrived. Zenoh's thread never waits for the turn, and queries
 are always answered from the inbox. So a node's logic is single-threaded,
 while it computes (a sim stepping, a handler running) input queues instead of
 stalling Zenoh, a burst of input cannot grow memory, and a flood of garbage
@@ -51,7 +51,7 @@ from pydantic import BaseModel
 
 from runtime import access, host_tuning, keys
 from runtime.params import HostParams, ParamError, load
-from schemas import NodeHealth, WireError, decode, encode
+from schemas import LoopAck, NodeHealth, WireError, decode, encode
 from schemas.wire import media_type
 
 M = TypeVar("M", bound=BaseModel)
@@ -145,6 +145,14 @@ def setup_logging() -> None:
     )
 
 
+class ServiceFailed(RuntimeError):
+    """A service that cannot go on and says why: its process exits with `code` (service_main)."""
+
+    def __init__(self, code: int, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+
+
 # --------------------------------------------------------------- shutdown
 class Shutdown:
     """SIGINT/SIGTERM set a flag that every loop polls; nothing else happens in
@@ -214,69 +222,91 @@ class Counters:
 
 # ------------------------------------------------------------------ inbox
 class _Source:
-    """One subscription's or queryable's bounded queue of pending items."""
+    """One subscription's or queryable's pending items, newest `depth` kept."""
 
     def __init__(self, label: str, depth: int, dispatch: Callable[[object], None]) -> None:
         self.label = label
-        self.pending: deque = deque(maxlen=depth)
+        self.depth = depth
+        self.pending: deque[list] = deque()  # its live entries [item, live], oldest first
         self.dispatch = dispatch
-        self.scheduled = False  # in the ready queue (so it has pending items)
-        self.in_flight = False  # an item of it popped and not yet handled
 
 
 class _Inbox:
-    """Every source's pending items and the sources with some, under one Condition. The node's thread
-    waits in Condition.wait, whose timed lock ends at its timeout even when a signal is handled
-    meanwhile; not in queue.SimpleQueue.get(timeout), which in CPython 3.11 then waits forever if the
-    handling ends past the deadline (getting the GIL back from busy Zenoh threads can take that long):
-    a service that never exits on SIGTERM (tests/unit/test_bus_inbox.py)."""
+    """Every source's pending items in one queue, handled in the order they arrived, whatever
+    their key: Zenoh delivers what one session publishes at one priority in the order it was
+    published, so a node handles the sim's clock, odometry and scan of one instant as they were sent
+    (the lockstep clock's determinism rests on it: services/sim/lockstep.py). A source over its depth
+    drops its oldest item (counted), marked dead in the queue and skipped there; the queue is
+    compacted when dead entries outnumber the live ones, so a flood cannot grow memory.
+
+    The node's thread waits in Condition.wait, whose timed lock ends at its timeout even when a
+    signal is handled meanwhile; not in queue.SimpleQueue.get(timeout), which in CPython 3.11 then
+    waits forever if the handling ends past the deadline (getting the GIL back from busy Zenoh threads
+    can take that long): a service that never exits on SIGTERM (tests/unit/test_bus_inbox.py)."""
+
+    COMPACT_SLACK = 64  # dead entries tolerated beyond the live ones before the queue is rebuilt
 
     def __init__(self, counters: Counters) -> None:
         self._cond = threading.Condition()
-        self._ready: deque[_Source] = deque()
+        self._queue: deque[tuple[_Source, list]] = deque()
+        self._live = 0
+        self._in_flight = False  # an item popped and not yet handled
+        self._woken = False  # wake() called: the next pop returns at once, empty-handed if need be
         self._counters = counters
 
     def push(self, source: _Source, item: object) -> None:
-        # Runs on a Zenoh thread: constant time, never blocks for long.
+        # Runs on a Zenoh thread: amortised constant time, never blocks for long.
         with self._cond:
-            if len(source.pending) == source.pending.maxlen:
+            if len(source.pending) >= source.depth:
+                source.pending.popleft()[1] = False
+                self._live -= 1
                 self._counters.add(f"{source.label}.dropped")
-            source.pending.append(item)
-            if not source.scheduled:
-                source.scheduled = True
-                self._ready.append(source)
+            entry = [item, True]
+            source.pending.append(entry)
+            self._queue.append((source, entry))
+            self._live += 1
+            if len(self._queue) > 2 * self._live + self.COMPACT_SLACK:
+                self._queue = deque(pair for pair in self._queue if pair[1][1])
             self._cond.notify()
 
     def pop(self, timeout: float) -> tuple[_Source, object] | None:
-        """The next item, waiting up to `timeout` s; `done(source)` once it is handled."""
+        """The oldest live item, waiting up to `timeout` s; `done(source)` once it is handled."""
         with self._cond:
-            if not self._ready:
-                self._cond.wait(timeout)
-                if not self._ready:
+            if not self._live:
+                if not self._woken:
+                    self._cond.wait(timeout)
+                self._woken = False
+                if not self._live:
                     return None
-            source = self._ready.popleft()
-            item = source.pending.popleft()
-            source.in_flight = True
-            if source.pending:
-                self._ready.append(source)  # round robin between sources
-            else:
-                source.scheduled = False
-            return source, item
+            while True:
+                source, entry = self._queue.popleft()
+                if entry[1]:
+                    break
+            source.pending.popleft()  # the oldest live entry of its source is this one
+            self._live -= 1
+            self._in_flight = True
+            return source, entry[0]
 
-    def done(self, source: _Source) -> None:
+    def wake(self) -> None:
+        """End the node thread's wait now (or its next one) even with nothing to hand it."""
         with self._cond:
-            source.in_flight = False
+            self._woken = True
+            self._cond.notify()
 
-    def idle(self, source: _Source) -> bool:
-        """Nothing of `source` waits or is being handled: a new item of it may be handled at once
-        without overtaking an older one."""
+    def done(self, _source: _Source) -> None:
         with self._cond:
-            return not source.scheduled and not source.in_flight
+            self._in_flight = False
+
+    def idle(self) -> bool:
+        """Nothing waits or is being handled: a new item may be handled at once without overtaking
+        an older one, of its own key or any other."""
+        with self._cond:
+            return not self._live and not self._in_flight
 
     def ready(self) -> int:
-        """Sources with items waiting now."""
+        """Items waiting now."""
         with self._cond:
-            return len(self._ready)
+            return self._live
 
 
 # -------------------------------------------------------------------- node
@@ -292,11 +322,13 @@ class _Handling:
 
 
 class TypedPublisher(Generic[M]):
-    def __init__(self, node: "Node", key: str, model: type[M], publisher: zenoh.Publisher) -> None:
+    def __init__(self, node: "Node", key: str, model: type[M], publisher: zenoh.Publisher,
+                 reliable: zenoh.Publisher) -> None:
         self.key = key
         self.model = model
         self._node = node
-        self._publisher = publisher
+        self._publisher = publisher  # congestion control DROP: in real time a late message is worse than none
+        self._reliable = reliable  # BLOCK, while the node is `reliable` (lockstep: a lost message is a wrong run)
         self._sent, self._encode_ns, self._put_ns = f"{key}.sent", f"{key}.encode_ns", f"{key}.put_ns"
 
     def put(self, message: M) -> None:
@@ -305,9 +337,9 @@ class TypedPublisher(Generic[M]):
         start = time.perf_counter_ns()
         payload = encode(message)
         encoded = time.perf_counter_ns()
-        self._publisher.put(payload)
-        done = time.perf_counter_ns()
         node = self._node
+        (self._reliable if node.reliable else self._publisher).put(payload)
+        done = time.perf_counter_ns()
         timings = [(self._sent, 1), (self._encode_ns, encoded - start), (self._put_ns, done - encoded)]
         handling = node.handling  # read once: another thread's handler may end meanwhile
         if handling is not None and handling.thread == threading.get_ident():  # this handler's put
@@ -349,7 +381,19 @@ class Node:
             hint = f" (or it refused the credential of user {auth['user']!r})" if auth else \
                 " (or it requires credentials: --credentials DIR)"
             raise ConnectionError(f"{exc}{hint}") from None
+        self._subscribed: list[str] = []  # relative keys, for the loop's accounts (LoopAck)
+        self._published: list[str] = []
         self._health = self.publisher(keys.HEALTH.format(service=name), NodeHealth) if health else None
+        self.incarnation = os.urandom(8).hex()
+        # Called with the turn held after every item handled, its counters counted (the lockstep sim's
+        # check of its barrier, which then `wake()`s its own thread).
+        self.on_handled: Callable[[], None] | None = None
+        self._ack_pub: zenoh.Publisher | None = None
+        self._ack_listening = False  # a lockstep sim is subscribed: account after every input handled
+        self._ack_due = False  # one account owed now (the sim has just appeared)
+        self.lockstep = False  # set by a lockstep sim: it sends everything reliably
+        if health:  # a car's node takes part in the control loop; a tool does not
+            self._declare_loop_ack()
         self._next_health = 0.0
         self.router_connected = True  # open_session succeeded, so a router (or peer) answered
         self._token: zenoh.LivelinessToken | None = None
@@ -361,6 +405,48 @@ class Node:
     def __exit__(self, *_exc: object) -> None:
         self.close()
 
+    # the lockstep clock's accounts
+    def _declare_loop_ack(self) -> None:
+        zpub = self.session.declare_publisher(self.key(keys.LOOP_ACK.format(service=self.name)),
+                                              encoding=zenoh.Encoding(media_type(LoopAck)),
+                                              priority=CONTROL_PRIORITY, express=True,
+                                              congestion_control=zenoh.CongestionControl.BLOCK)
+        self._ack_pub = zpub
+
+        def on_matching(status: zenoh.MatchingStatus) -> None:  # a Zenoh thread: flags only
+            if self._ack_pub is not None:
+                self._ack_due = self._ack_listening = status.matching
+
+        self._declared.append(zpub)
+        self._declared.append(zpub.declare_matching_listener(on_matching))
+
+    def stop_loop_acks(self) -> None:
+        """For the node that reads the accounts (the sim): it owes none itself."""
+        self._ack_listening = self._ack_due = False
+        self._ack_pub = None
+
+    def loop_counts(self) -> tuple[dict[str, int], dict[str, int]]:
+        """(sent, consumed): messages published per key and, per subscribed key, messages handled,
+        rejected or dropped, since this node started (what a LoopAck carries)."""
+        counts = self.counters.snapshot()
+        sent = {key: counts.get(f"{key}.sent", 0) for key in self._published}
+        consumed = {key: counts.get(f"{key}.handled", 0) + counts.get(f"{key}.invalid", 0)
+                    + counts.get(f"{key}.dropped", 0) for key in self._subscribed}
+        return sent, consumed
+
+    def _send_loop_ack(self) -> None:
+        """With the turn held (nothing half handled): this node's accounts, to the lockstep sim."""
+        pub = self._ack_pub
+        if pub is None:
+            return
+        self._ack_due = False
+        sent, consumed = self.loop_counts()
+        pub.put(encode(LoopAck(service=self.name, incarnation=self.incarnation, sent=sent, consumed=consumed)))
+
+    def wake(self) -> None:
+        """End the node thread's wait in spin_once now, from any thread (a handler run on Zenoh's)."""
+        self._inbox.wake()
+
     # keys
     def key(self, relative: str) -> str:
         return f"{self.bus.namespace}/{relative}" if self.bus.namespace else relative
@@ -370,11 +456,22 @@ class Node:
         """A typed publisher; the control loop's keys default to a higher priority (keys.CONTROL_LOOP)."""
         if priority is None:
             priority = CONTROL_PRIORITY if key in keys.CONTROL_LOOP else zenoh.Priority.DATA
-        full = self.key(key)
-        zpub = self.session.declare_publisher(
-            full, encoding=zenoh.Encoding(media_type(model)), priority=priority, express=True)
-        self._declared.append(zpub)
-        return TypedPublisher(self, key, model, zpub)
+        full, encoding = self.key(key), zenoh.Encoding(media_type(model))
+        zpub = self.session.declare_publisher(full, encoding=encoding, priority=priority, express=True)
+        reliable = self.session.declare_publisher(full, encoding=encoding, priority=priority, express=True,
+                                                  congestion_control=zenoh.CongestionControl.BLOCK)
+        self._declared += [zpub, reliable]
+        self._published.append(key)
+        return TypedPublisher(self, key, model, zpub, reliable)
+
+    @property
+    def reliable(self) -> bool:
+        """Whether this node's messages are sent with congestion control BLOCK rather than DROP: while a
+        lockstep sim listens (or it is one), where a message lost to a full queue is an experiment gone
+        wrong; never in real time, where a publisher stalled on a frozen peer would stall the car."""
+        return self._ack_listening or self.lockstep
+
+
 
     def subscribe(self, key: str, model: type[M], handler: Callable[[M], None], depth: int = 1) -> None:
         """Call `handler(message)` on the node thread for each valid message.
@@ -423,6 +520,7 @@ class Node:
 
         source = _Source(key, depth, dispatch)
         self._declared.append(self.session.declare_subscriber(self.key(key), on_zenoh))
+        self._subscribed.append(key)
 
     def tap(self, key: str, on_payload: Callable[[bytes], None]) -> None:
         """Every payload on `key` (relative), raw, on Zenoh's thread: for checks, not for handling."""
@@ -490,6 +588,8 @@ class Node:
         """Handle at most one pending item, waiting up to `timeout` s for one. While it waits,
         a message that comes is handled at once on the Zenoh thread that brought it."""
         self._publish_health()
+        if self._ack_due:
+            self._send_loop_ack()
         self._turn.release()
         try:
             popped = self._inbox.pop(timeout)
@@ -517,14 +617,14 @@ class Node:
 
     def _handle_now(self, source: _Source, item: object) -> bool:
         """On a Zenoh thread: handle the item here and now if the node's thread is only waiting
-        for input (its turn is free) and no older item of the source is waiting or being handled;
+        for input (its turn is free) and no older item of any source is waiting or being handled;
         else False, and it goes to the inbox. Saves waking the node's thread (the inbox's
         hand-off, a thread switch, is the larger part of a hop's cost on a loaded 2-core machine:
         benchmarks/pipeline.py). Never blocks: the turn is tried, not waited for."""
-        if not self._inbox.idle(source) or not self._turn.acquire(blocking=False):
+        if not self._inbox.idle() or not self._turn.acquire(blocking=False):
             return False
         try:
-            if not self._inbox.idle(source):  # the node's thread popped one of it meanwhile
+            if not self._inbox.idle():  # the node's thread popped an item meanwhile
                 return False
             self._dispatch(source, item)
             return True
@@ -537,6 +637,10 @@ class Node:
         except Exception:  # a bug in a handler must not take the car's node down
             self.counters.add(f"{source.label}.handler_errors")
             self.log.exception("handler for %s failed", self.key(source.label))
+        if self._ack_listening and not self._inbox.ready():  # all it had is handled: tell the sim
+            self._send_loop_ack()
+        if self.on_handled is not None:
+            self.on_handled()
 
     def spin(self) -> None:
         self.log.info("running")
@@ -565,6 +669,7 @@ class Node:
             self._check_router()
             self._health.put(NodeHealth(service=self.name, wall_time=time.time(),
                                         counters=self.counters.snapshot()))
+            self._ack_due = self._ack_listening  # the accounts again, in case one was lost
 
     def _check_router(self) -> None:
         """Log losing and regaining the router once each; Zenoh reconnects by itself
@@ -632,7 +737,11 @@ def service_main(name: str, description: str, add_arguments: Callable[[argparse.
             return 1
         node.counters.add_all(("cpu_wake_latency.held", int(tuning.wake.held)), ("realtime_priority", tuning.realtime))
         with node:
-            run(node, config)
+            try:
+                run(node, config)
+            except ServiceFailed as exc:
+                logger.error("%s", exc)
+                return exc.code
         return 0
     finally:
         tuning.release()

@@ -13,6 +13,7 @@ from schemas import (
     FollowerParamsUpdate,
     FollowerStatus,
     LaserScan,
+    LoopAck,
     MuxStatus,
     NodeHealth,
     Obstacle,
@@ -57,6 +58,7 @@ PARAMETERISED = ("wall_follower", "safety", "mux")  # the services whose paramet
 ROS2_BRIDGE_KEYS = "ros2/**"
 RMW_ZENOH_KEYS = "0/**"
 HEALTH = "health/{service}"
+LOOP_ACK = "lockstep/{service}"
 ALIVE = "alive/{service}"
 
 # The keys the car's control loop runs on, from the scan to the wheels: published at Zenoh's
@@ -89,7 +91,8 @@ class KeyInfo:
 
 KEYS: tuple[KeyInfo, ...] = (
     KeyInfo(SCAN, LaserScan, "sim", "LiDAR scan, 40 Hz"),
-    KeyInfo(CLOCK, Clock, "sim", "simulated time, every 10 ms of sim time; all services compute with it"),
+    KeyInfo(CLOCK, Clock, "sim",
+            "simulated time, every 10 ms of sim time (lockstep: with every scan); all services compute with it"),
     KeyInfo(SIM_STATE, VehicleState, "sim",
             "ground truth: pose, speed, collision, true wall distances; with every scan"),
     KeyInfo(ODOM, Odometry, "sim (the car)", "measured speed and steering angle, with every scan (like VESC odometry)"),
@@ -119,5 +122,7 @@ KEYS: tuple[KeyInfo, ...] = (
     KeyInfo(SAFETY_STATUS, SafetyStatus, "safety", "engaged or not, why, per scan"),
     KeyInfo(MUX_STATUS, MuxStatus, "mux", "active input and input ages, with every output"),
     KeyInfo(HEALTH, NodeHealth, "every node", "message, error and drop counters, 1 Hz"),
+    KeyInfo(LOOP_ACK, LoopAck, "every control-loop node",
+            "what it has published and consumed, after each input, while a lockstep sim listens"),
     KeyInfo(ALIVE, None, "every node", "present while the node runs"),
 )

@@ -448,6 +448,28 @@ class SimStatus(Message):
         default_factory=list, max_length=MAX_RECENT_RESTS,
         description="(sim time, distance driven in m) of the car's last stops, oldest first")
     obstacles: list[PlacedObstacle]
+    clock: Literal["realtime", "lockstep"] = Field(
+        "realtime", description="realtime: steps on the wall clock at time_scale; lockstep: steps as soon as the "
+                                "control loop has answered each scan (deterministic)")
+    states: int = Field(0, description="sim/state messages published so far")
+    trajectory_hash: Optional[str] = Field(
+        None, description="SHA-256 over the run's own states (each scan's and the last), not those sent on a "
+                          "query: equal hashes, equal runs")
+    lockstep_error: Optional[str] = Field(None, description="why a lockstep run stopped: who did not answer")
+    end_reason: Optional[str] = Field(None, description="why the sim paused itself: the run's end (time limit, "
+                                                        "end zone, collision, at rest)")
+
+
+class LoopAck(Message):
+    """A control-loop service's account of its traffic (lockstep/<service>), sent after it has
+    handled what it had while a lockstep sim listens: how many messages it has published and
+    consumed (handled, rejected or dropped) per key since it started. The sim steps on only
+    once every message of the loop has been consumed by every service that subscribes to it."""
+
+    service: str
+    incarnation: str = Field(description="random per process start: a new one is a restarted service")
+    sent: dict[str, int] = Field(description="messages published per key (relative), since start")
+    consumed: dict[str, int] = Field(description="messages handled, rejected or dropped per subscribed key")
 
 
 class OccupancyMap(Message):
@@ -478,6 +500,7 @@ MESSAGE_TYPES: tuple[type[Message], ...] = (
     SafetyStatus,
     MuxStatus,
     NodeHealth,
+    LoopAck,
     Pose2D,
     Obstacle,
     ObstacleId,

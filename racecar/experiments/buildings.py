@@ -26,7 +26,7 @@ import numpy as np
 
 from racecar import floors
 from racecar.metrics import reached
-from racecar.runner import RunRecord, run_scenario
+from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.tables import cell, markdown_table, write_csv
 from runtime.params import SafetyParams, WallFollowerParams, load
@@ -160,7 +160,7 @@ def row(route: Route, controller: str, velocity: float, record: RunRecord) -> Ro
                any(reached(s, route.end) for s in states) if route.end else None, record.metrics["safety_stops"])
 
 
-def run(out: Path | None, time_scale: float | None, maps, velocities, controllers,
+def run(out: Path | None, clocking: Clocking, maps, velocities, controllers,
         progress: bool = True) -> tuple[list[Row], dict]:
     from tqdm import tqdm
 
@@ -171,7 +171,7 @@ def run(out: Path | None, time_scale: float | None, maps, velocities, controller
     for route, controller, velocity in bar:
         bar.set_postfix_str(f"{route.label} {controller} {velocity:g} m/s")
         log_dir = (out / "logs" / f"{route.label.replace(' ', '_')}_{controller}_{velocity:g}") if out else None
-        record = run_scenario(scenario(route, controller, velocity), time_scale, log_dir)
+        record = run_scenario(scenario(route, controller, velocity), clocking, log_dir)
         records[(route, controller, velocity)] = record
         rows.append(row(route, controller, velocity, record))
     return rows, records
@@ -246,7 +246,7 @@ def main(args) -> int:
     maps = tuple(args.maps) if args.maps else MAPS
     velocities = tuple(args.velocities) if args.velocities else VELOCITIES
     controllers = tuple(args.controllers) if args.controllers else CONTROLLERS
-    rows, records = run(args.out, args.time_scale, maps, velocities, controllers, progress=not args.json)
+    rows, records = run(args.out, chosen_clock(args), maps, velocities, controllers, progress=not args.json)
     if args.out:
         write_outputs(rows, records, args.out)
     if args.json:

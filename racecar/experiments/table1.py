@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from racecar.metrics import settle_time, wall_error_series
-from racecar.runner import RunRecord, run_scenario
+from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.tables import cell, markdown_table
 from runtime.params import SafetyParams, WallFollowerParams, load
@@ -76,7 +76,7 @@ def row(controller: str, velocity: float, record: RunRecord, desired: float = 1.
                record.metrics["reached_end"], record.metrics["safety_stops"], record.metrics["late_commands"])
 
 
-def run(out: Path | None, time_scale: float | None, velocities=VELOCITIES, controllers=CONTROLLERS,
+def run(out: Path | None, clocking: Clocking, velocities=VELOCITIES, controllers=CONTROLLERS,
         progress: bool = True, car_params: Path | None = None,
         lidar: str = DEFAULT_LIDAR) -> tuple[list[Row], dict[tuple[str, float], RunRecord]]:
     from tqdm import tqdm
@@ -87,7 +87,7 @@ def run(out: Path | None, time_scale: float | None, velocities=VELOCITIES, contr
     for controller, velocity in bar:
         bar.set_postfix_str(f"{controller} {velocity:g} m/s")
         log_dir = (out / "logs" / f"{controller}_{velocity:g}") if out else None
-        record = run_scenario(scenario(controller, velocity, lidar), time_scale, log_dir, car_params)
+        record = run_scenario(scenario(controller, velocity, lidar), clocking, log_dir, car_params)
         records[(controller, velocity)] = record
         rows.append(row(controller, velocity, record))
     return rows, records
@@ -159,7 +159,7 @@ def plot(records: dict, out: Path) -> None:
 def main(args) -> int:
     velocities = tuple(args.velocities) if args.velocities else VELOCITIES
     controllers = tuple(args.controllers) if args.controllers else CONTROLLERS
-    rows, records = run(args.out, args.time_scale, velocities, controllers, progress=not args.json,
+    rows, records = run(args.out, chosen_clock(args), velocities, controllers, progress=not args.json,
                         car_params=args.car_params, lidar=args.lidar_params)
     if args.out:
         write_outputs(rows, records, args.out)

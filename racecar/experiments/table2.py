@@ -20,7 +20,7 @@ from pathlib import Path
 
 from racecar.launch import flags
 from racecar.monitor import Monitor
-from racecar.runner import RunRecord, run_scenario
+from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.tables import cell, markdown_table, write_csv
 from runtime import keys
@@ -79,7 +79,7 @@ def stopped_for(monitor: Monitor, hold: float) -> bool:
     return states[-1].stamp - moving[-1] >= hold
 
 
-def run_case(controller: str, velocity: float, threshold: float | None, obstacle: str, time_scale: float | None,
+def run_case(controller: str, velocity: float, threshold: float | None, obstacle: str, clocking: Clocking,
              log_dir: Path | None, lidar: str = DEFAULT_LIDAR) -> tuple[Row, RunRecord]:
     x = cone_x(velocity)
     car = load(CarParams)
@@ -99,7 +99,9 @@ def run_case(controller: str, velocity: float, threshold: float | None, obstacle
     else:
         y = LANE_Y + (OFFSET_Y if obstacle == "offset" else 0.0)
         loaded = scenario(velocity, (x, y), time_limit, lidar)
-    record = run_scenario(loaded, time_scale, log_dir, extra_args={"safety": safety_args}, until=until)
+    # The sim ends the run once the car has rested HOLD_S (until() still sees to a cone dropped in).
+    record = run_scenario(loaded, clocking, log_dir, until=until,
+                          extra_args={"safety": safety_args, "sim": flags(end_at_rest=HOLD_S)})
     running = [st for st in record.states if not st.paused]
     last = running[-1]
     clearance = next((st.obstacle_clearance for st in reversed(running) if st.obstacle_clearance is not None), None)
@@ -126,7 +128,7 @@ def cases(seed_velocities=SEED_VELOCITIES, new_velocities=NEW_VELOCITIES, thresh
         yield "predictive", v, None, f"enters at {gap:g} m"
 
 
-def run(out: Path | None, time_scale: float | None, seed_velocities, new_velocities, thresholds=THRESHOLDS,
+def run(out: Path | None, clocking: Clocking, seed_velocities, new_velocities, thresholds=THRESHOLDS,
         progress: bool = True, lidar: str = DEFAULT_LIDAR):
     from tqdm import tqdm
 
@@ -136,7 +138,7 @@ def run(out: Path | None, time_scale: float | None, seed_velocities, new_velocit
     for controller, v, t, obstacle in bar:
         bar.set_postfix_str(f"{controller} {v:g} m/s {obstacle} T={t}")
         name = f"{controller}_{v:g}_{t}_{obstacle.replace(' ', '_')}"
-        row, _ = run_case(controller, v, t, obstacle, time_scale, (out / "logs" / name) if out else None, lidar)
+        row, _ = run_case(controller, v, t, obstacle, clocking, (out / "logs" / name) if out else None, lidar)
         rows.append(row)
     return rows
 
@@ -201,7 +203,7 @@ def main(args) -> int:
     seed_v = tuple(args.seed_velocities) if args.seed_velocities is not None else SEED_VELOCITIES
     new_v = tuple(args.velocities) if args.velocities is not None else NEW_VELOCITIES
     thresholds = tuple(args.thresholds) if args.thresholds is not None else THRESHOLDS
-    rows = run(args.out, args.time_scale, seed_v, new_v, thresholds, progress=not args.json, lidar=args.lidar_params)
+    rows = run(args.out, chosen_clock(args), seed_v, new_v, thresholds, progress=not args.json, lidar=args.lidar_params)
     if args.out:
         write_outputs(rows, args.out)
     if args.json:

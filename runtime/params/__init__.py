@@ -251,6 +251,13 @@ class SimParams(Params):
     time_scale: Positive
     truth_fan_beams: Annotated[int, Field(ge=3)]
     max_lag: Positive
+    clock: Literal["realtime", "lockstep"]
+
+
+class LockstepParams(Params):
+    services: Annotated[tuple[str, ...], Field(min_length=1)]
+    answer_timeout: Positive
+    start_timeout: Positive
 
 
 def whole_steps(period: float, dt: float, what: str) -> int:
@@ -331,6 +338,7 @@ FILES: dict[type[Params], str] = {
     SafetyParams: "safety.yaml",
     MuxParams: "mux.yaml",
     SimParams: "sim.yaml",
+    LockstepParams: "lockstep.yaml",
     TeleopParams: "teleop.yaml",
     ViewParams: "view.yaml",
     Ros2Params: "ros2.yaml",

@@ -7,3 +7,6 @@ demo_map: builtin:loop  # what `racecar up` and docker-compose.yml drive on: a c
 time_scale: 1.0         # sim seconds per wall second
 truth_fan_beams: 721    # noise-free rays over each half-plane for the true wall distance (0.25 deg)
 max_lag: 0.25           # wall s the sim may fall behind its schedule before it gives up catching up (counted as an overrun)
+clock: realtime         # realtime: physics steps on the wall clock at time_scale (the car's world: faults, latency,
+                        #   a human driving); lockstep: each scan waits for the control loop's answer, then physics
+                        #   runs on as fast as the CPUs allow: the same run gives the same answer (lockstep.yaml)

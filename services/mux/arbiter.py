@@ -3,7 +3,7 @@ injected clock (pure).
 
 Each input is a `MuxInput` configured like an ackermann_cmd_mux subscriber
 (name, key, priority, timeout). An input is valid for its `timeout` after its
-last command; the valid input of highest priority wins; with none valid the
+last command (from its stamp); the valid input of highest priority wins; with none valid the
 output is a stop.
 
 Each lock is a `MuxLock`, like a twist_mux lock but engaged by silence: while
@@ -22,7 +22,8 @@ from runtime.sim_time import TIME_EPS
 
 @dataclass(frozen=True)
 class Received:
-    """An input's last command and when (mux clock) it arrived."""
+    """An input's last command and since when (mux clock) it counts: its stamp, or its arrival if
+    that came first (the node offers it so)."""
 
     at: float
     speed: float

@@ -59,10 +59,16 @@ class MuxService:
             self.node.log.warning("sim time jumped back to %.3f s: a new sim, forgetting every input", clock.stamp)
             self.arbiter.forget()
             self.last_output = None
-        selection = self.arbiter.select(self.now)
+        self.update(self.now)
+
+    def update(self, now: float) -> None:
+        """Publish if the selection changed input or limit (an input timed out, a lock engaged or
+        released), or the heartbeat is due: whatever order this instant's messages came in, the mux
+        ends it having sent what they select."""
+        selection = self.arbiter.select(now)
         if (self.last_output is None or (selection.source, selection.limited) != (self.last_output[0].source,
                                                                                  self.last_output[0].limited)
-                or self.now - self.last_output[1] >= self.params.heartbeat_period):
+                or now - self.last_output[1] >= self.params.heartbeat_period):
             self.publish(selection)
 
     @property
@@ -73,6 +79,7 @@ class MuxService:
     def on_heartbeat(self, lock: str) -> None:
         if self.now is not None:  # the locks count sim time; before the first tick they stay engaged
             self.arbiter.heard(lock, self.now)
+            self.update(self.now)  # a lock released: what it masked drives now, not at the next tick
 
     def on_input(self, mux_input: MuxInput, command: DriveCommand) -> None:
         now = self.now if self.now is not None else command.stamp  # before the first clock tick
@@ -82,7 +89,10 @@ class MuxService:
             self.node.counters.add(kind)
             self.node.warn(kind, f"ignored a command on {mux_input.key} {now - command.stamp:.3f} s old")
             return
-        self.arbiter.offer(mux_input.name, command.speed, command.steering_angle, now, command.stamp)
+        # Valid from when its data was taken (its stamp), not from when it happened to arrive: the same
+        # commands expire at the same sim time at any load, or in lockstep in any order of arrival.
+        self.arbiter.offer(mux_input.name, command.speed, command.steering_angle, min(command.stamp, now),
+                           command.stamp)
         selection = self.arbiter.select(now)
         if selection.source == mux_input.name:  # forward at once: no waiting for the next tick
             self.publish(selection)

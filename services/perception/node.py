@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from runtime import keys
 from runtime.bus import Node
 from runtime.params import CarParams, PerceptionParams, load
+from runtime.stamped import StampHistory
 from schemas import Odometry, ScanFrame, WallEstimate, decode_scan_frame
 from services.perception.estimate import ScanPerception, warm_up
 
@@ -34,15 +35,16 @@ class PerceptionService:
         warm_up(config.params, config.car)
         self.wall_pub = node.publisher(keys.WALL, WallEstimate)
         self.perception = ScanPerception(config.params, config.car)
-        self.odometry: Odometry | None = None
+        self.odometry: StampHistory[Odometry] = StampHistory()
         node.subscribe(keys.ODOM, Odometry, self.on_odometry)
         node.subscribe_decoded(keys.SCAN, decode_scan_frame, self.on_scan)  # no list of ranges: ScanFrame
 
     def on_odometry(self, odometry: Odometry) -> None:
-        self.odometry = odometry
+        self.odometry.add(odometry.stamp, odometry)
 
     def on_scan(self, scan: ScanFrame) -> None:
-        self.wall_pub.put(self.perception.on_scan(scan, self.odometry))
+        # The odometry of the scan's instant, not the latest to arrive (runtime/stamped.py).
+        self.wall_pub.put(self.perception.on_scan(scan, self.odometry.at_or_before(scan.stamp)))
 
 
 def run(node: Node, config: PerceptionConfig) -> None:

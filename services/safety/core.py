@@ -7,6 +7,7 @@ from __future__ import annotations
 from runtime.params import CarParams, SafetyParams
 from runtime.scan_geometry import ScanAngles
 from runtime.sim_time import SimTime
+from runtime.stamped import StampHistory
 from schemas import DriveCommand, Odometry, SafetyStatus, ScanHeader
 from services.safety.assessment import Assessment, motion
 from services.safety.policies import make_policy
@@ -21,9 +22,10 @@ class SafetyCore:
 
     def start_over(self) -> None:
         self.policy = make_policy(self.params, self.car, self.scan_period)
-        self.odom: Odometry | None = None
-        self.requested_speed = 0.0
-        self.requested_steering: float | None = None
+        # By stamp (runtime/stamped.py): a scan is judged with the odometry of its instant and the
+        # navigation's last request before it, whatever order they arrived in.
+        self.odom: StampHistory[Odometry] = StampHistory()
+        self.requests: StampHistory[DriveCommand] = StampHistory()
         self.last_scan: float | None = None
 
     def retune(self, params: SafetyParams) -> None:
@@ -32,16 +34,18 @@ class SafetyCore:
         self.policy = make_policy(params, self.car, self.scan_period)
 
     def on_odom(self, odom: Odometry) -> None:
-        self.odom = odom
+        self.odom.add(odom.stamp, odom)
 
     def on_nav(self, command: DriveCommand) -> None:
-        self.requested_speed, self.requested_steering = command.speed, command.steering_angle
+        self.requests.add(command.stamp, command)
 
     def assess(self, scan: ScanHeader) -> Assessment:
         """The verdict on this scan; `engaged`: stop the car (the node sends the stop before it
         builds the status: `status`)."""
         self.last_scan = scan.stamp
-        moving = motion(self.odom, self.requested_speed, self.requested_steering)
+        request = self.requests.before(scan.stamp)
+        speed, steering = (request.speed, request.steering_angle) if request is not None else (0.0, None)
+        moving = motion(self.odom.at_or_before(scan.stamp), speed, steering)
         return self.policy.assess(scan.stamp, self.angles.of(scan), scan.ranges_array(), moving)
 
     def status(self, verdict: Assessment, stamp: float) -> SafetyStatus:

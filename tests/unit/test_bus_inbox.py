@@ -41,13 +41,33 @@ def test_a_flood_leaves_only_each_sources_depth_pending():
     assert counters["drive/nav_0.dropped"] == 9_996
 
 
-def test_sources_take_turns_and_keep_their_own_order():
+def test_items_are_handled_in_arrival_order_across_sources():
     inbox = _Inbox(Counters())
     a, b = source("a", depth=4), source("b", depth=4)
-    for item in (1, 2, 3):
-        inbox.push(a, item)
-    inbox.push(b, 10)
-    assert drain(inbox) == [("a", 1), ("b", 10), ("a", 2), ("a", 3)]
+    for label, item in (("a", 1), ("b", 10), ("a", 2), ("b", 11), ("a", 3)):
+        inbox.push(a if label == "a" else b, item)
+    assert drain(inbox) == [("a", 1), ("b", 10), ("a", 2), ("b", 11), ("a", 3)]
+
+
+def test_a_dropped_item_leaves_the_others_in_arrival_order():
+    counters = Counters()
+    inbox = _Inbox(counters)
+    odom, scan = source("odom", depth=1), source("scan", depth=4)
+    inbox.push(odom, "odom 1")
+    inbox.push(scan, "scan 1")
+    inbox.push(odom, "odom 2")  # replaces odom 1, which is now behind nothing
+    assert drain(inbox) == [("scan", "scan 1"), ("odom", "odom 2")]
+    assert counters["odom.dropped"] == 1
+
+
+def test_a_flood_on_one_source_keeps_the_queue_bounded():
+    inbox = _Inbox(Counters())
+    flood, other = source("flood", depth=2), source("other", depth=2)
+    inbox.push(other, "kept")
+    for k in range(10_000):
+        inbox.push(flood, k)
+    assert len(inbox._queue) <= 2 * inbox.ready() + _Inbox.COMPACT_SLACK + 1
+    assert drain(inbox) == [("other", "kept"), ("flood", 9_998), ("flood", 9_999)]
 
 
 def test_an_empty_inbox_times_out_with_nothing():
