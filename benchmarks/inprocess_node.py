@@ -48,6 +48,12 @@ class InProcessNode:
     def running(self) -> bool:
         return not self.stopped
 
+    def stop_loop_acks(self) -> None:
+        """The stand-in owes no lockstep accounts: it has no bus."""
+
+    lockstep = False  # set by a lockstep sim; nothing here is sent anyway
+    on_handled = None
+
     def publisher(self, key: str, _model: type) -> EncodingPublisher:
         return EncodingPublisher(self, key)
 

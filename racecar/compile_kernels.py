@@ -16,6 +16,7 @@ import numpy as np
 
 from runtime.params import CarParams, PerceptionParams, load
 from services.perception.estimate import warm_up as warm_up_perception
+from services.sim.geometry import cast_segments
 from services.sim.grid import rasterize
 from services.wall_follower.path_kernels import warm_up as warm_up_pursuit
 
@@ -28,6 +29,7 @@ def main() -> int:
     warm_up_perception(load(PerceptionParams), load(CarParams))
     warm_up_pursuit()
     rasterize(WARM_UP_WALL, WARM_UP_RESOLUTION_M).cast((0.5, 0.5), np.array([-1.0, 1.0]), 1.0)
+    cast_segments((0.5, 0.5), np.array([-1.0, 1.0]), WARM_UP_WALL)  # a built-in course's walls
     print(f"numba kernels ready in {time.monotonic() - start:.1f} s")
     return 0
 

@@ -162,7 +162,7 @@ def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_d
     f = loaded.follower
     metrics = scenario_metrics(states, f.side, f.desired_distance, end, status.realtime_factor, status.late_commands)
     metrics["safety_stops"] = safety_stops(series[1])
-    metrics |= {"clock": status.clock, "trajectory_hash": status.trajectory_hash}
+    metrics |= {"scans": status.scans, "clock": status.clock, "trajectory_hash": status.trajectory_hash}
     return RunRecord(metrics, states, *series)
 
 

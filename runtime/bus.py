@@ -215,6 +215,12 @@ class Counters:
         with self._lock:
             return self._counts[name]
 
+    def values(self, names: tuple[str, ...]) -> list[int]:
+        """Several counters read under one lock, without copying the rest."""
+        with self._lock:
+            counts = self._counts
+            return [counts[name] if name in counts else 0 for name in names]
+
     def snapshot(self) -> dict[str, int]:
         with self._lock:
             return dict(self._counts)
@@ -383,6 +389,7 @@ class Node:
             raise ConnectionError(f"{exc}{hint}") from None
         self._subscribed: list[str] = []  # relative keys, for the loop's accounts (LoopAck)
         self._published: list[str] = []
+        self._loop_names: tuple[str, ...] | None = None  # the counters loop_counts() reads, in its order
         self._health = self.publisher(keys.HEALTH.format(service=name), NodeHealth) if health else None
         self.incarnation = os.urandom(8).hex()
         # Called with the turn held after every item handled, its counters counted (the lockstep sim's
@@ -392,6 +399,7 @@ class Node:
         self._ack_listening = False  # a lockstep sim is subscribed: account after every input handled
         self._ack_due = False  # one account owed now (the sim has just appeared)
         self.lockstep = False  # set by a lockstep sim: it sends everything reliably
+        self._home_thread: int | None = None  # the node's own thread (spin_once's)
         if health:  # a car's node takes part in the control loop; a tool does not
             self._declare_loop_ack()
         self._next_health = 0.0
@@ -428,10 +436,15 @@ class Node:
     def loop_counts(self) -> tuple[dict[str, int], dict[str, int]]:
         """(sent, consumed): messages published per key and, per subscribed key, messages handled,
         rejected or dropped, since this node started (what a LoopAck carries)."""
-        counts = self.counters.snapshot()
-        sent = {key: counts.get(f"{key}.sent", 0) for key in self._published}
-        consumed = {key: counts.get(f"{key}.handled", 0) + counts.get(f"{key}.invalid", 0)
-                    + counts.get(f"{key}.dropped", 0) for key in self._subscribed}
+        published, subscribed = self._published, self._subscribed
+        if self._loop_names is None or len(self._loop_names) != len(published) + 3 * len(subscribed):
+            self._loop_names = (*(f"{key}.sent" for key in published),
+                                *(f"{key}.{fate}" for key in subscribed for fate in ("handled", "invalid", "dropped")))
+        values = self.counters.values(self._loop_names)
+        n = len(published)
+        sent = dict(zip(published, values[:n]))
+        consumed = {key: values[n + 3 * i] + values[n + 3 * i + 1] + values[n + 3 * i + 2]
+                    for i, key in enumerate(subscribed)}
         return sent, consumed
 
     def _send_loop_ack(self) -> None:
@@ -587,8 +600,9 @@ class Node:
     def spin_once(self, timeout: float) -> bool:
         """Handle at most one pending item, waiting up to `timeout` s for one. While it waits,
         a message that comes is handled at once on the Zenoh thread that brought it."""
+        self._home_thread = threading.get_ident()
         self._publish_health()
-        if self._ack_due:
+        if self._ack_due and not self._inbox.ready():
             self._send_loop_ack()
         self._turn.release()
         try:
@@ -637,8 +651,14 @@ class Node:
         except Exception:  # a bug in a handler must not take the car's node down
             self.counters.add(f"{source.label}.handler_errors")
             self.log.exception("handler for %s failed", self.key(source.label))
-        if self._ack_listening and not self._inbox.ready():  # all it had is handled: tell the sim
-            self._send_loop_ack()
+        if self._ack_listening:
+            if threading.get_ident() != self._home_thread:
+                # Handled on a Zenoh thread: the node's thread accounts once it has the turn back, by when
+                # the rest of the burst this came in (the sim's clock, scan, odometry) is handled too.
+                self._ack_due = True
+                self._inbox.wake()
+            elif not self._inbox.ready():  # all it had is handled: tell the sim
+                self._send_loop_ack()
         if self.on_handled is not None:
             self.on_handled()
 

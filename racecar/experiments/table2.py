@@ -23,9 +23,7 @@ from racecar.monitor import Monitor
 from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.tables import cell, markdown_table, write_csv
-from runtime import keys
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
-from schemas import Obstacle
 from services.sim.maps import builtin
 
 # The seed's Table 2: (velocity, threshold) -> stopped distance (None: crashed). Real car, a cone.
@@ -86,22 +84,16 @@ def run_case(controller: str, velocity: float, threshold: float | None, obstacle
     safety_args = flags(controller=controller, threshold=threshold)
     time_limit = x / velocity + velocity / car.max_acceleration + HOLD_S + 4.0
     until = lambda m: stopped_for(m, HOLD_S)  # noqa: E731
+    sim_args = flags(end_at_rest=HOLD_S)  # the sim ends the run once the car has rested HOLD_S
     if obstacle.startswith("enters"):
         gap = float(obstacle.split()[2])
         loaded = scenario(velocity, None, time_limit, lidar)
-        dropped = []
-
-        def until(m: Monitor) -> bool:  # noqa: F811 - drop the cone in when the bumper is `gap` from it
-            last = m.states[-1]
-            if not dropped and last.x + car.rear_axle_to_front >= x - CONE_RADIUS - gap:
-                dropped.append(m.sim_control(keys.SIM_OBSTACLE_ADD, Obstacle(x=x, y=LANE_Y, radius=CONE_RADIUS)))
-            return bool(dropped) and stopped_for(m, HOLD_S)
+        # The sim drops the cone in at the step the bumper is `gap` from it, whoever watches, however late.
+        sim_args += flags(appearing_obstacle=f"{x},{LANE_Y},{CONE_RADIUS},{gap}")
     else:
         y = LANE_Y + (OFFSET_Y if obstacle == "offset" else 0.0)
         loaded = scenario(velocity, (x, y), time_limit, lidar)
-    # The sim ends the run once the car has rested HOLD_S (until() still sees to a cone dropped in).
-    record = run_scenario(loaded, clocking, log_dir, until=until,
-                          extra_args={"safety": safety_args, "sim": flags(end_at_rest=HOLD_S)})
+    record = run_scenario(loaded, clocking, log_dir, until=until, extra_args={"safety": safety_args, "sim": sim_args})
     running = [st for st in record.states if not st.paused]
     last = running[-1]
     clearance = next((st.obstacle_clearance for st in reversed(running) if st.obstacle_clearance is not None), None)

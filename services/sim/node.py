@@ -54,6 +54,7 @@ class SimConfig:
     occupancy: OccupancyMap  # the map as `sim/map` serves it, drawn once
     lockstep: LockstepParams
     end: RunEnd = RunEnd()
+    appearing: tuple[tuple[float, float, float, float], ...] = ()  # (x, y, radius, gap): in at the bumper's gap
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,6 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default %(default)s)")
     parser.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R",
                         help="add a round obstacle (a cone) of radius R; repeatable")
+    parser.add_argument("--appearing-obstacle", action="append", default=[], metavar="X,Y,R,GAP",
+                        help="a cone that appears (someone steps in) once the front bumper is GAP m from it; "
+                             "repeatable")
     parser.add_argument("--no-course-obstacles", action="store_true",
                         help="leave out the obstacles a built-in course comes with")
     parser.add_argument("--time-scale", type=float, help="sim seconds per wall second (default from sim.yaml)")
@@ -117,9 +121,14 @@ def configure(args: argparse.Namespace) -> SimConfig:
     if zone is not None and not zone[2] > 0:
         raise ValueError(f"--end-zone: the radius must be positive, got {zone[2]}")
     end = RunEnd(args.end_time, zone, args.end_on_collision, args.end_at_rest)
+    appearing = tuple(parse_floats(text, 4, "--appearing-obstacle") for text in args.appearing_obstacle)
+    for x, y, radius, gap in appearing:
+        if not (radius > 0 and gap >= 0):
+            raise ValueError(f"--appearing-obstacle {x:g},{y:g},{radius:g},{gap:g}: the radius must be positive "
+                             f"and the gap not negative")
     return SimConfig(car, lidar, sim, loaded.name, Simulator(world, car, lidar, start, args.seed), args.paused,
                      occupancy_message(loaded.name, loaded.static, sim.map_view_resolution),
-                     load(LockstepParams, args.lockstep_params), end)
+                     load(LockstepParams, args.lockstep_params), end, appearing)
 
 
 class SimService:
@@ -150,6 +159,7 @@ class SimService:
         self.lockstep_error: str | None = None
         self.barrier = LoopBarrier(config.lockstep.services)
         self.awaiting_loop = False  # in a barrier: wake the loop once the control loop is quiet
+        self.appearing = list(config.appearing)  # cones still to step in
         self.scan_pub = node.publisher(keys.SCAN, LaserScan)
         self.clock_pub = node.publisher(keys.CLOCK, Clock)
         self.state_pub = node.publisher(keys.SIM_STATE, VehicleState)
@@ -263,8 +273,10 @@ class SimService:
         """One physics step; where a scan goes out, the clock of that instant before it, then wait
         until the control loop has consumed all it set off (services/sim/lockstep.py). Input is
         read only there, so every command lands at the sim time of the scan it answers."""
+        started = time.perf_counter_ns()
         if not self.advance():
             return
+        stepped = time.perf_counter_ns()
         scan_instant = self.step_count % self.steps_per_scan == 0
         goes_out = self.scan_due() or (scan_instant and self.config.lidar.latency <= TIME_EPS)
         if goes_out:  # the clock first: the mux and safety see the instant before its scan's answers
@@ -272,6 +284,10 @@ class SimService:
         self.publish_due_scans()
         if scan_instant:
             self.take_scan()
+        # Where lockstep's wall time goes (benchmarks.sim_rate --lockstep): physics, sensing and sending,
+        # then waiting for the loop (await_loop).
+        self.node.counters.add_all(("lockstep.physics_ns", stepped - started),
+                                   ("lockstep.sensing_ns", time.perf_counter_ns() - stepped))
         if goes_out:
             self.await_loop()
 
@@ -279,6 +295,8 @@ class SimService:
         """One physics step; False if the run is over there (then paused, its last state sent)."""
         self.step_count += 1
         self.sim.step(self.config.sim.physics_dt)
+        if self.appearing:
+            self.drop_in_obstacles()
         reason = self.config.end.reason(self.sim.time, self.sim.truth)
         if reason is None:
             return True
@@ -288,6 +306,19 @@ class SimService:
         self.publish_state(hashed=True)
         self.next_status = 0.0  # say so at once
         return False
+
+    def drop_in_obstacles(self) -> None:
+        """Cones that step in once the front bumper is their gap away, at the physics step it happens
+        (not when a watcher notices: the same step at any load, or clock)."""
+        pose, front = self.sim.truth.pose, self.config.car.rear_axle_to_front
+        bx, by = pose.x + front * math.cos(pose.yaw), pose.y + front * math.sin(pose.yaw)
+        for cone in list(self.appearing):
+            x, y, radius, gap = cone
+            if math.hypot(x - bx, y - by) - radius <= gap:
+                obstacle_id = self.sim.world.add_obstacle(x, y, radius)
+                self.appearing.remove(cone)
+                self.node.log.info("obstacle %d stepped in at (%g, %g), %.2f m ahead of the bumper", obstacle_id,
+                                   x, y, math.hypot(x - bx, y - by) - radius)
 
     def scan_due(self) -> bool:
         return bool(self.pending_scans) and self.pending_scans[0][0] <= self.sim.time + TIME_EPS
@@ -310,6 +341,7 @@ class SimService:
 
     def await_loop(self) -> None:
         timeout = self.config.lockstep.answer_timeout
+        started = time.perf_counter_ns()
         deadline = time.monotonic() + timeout
         self.awaiting_loop = True
         try:
@@ -317,6 +349,9 @@ class SimService:
                 shortfall = self.barrier.shortfall(*self.node.loop_counts())
                 if shortfall is None:
                     self.barrier.begin(*self.node.loop_counts())
+                    # Where lockstep's wall time goes: waiting for the loop, against the sim's own steps.
+                    self.node.counters.add_all(("lockstep.barriers", 1),
+                                               ("lockstep.wait_ns", time.perf_counter_ns() - started))
                     return
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:

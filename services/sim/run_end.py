@@ -16,10 +16,6 @@ class RunEnd:
     on_collision: bool = False
     at_rest_for: float | None = None  # sim s at rest, after having moved
 
-    @property
-    def armed(self) -> bool:
-        return any(v is not None for v in (self.time_limit, self.zone, self.at_rest_for)) or self.on_collision
-
     def reason(self, time: float, truth: Truth) -> str | None:
         """Why the run ends at `time`, or None while it goes on."""
         if self.on_collision and truth.collided:

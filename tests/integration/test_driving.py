@@ -31,7 +31,9 @@ def return_corridor(side: int):
 
 @pytest.mark.parametrize("side,start", [(-1, "right"), (+1, "left")])
 def test_follows_the_wall_for_a_full_pass(stack_factory, side, start):
-    with stack_factory(args={"sim": ["--start", start], "wall_follower": ["--side", str(side)]}) as (stack, mon):
+    # In lockstep: a pass is judged on the car, not on the machine's load, and takes a third of the wall time.
+    with stack_factory(args={"sim": ["--start", start, "--clock=lockstep"],
+                             "wall_follower": ["--side", str(side)]}) as (stack, mon):
         done = return_corridor(side)
         mon.wait_for(lambda: any(done(s) for s in mon.states) or any(s.collided for s in mon.states),
                      PASS_TIMEOUT_S, "a full pass of the U-course")

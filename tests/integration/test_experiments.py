@@ -14,7 +14,7 @@ RUN_TIMEOUT_S = 300.0
 def test_table1_reproduces_the_protocol_and_the_new_controller_meets_its_targets(tmp_path):
     out = tmp_path / "table1"
     result = subprocess.run([sys.executable, "-m", "racecar.cli", "experiment", "table1", "--velocities", "1.5",
-                             "--json", "--time-scale", "2", "--out", str(out)],
+                             "--json", "--out", str(out)],
                             capture_output=True, text=True, timeout=RUN_TIMEOUT_S, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     rows = json.loads(result.stdout)
@@ -38,7 +38,7 @@ def test_table2_the_seed_threshold_crashes_where_the_report_did_and_the_predicti
     # 1.5 m/s, where the real car crashed with every T up to 0.9 m and stopped with 1.0: at 1.25 m/s the seed's
     # T = 0.4 is a hair's breadth either way here (crashed, or 4 mm short), as quick as the stack answers.
     result = subprocess.run([sys.executable, "-m", "racecar.cli", "experiment", "table2", "--seed-velocities", "1.5",
-                             "--thresholds", "0.4", "1.0", "--velocities", "3.0", "--json", "--time-scale", "2",
+                             "--thresholds", "0.4", "1.0", "--velocities", "3.0", "--json",
                              "--lidar-params", "packaged", "--out", str(out)], capture_output=True, text=True,
                             timeout=RUN_TIMEOUT_S, cwd=ROOT)
     assert result.returncode == 0, result.stderr
@@ -65,7 +65,7 @@ def test_buildings_subset_never_collides_never_stuck_and_turns_round_at_the_dead
     minutes; the loop is driven in the access, remote and web view tests.)"""
     out = tmp_path / "buildings"
     result = subprocess.run([sys.executable, "-m", "racecar.cli", "experiment", "buildings", "--maps", "dead_end",
-                             "--velocities", "2", "--controllers", "pursuit", "--json", "--time-scale", "2",
+                             "--velocities", "2", "--controllers", "pursuit", "--json",
                              "--out", str(out)], capture_output=True, text=True, timeout=2 * RUN_TIMEOUT_S, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     rows = json.loads(result.stdout)

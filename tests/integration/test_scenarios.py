@@ -25,19 +25,19 @@ def racecar(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_scenario_on_a_builtin_course_prints_its_metrics_as_json():
-    # At real time: the realistic LiDAR (the scenarios' default) at twice real time overloads these 2 cores
-    # (hundreds of late commands), and a late command is a reason for the safety controller to stop.
-    result = racecar("scenario", str(ROOT / "scenarios/u_course_right.yaml"), "--json", "--time-scale", "1")
+    # In lockstep, the default: the machine's load cannot make a command late nor the run differ.
+    result = racecar("scenario", str(ROOT / "scenarios/u_course_right.yaml"), "--json")
     assert result.returncode == 0, result.stderr
     metrics = json.loads(result.stdout)
     print(f"\n{metrics}")
     assert set(metrics) == {"reached_end", "collided", "time_s", "distance_m", "mean_abs_error_m", "max_abs_error_m",
                             "mit_loss_m", "min_obstacle_clearance_m", "stopped", "realtime_factor", "late_commands",
-                            "safety_stops"}
+                            "safety_stops", "scans", "clock", "trajectory_hash"}
+    assert metrics["clock"] == "lockstep" and len(metrics["trajectory_hash"]) == 64
     assert metrics["reached_end"] and not metrics["collided"]
     assert metrics["mean_abs_error_m"] < 0.1 and metrics["mit_loss_m"] < 0.1
     assert metrics["min_obstacle_clearance_m"] is None
-    assert metrics["realtime_factor"] > 0 and metrics["late_commands"] >= 0
+    assert metrics["realtime_factor"] > 0 and metrics["late_commands"] == 0
     assert metrics["safety_stops"] == 0  # no false stops on the U-course
 
 
@@ -63,7 +63,7 @@ def test_scenario_on_a_map_file_follows_the_wall_to_the_end(tmp_path):
     scenario.write_text("map: maps/corridor.yaml\nstart: {x: 0.0, y: 0.1, yaw: 0.0}\n"
                         "follower: {side: -1, velocity: 1.5, desired_distance: 1.0}\n"
                         "end: {x: 14.0, y: 0.1, radius: 1.0}\ntime_limit: 30\nseed: 3\n")
-    result = racecar("scenario", str(scenario), "--json", "--time-scale", "2")
+    result = racecar("scenario", str(scenario), "--json")
     assert result.returncode == 0, result.stderr
     metrics = json.loads(result.stdout)
     print(f"\n{metrics}")
