@@ -92,8 +92,10 @@ def parse_floats(text: str, count: int, what: str) -> tuple[float, ...]:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
         values = ()
-    if len(values) != count or not all(math.isfinite(v) for v in values):
-        raise ValueError(f"{what} must be {count} comma-separated finite numbers, got {text!r}")
+    if len(values) != count:
+        raise ValueError(f"{what} must be {count} comma-separated numbers, got {text!r}")
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{what} must be finite, got {text!r}")
     return values
 
 
@@ -260,8 +262,11 @@ class SimService:
             return
         if self.step_count % self.steps_per_clock == 0:
             self.clock_pub.put(Clock(stamp=self.sim.time, time_scale=scale))
+        scan_instant = self.step_count % self.steps_per_scan == 0
+        if scan_instant:
+            self.publish_odometry()
         self.publish_due_scans()
-        if self.step_count % self.steps_per_scan == 0:
+        if scan_instant:
             self.take_scan()
         due = self.anchor_wall + (self.step_count - self.anchor_step) * dt / scale
         if time.monotonic() - due > self.config.sim.max_lag:
@@ -281,6 +286,8 @@ class SimService:
         goes_out = self.scan_due() or (scan_instant and self.config.lidar.latency <= TIME_EPS)
         if goes_out:  # the clock first: the mux and safety see the instant before its scan's answers
             self.clock_pub.put(Clock(stamp=self.sim.time, time_scale=0.0))
+        if scan_instant:  # then the odometry of the instant: safety judges a scan with the motion known now
+            self.publish_odometry()
         self.publish_due_scans()
         if scan_instant:
             self.take_scan()
@@ -302,8 +309,8 @@ class SimService:
             return True
         self.end_reason = reason
         self.node.log.info("run over at %.3f s: %s; paused", self.sim.time, reason)
+        self.publish_state(hashed=True)  # the run's last state, still running: the state the end is judged on
         self.paused = True
-        self.publish_state(hashed=True)
         self.next_status = 0.0  # say so at once
         return False
 
@@ -369,9 +376,15 @@ class SimService:
         self.publish_status()
         raise ServiceFailed(LOCKSTEP_FAILED, message)
 
+    def publish_odometry(self) -> None:
+        """The wheels' odometry of this instant (as the VESC's), before any scan goes out at it: a scan
+        due now is judged with the motion known now, and one taken now pairs with it by stamp."""
+        t = self.sim.truth
+        self.odom_pub.put(Odometry(stamp=self.sim.time, speed=t.speed, steering_angle=t.steering))
+
     def take_scan(self) -> None:
-        """The LiDAR's scan of this instant, with the ground truth and odometry of the instant sent
-        before it (so whoever pairs them by stamp has them first), out once its latency is over."""
+        """The LiDAR's scan of this instant, with the ground truth of the instant sent before it,
+        out once its latency is over (at once with none)."""
         self.scans += 1
         lidar = self.config.lidar
         true_ranges = self.sim.lidar.true_ranges(self.sim.world, self.sim.truth.pose)
@@ -383,8 +396,6 @@ class SimService:
             range_min=lidar.range_min, range_max=lidar.range_max,
             ranges=self.sim.lidar.measure(true_ranges).tolist())
         self.publish_state(hashed=True)
-        t = self.sim.truth
-        self.odom_pub.put(Odometry(stamp=self.sim.time, speed=t.speed, steering_angle=t.steering))
         self.pending_scans.append((self.sim.time + lidar.latency, scan))
         self.publish_due_scans()
 

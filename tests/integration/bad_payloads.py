@@ -21,6 +21,7 @@ from schemas import (
     DriveCommand,
     FollowerParamsUpdate,
     LaserScan,
+    LoopAck,
     MuxStatus,
     Obstacle,
     ObstacleId,
@@ -131,6 +132,11 @@ _VALID_OBJECTS: dict[type[BaseModel], st.SearchStrategy[dict]] = {
         "controller": st.sampled_from(["pursuit", "seed"]), "side": st.sampled_from([-1, 1]),
         "velocity": _floats(0.0, 4.0), "desired_distance": _POSITIVE, "kp": _ANY, "kd": _ANY, "ki": _ANY,
         "pursuit": st.fixed_dictionaries({"lookahead_min": _POSITIVE})}),
+    LoopAck: st.fixed_dictionaries({
+        "service": st.sampled_from(["perception", "mux"]), "incarnation": st.text(max_size=16),
+        "sent": st.dictionaries(st.sampled_from(["perception/wall", "drive/out"]), st.integers(0, 10 ** 6),
+                                min_size=1),
+        "consumed": st.dictionaries(st.sampled_from(["scan", "odom"]), st.integers(0, 10 ** 6), min_size=1)}),
 }
 # What a confused client might send to a query that takes no payload.
 _PAYLOAD_FREE_GUESSES = (Pose2D, Obstacle, ObstacleId, Clock)

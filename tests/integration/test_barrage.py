@@ -65,7 +65,8 @@ def subscriptions() -> dict[str, tuple[str, ...]]:
     by_key: dict[str, list[str]] = {}
     for service, service_keys in subscribed.items():
         for key in service_keys:
-            by_key.setdefault(key, []).append(service)
+            if "*" not in key:  # nobody publishes on a wildcard (the lockstep sim's accounts, lockstep/*)
+                by_key.setdefault(key, []).append(service)
     return {key: tuple(services) for key, services in by_key.items()}
 
 

@@ -45,13 +45,23 @@ def test_a_service_that_stops_answering_ends_the_run_naming_it(tmp_path):
     assert "perception has not handled" in (tmp_path / "logs" / "sim.log").read_text()
 
 
-def test_every_sim_message_of_a_lockstep_run_is_reliable_and_the_monitor_misses_no_state(tmp_path):
-    """The runner's metrics come from the states a monitor hears: in lockstep none may be lost."""
+def test_every_sim_message_of_a_lockstep_run_is_reliable_and_garbage_accounts_change_nothing(tmp_path):
+    """The runner's metrics come from the states a monitor hears: in lockstep none may be lost. Bad
+    payloads on a service's account key are refused and counted; the run goes on."""
+    garbage = [b"", b"{", b'{"service": "perception"}', b'{"service": "perception", "incarnation": "x", '
+               b'"sent": {"perception/wall": NaN}, "consumed": {}}', b"\xff" * 64]
     with running_stack(tmp_path / "logs", args={"sim": ["--clock=lockstep", "--end-time=3"]}) as (_stack, mon):
+        rogue = mon.node.session.declare_publisher(keys.LOOP_ACK.format(service="perception"))
+        for payload in garbage:
+            rogue.put(payload)
         status = mon.wait_for(lambda: mon.sim_status if mon.sim_status and mon.sim_status.end_reason else None,
                               STOP_TIMEOUT_S, "the end of the run")
         mon.wait_for(lambda: mon.sim_status.states <= len(mon.states) + 1, STOP_TIMEOUT_S, "every state heard")
         assert mon.sim_control(keys.SIM_PAUSE).message == "already paused"
+        invalid = mon.wait_for(lambda: mon.health.get("sim") and mon.health["sim"].counters.get("lockstep/*.invalid"),
+                               STOP_TIMEOUT_S, "the sim's count of refused accounts")
+        rogue.undeclare()
+    assert invalid == len(garbage)
     assert status.end_reason == "time limit" and status.stamp == pytest.approx(3.0)
     stamps = [s.stamp for s in mon.states if not s.paused]
     assert stamps == sorted(stamps) and len(stamps) >= 3.0 * 40 - 1  # a state per scan, in order, none lost
