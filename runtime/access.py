@@ -120,7 +120,8 @@ def router_acl(namespace: str = "", mux: MuxParams | None = None) -> dict:
         add("learns of queryables", ["declare_queryable"], ["egress"], everything if queries else [])
         add("gets replies", ["reply"], ["egress"], queries)
         if role in NODES:
-            add("is alive", ["liveliness_token"], ["ingress"], [_scoped(namespace, keys.ALIVE.format(service=role))])
+            tokens = [keys.ALIVE.format(service=role)] + ([keys.LOCKSTEP_ACTIVE] if role == "sim" else [])
+            add("is alive", ["liveliness_token"], ["ingress"], [_scoped(namespace, k) for k in tokens])
         # Everyone may see who is alive: the launcher waits on it, the monitor shows it.
         add("sees liveliness", ["declare_liveliness_subscriber", "liveliness_query"], ["ingress"], [alive_all])
         add("is told liveliness", ["liveliness_token", "reply"], ["egress"], [alive_all])

@@ -396,7 +396,7 @@ class Node:
         # check of its barrier, which then `wake()`s its own thread).
         self.on_handled: Callable[[], None] | None = None
         self._ack_pub: zenoh.Publisher | None = None
-        self._ack_listening = False  # a lockstep sim is subscribed: account after every input handled
+        self._ack_listening = False  # a lockstep sim runs (keys.LOCKSTEP_ACTIVE): account after every input
         self._ack_due = False  # one account owed now (the sim has just appeared)
         self.lockstep = False  # set by a lockstep sim: it sends everything reliably
         self._home_thread: int | None = None  # the node's own thread (spin_once's)
@@ -415,18 +415,27 @@ class Node:
 
     # the lockstep clock's accounts
     def _declare_loop_ack(self) -> None:
+        """Account for this node's traffic while a lockstep sim runs: its liveliness token says so (a
+        tool subscribed to `**` does not: it would otherwise switch the car's sends to BLOCK)."""
         zpub = self.session.declare_publisher(self.key(keys.LOOP_ACK.format(service=self.name)),
                                               encoding=zenoh.Encoding(media_type(LoopAck)),
                                               priority=CONTROL_PRIORITY, express=True,
                                               congestion_control=zenoh.CongestionControl.BLOCK)
         self._ack_pub = zpub
 
-        def on_matching(status: zenoh.MatchingStatus) -> None:  # a Zenoh thread: flags only
+        def on_lockstep(sample: zenoh.Sample) -> None:  # a Zenoh thread: flags only
             if self._ack_pub is not None:
-                self._ack_due = self._ack_listening = status.matching
+                self._ack_due = self._ack_listening = sample.kind == zenoh.SampleKind.PUT
 
         self._declared.append(zpub)
-        self._declared.append(zpub.declare_matching_listener(on_matching))
+        self._declared.append(self.session.liveliness().declare_subscriber(
+            self.key(keys.LOCKSTEP_ACTIVE), on_lockstep, history=True))
+
+    def announce_lockstep(self) -> zenoh.LivelinessToken:
+        """The lockstep sim's token (keys.LOCKSTEP_ACTIVE): while it is there the loop's nodes account."""
+        token = self.session.liveliness().declare_token(self.key(keys.LOCKSTEP_ACTIVE))
+        self._declared.append(token)
+        return token
 
     def stop_loop_acks(self) -> None:
         """For the node that reads the accounts (the sim): it owes none itself."""
@@ -480,7 +489,7 @@ class Node:
     @property
     def reliable(self) -> bool:
         """Whether this node's messages are sent with congestion control BLOCK rather than DROP: while a
-        lockstep sim listens (or it is one), where a message lost to a full queue is an experiment gone
+        lockstep sim runs (or it is one), where a message lost to a full queue is an experiment gone
         wrong; never in real time, where a publisher stalled on a frozen peer would stall the car."""
         return self._ack_listening or self.lockstep
 

@@ -59,6 +59,7 @@ ROS2_BRIDGE_KEYS = "ros2/**"
 RMW_ZENOH_KEYS = "0/**"
 HEALTH = "health/{service}"
 LOOP_ACK = "lockstep/{service}"
+LOCKSTEP_ACTIVE = "alive/lockstep"  # the lockstep sim's liveliness token: while it is there, loop nodes account
 ALIVE = "alive/{service}"
 
 # The keys the car's control loop runs on, from the scan to the wheels: published at Zenoh's
@@ -123,6 +124,8 @@ KEYS: tuple[KeyInfo, ...] = (
     KeyInfo(MUX_STATUS, MuxStatus, "mux", "active input and input ages, with every output"),
     KeyInfo(HEALTH, NodeHealth, "every node", "message, error and drop counters, 1 Hz"),
     KeyInfo(LOOP_ACK, LoopAck, "every control-loop node",
-            "what it has published and consumed, after each input, while a lockstep sim listens"),
+            "what it has published and consumed, after each input, while a lockstep sim runs"),
     KeyInfo(ALIVE, None, "every node", "present while the node runs"),
+    KeyInfo(LOCKSTEP_ACTIVE, None, "sim", "present while it runs on the lockstep clock: the loop's nodes account "
+            "for their traffic on lockstep/{service} and send reliably"),
 )

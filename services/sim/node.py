@@ -173,6 +173,7 @@ class SimService:
         if self.lockstep:
             node.subscribe(keys.LOOP_ACK.format(service="*"), LoopAck, self.barrier.on_ack, depth=64)
             node.on_handled = self.check_loop
+            node.announce_lockstep()  # the loop's nodes start accounting
         node.queryable(keys.SIM_PAUSE, None, lambda: self.set_paused(True), self.refuse)
         node.queryable(keys.SIM_RESUME, None, lambda: self.set_paused(False), self.refuse)
         node.queryable(keys.SIM_RESET, Pose2D, self.reset, self.refuse)

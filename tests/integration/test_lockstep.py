@@ -65,3 +65,17 @@ def test_every_sim_message_of_a_lockstep_run_is_reliable_and_garbage_accounts_ch
     assert status.end_reason == "time limit" and status.stamp == pytest.approx(3.0)
     stamps = [s.stamp for s in mon.states if not s.paused]
     assert stamps == sorted(stamps) and len(stamps) >= 3.0 * 40 - 1  # a state per scan, in order, none lost
+
+
+def test_a_tool_listening_to_everything_leaves_a_real_time_car_as_it_is(tmp_path):
+    """Only the lockstep sim's token switches the loop's nodes to accounting and reliable sends: a
+    recorder or `racecar echo '**'` on a real-time car must not."""
+    services = ("sim", "perception", "safety")
+    with running_stack(tmp_path / "logs", services=services) as (_stack, mon):
+        accounts: list[str] = []
+        listener = mon.node.session.declare_subscriber("**", lambda sample: accounts.append(str(sample.key_expr))
+                                                       if str(sample.key_expr).startswith("lockstep/") else None)
+        mon.wait_for(lambda: mon.states and mon.states[-1].stamp > 1.5, STOP_TIMEOUT_S, "1.5 s of driving")
+        listener.undeclare()
+        assert "lockstep" not in mon.alive()
+    assert accounts == []
