@@ -20,7 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from benchmarks import cli
-from racecar.runner import Clocking, run_scenario
+from racecar import runner
+from racecar.runner import Clocking, RunFailed, run_scenario
 from racecar.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -98,6 +99,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="print every run's metrics as one JSON object")
     args = parser.parse_args(argv)
     clocking = Clocking(lockstep=not args.realtime)
+    runner.interrupted.install()  # SIGINT/SIGTERM end the run under way; its stack and busy loops are stopped
+    try:
+        return report(args, clocking)
+    except RunFailed as exc:
+        print(f"benchmarks.determinism: {exc}", file=sys.stderr)
+        return 1
+
+
+def report(args, clocking: Clocking) -> int:
     every, all_same = {}, True
     for path in args.files:
         print(f"{path.name}, {clocking.name} clock, {args.runs} idle + {args.loaded_runs} loaded runs", flush=True)

@@ -22,8 +22,9 @@ class SafetyCore:
 
     def start_over(self) -> None:
         self.policy = make_policy(self.params, self.car, self.scan_period)
-        # By stamp (runtime/stamped.py): a scan is judged with the odometry of the instant it is judged
-        # at and the navigation's last request before the scan, whatever order they arrived in.
+        # By stamp (runtime/stamped.py): a scan is judged with the odometry of its instant (the policy
+        # models the latency from there) and the navigation's last request before it, whatever order
+        # they arrived in.
         self.odom: StampHistory[Odometry] = StampHistory()
         self.requests: StampHistory[DriveCommand] = StampHistory()
         self.last_scan: float | None = None
@@ -45,10 +46,7 @@ class SafetyCore:
         self.last_scan = scan.stamp
         request = self.requests.before(scan.stamp)
         speed, steering = (request.speed, request.steering_angle) if request is not None else (0.0, None)
-        # The motion known when the verdict is made (the clock now; the scan's own instant at the least),
-        # the path it predicts from there: a LiDAR's scan arrives its latency late, the wheels' odometry not.
-        decided = max(scan.stamp, self.time.now) if self.time.now is not None else scan.stamp
-        moving = motion(self.odom.at_or_before(decided), speed, steering)
+        moving = motion(self.odom.at_or_before(scan.stamp), speed, steering)
         return self.policy.assess(scan.stamp, self.angles.of(scan), scan.ranges_array(), moving)
 
     def status(self, verdict: Assessment, stamp: float) -> SafetyStatus:

@@ -263,11 +263,8 @@ class SimService:
             return
         if self.step_count % self.steps_per_clock == 0:
             self.clock_pub.put(Clock(stamp=self.sim.time, time_scale=scale))
-        scan_instant = self.step_count % self.steps_per_scan == 0
-        if scan_instant:
-            self.publish_odometry()
         self.publish_due_scans()
-        if scan_instant:
+        if self.step_count % self.steps_per_scan == 0:
             self.take_scan()
         due = self.anchor_wall + (self.step_count - self.anchor_step) * dt / scale
         if time.monotonic() - due > self.config.sim.max_lag:
@@ -287,12 +284,10 @@ class SimService:
         goes_out = self.scan_due() or (scan_instant and self.config.lidar.latency <= TIME_EPS)
         if goes_out:  # the clock first: the mux and safety see the instant before its scan's answers
             self.clock_pub.put(Clock(stamp=self.sim.time, time_scale=0.0))
-        if scan_instant:  # then the odometry of the instant: safety judges a scan with the motion known now
-            self.publish_odometry()
         self.publish_due_scans()
         if scan_instant:
             self.take_scan()
-        # Where lockstep's wall time goes (benchmarks.sim_rate --lockstep): physics, sensing and sending,
+        # Where lockstep's wall time goes (benchmarks.lockstep_rate): physics, sensing and sending,
         # then waiting for the loop (await_loop).
         self.node.counters.add_all(("lockstep.physics_ns", stepped - started),
                                    ("lockstep.sensing_ns", time.perf_counter_ns() - stepped))
@@ -377,15 +372,10 @@ class SimService:
         self.publish_status()
         raise ServiceFailed(LOCKSTEP_FAILED, message)
 
-    def publish_odometry(self) -> None:
-        """The wheels' odometry of this instant (as the VESC's), before any scan goes out at it: a scan
-        due now is judged with the motion known now, and one taken now pairs with it by stamp."""
-        t = self.sim.truth
-        self.odom_pub.put(Odometry(stamp=self.sim.time, speed=t.speed, steering_angle=t.steering))
-
     def take_scan(self) -> None:
-        """The LiDAR's scan of this instant, with the ground truth of the instant sent before it,
-        out once its latency is over (at once with none)."""
+        """The LiDAR's scan of this instant, with the ground truth and odometry of the instant sent
+        before it (whoever pairs them by stamp has them first), out once its latency is over (at once
+        with none). A scan due now went out before: its answers start while this one is cast."""
         self.scans += 1
         lidar = self.config.lidar
         true_ranges = self.sim.lidar.true_ranges(self.sim.world, self.sim.truth.pose)
@@ -397,6 +387,8 @@ class SimService:
             range_min=lidar.range_min, range_max=lidar.range_max,
             ranges=self.sim.lidar.measure(true_ranges).tolist())
         self.publish_state(hashed=True)
+        t = self.sim.truth
+        self.odom_pub.put(Odometry(stamp=self.sim.time, speed=t.speed, steering_angle=t.steering))
         self.pending_scans.append((self.sim.time + lidar.latency, scan))
         self.publish_due_scans()
 
