@@ -30,3 +30,12 @@ def write_csv(rows: list, path: Path) -> None:
         writer = csv.DictWriter(f, fieldnames=list(asdict(rows[0])))
         writer.writeheader()
         writer.writerows(asdict(r) for r in rows)
+
+
+def clock_note(rows: Sequence) -> str:
+    """Which clock made a table's rows (their `clock`), and what that means for reproducing them."""
+    clocks = sorted({row.clock for row in rows if row.clock})
+    if clocks == ["lockstep"]:
+        return "\nClock: lockstep; each row is reproducible to the bit by its command.\n"
+    return (f"\nClock: {' and '.join(clocks) or 'unknown'}; real-time rows depend on the machine's load "
+            "and do not reproduce exactly.\n")

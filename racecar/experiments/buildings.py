@@ -19,7 +19,7 @@ import json
 import math
 import sys
 import tempfile
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +28,7 @@ from racecar import floors
 from racecar.metrics import reached
 from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
-from racecar.tables import cell, markdown_table, write_csv
+from racecar.tables import cell, clock_note, markdown_table, write_csv
 from runtime.params import SafetyParams, WallFollowerParams, load
 from schemas import VehicleState
 from services.sim.courses import get_course
@@ -107,6 +107,7 @@ class Row:
     mit_score: float | None
     reached_end: bool | None
     safety_stops: int
+    clock: str = ""  # which clock made the run (lockstep, realtime)
 
 
 def scenario(route: Route, controller: str, velocity: float) -> LoadedScenario:
@@ -173,7 +174,7 @@ def run(out: Path | None, clocking: Clocking, maps, velocities, controllers,
         log_dir = (out / "logs" / f"{route.label.replace(' ', '_')}_{controller}_{velocity:g}") if out else None
         record = run_scenario(scenario(route, controller, velocity), clocking, log_dir)
         records[(route, controller, velocity)] = record
-        rows.append(row(route, controller, velocity, record))
+        rows.append(replace(row(route, controller, velocity, record), clock=record.metrics["clock"]))
     return rows, records
 
 
@@ -190,7 +191,7 @@ def markdown(rows: list[Row]) -> str:
         f"at most {CORRIDOR_MAX_WIDTH_M:g} m), against the desired {DESIRED_M:g} m or half the corridor where it is "
         f"narrower; stuck: sim seconds with less than {PROGRESS_M:g} m of progress in the last "
         f"{STUCK_WINDOW_S:g} s; MIT loss: mean |mean |y| of the side beams within 1.5 m ahead - desired|, "
-        f"score 1 / ({MIT_ALPHA_PER_M:g}/m * loss + 1).\n")
+        f"score 1 / ({MIT_ALPHA_PER_M:g}/m * loss + 1).\n") + clock_note(rows)
 
 
 def write_outputs(rows: list[Row], records: dict, out: Path) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +18,7 @@ import numpy as np
 from racecar.metrics import settle_time, wall_error_series
 from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
-from racecar.tables import cell, markdown_table
+from racecar.tables import cell, clock_note, markdown_table
 from runtime.params import SafetyParams, WallFollowerParams, load
 from services.sim.courses import u_course
 from services.sim.maps import builtin
@@ -47,6 +47,7 @@ class Row:
     reached_end: bool
     safety_stops: int  # the safety controller should never need to act here: any stop is a false stop
     late_commands: int | None  # scans whose command came late: a slow machine, not a bad controller
+    clock: str = ""  # which clock made the run (lockstep, realtime)
 
 
 def scenario(controller: str, velocity: float, lidar: str = DEFAULT_LIDAR) -> LoadedScenario:
@@ -89,7 +90,7 @@ def run(out: Path | None, clocking: Clocking, velocities=VELOCITIES, controllers
         log_dir = (out / "logs" / f"{controller}_{velocity:g}") if out else None
         record = run_scenario(scenario(controller, velocity, lidar), clocking, log_dir, car_params)
         records[(controller, velocity)] = record
-        rows.append(row(controller, velocity, record))
+        rows.append(replace(row(controller, velocity, record), clock=record.metrics["clock"]))
     return rows, records
 
 
@@ -108,7 +109,7 @@ def markdown(rows: list[Row]) -> str:
     return markdown_table(head, cells) + (
         "\n\nErrors: true LiDAR-to-wall distance (sim ground truth) minus the desired 1.0 m, "
         f"after the first {SKIP_S:g} s; max and min of |error|, average of the signed error, "
-        "as the seed's columns. The seed's figures are from the real car.\n")
+        "as the seed's columns. The seed's figures are from the real car.\n") + clock_note(rows)
 
 
 def write_outputs(rows: list[Row], records: dict, out: Path) -> None:

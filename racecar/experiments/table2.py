@@ -22,7 +22,7 @@ from racecar.launch import flags
 from racecar.monitor import Monitor
 from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
-from racecar.tables import cell, markdown_table, write_csv
+from racecar.tables import cell, clock_note, markdown_table, write_csv
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from services.sim.maps import builtin
 
@@ -51,6 +51,7 @@ class Row:
     stopped_distance_m: float | None
     seed_report_m: str  # the seed's own result for this velocity and threshold ("crashed", a distance, or "")
     late_commands: int | None = None  # scans whose command came late: a slow machine, not a bad controller
+    clock: str = ""  # which clock made the run (lockstep, realtime)
 
 
 def cone_x(velocity: float) -> float:
@@ -105,7 +106,7 @@ def run_case(controller: str, velocity: float, threshold: float | None, obstacle
         value = SEED_TABLE2[(velocity, threshold)]
         seed = "crashed" if value is None else f"{value:.2f}"
     return Row(controller, velocity, threshold, obstacle, crashed, distance, seed,
-               record.metrics["late_commands"]), record
+               record.metrics["late_commands"], record.metrics["clock"]), record
 
 
 def cases(seed_velocities=SEED_VELOCITIES, new_velocities=NEW_VELOCITIES, thresholds=THRESHOLDS):
@@ -152,7 +153,7 @@ def markdown(rows: list[Row]) -> str:
                                    cell(r.stopped_distance_m), str(r.seed_report_m), str(r.late_commands)]
                                   for r in rows))
     return table + ("\n\nStopped distance: front bumper to the cone's surface, sim ground truth, with the "
-                               "car at rest. The seed's figures are from the real car.\n")
+                               "car at rest. The seed's figures are from the real car.\n") + clock_note(rows)
 
 
 def plot(rows: list[Row], out: Path) -> None:

@@ -352,6 +352,7 @@ class SimService:
                 shortfall = self.barrier.shortfall(*self.node.loop_counts())
                 if shortfall is None:
                     self.barrier.begin(*self.node.loop_counts())
+                    self.answered = True  # the loop has said all it will about this scan: nothing is late
                     # Where lockstep's wall time goes: waiting for the loop, against the sim's own steps.
                     self.node.counters.add_all(("lockstep.barriers", 1),
                                                ("lockstep.wait_ns", time.perf_counter_ns() - started))

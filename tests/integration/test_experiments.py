@@ -22,7 +22,8 @@ def test_table1_reproduces_the_protocol_and_the_new_controller_meets_its_targets
     assert [(r["controller"], r["velocity"]) for r in rows] == [("seed", 1.5), ("pursuit", 1.5)]
     for r in rows:
         assert set(r) == {"controller", "velocity", "max_error_m", "min_error_m", "avg_error_m", "mean_abs_error_m",
-                          "rms_error_m", "settle_time_s", "collided"}
+                          "rms_error_m", "settle_time_s", "collided", "clock"}
+        assert r["clock"] == "lockstep"
         assert not r["collided"]
     pursuit = rows[1]
     assert pursuit["mean_abs_error_m"] <= 0.05 and pursuit["max_error_m"] <= 0.25
@@ -30,6 +31,7 @@ def test_table1_reproduces_the_protocol_and_the_new_controller_meets_its_targets
     for name in ("table1.csv", "table1.md", "fig4_v1.50.png", "fig5_v1.50.png"):
         assert (out / name).stat().st_size > 0, name
     assert "0.52 / 0 / -0.032" in (out / "table1.md").read_text()  # the seed's own row beside ours
+    assert "Clock: lockstep" in (out / "table1.md").read_text()
 
 
 def test_table2_the_seed_threshold_crashes_where_the_report_did_and_the_predictive_stop_never_does(tmp_path):
@@ -44,7 +46,7 @@ def test_table2_the_seed_threshold_crashes_where_the_report_did_and_the_predicti
     assert result.returncode == 0, result.stderr
     rows = json.loads(result.stdout)
     print(f"\n{rows}")
-    assert all(set(r) == {"controller", "velocity", "threshold", "obstacle", "crashed", "stopped_distance_m"}
+    assert all(set(r) == {"controller", "velocity", "threshold", "obstacle", "crashed", "stopped_distance_m", "clock"}
                for r in rows)
     seed = {r["threshold"]: r for r in rows if r["controller"] == "seed"}
     assert seed[0.4]["crashed"] and seed[0.4]["stopped_distance_m"] is None  # as on the real car (Table 2)
