@@ -250,9 +250,13 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 2
-    runner.interrupted.install()  # Ctrl-C ends the wait; the runner still stops every process
     try:
         clock = chosen_clock(args) if (args.lockstep or args.realtime or args.time_scale is not None) else None
+    except ValueError as exc:
+        print(f"racecar: {exc}", file=sys.stderr)
+        return 2
+    runner.interrupted.install()  # Ctrl-C ends the wait; the runner still stops every process
+    try:
         metrics = run_scenario(loaded, clock, args.log_dir).metrics
     except RunFailed as exc:
         print(f"racecar: {exc}", file=sys.stderr)
@@ -326,6 +330,12 @@ def cmd_floor(args: argparse.Namespace) -> int:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
+    if hasattr(args, "lockstep"):
+        try:
+            chosen_clock(args)
+        except ValueError as exc:
+            print(f"racecar: {exc}", file=sys.stderr)
+            return 2
     setup_logging()
     logging.getLogger().setLevel(logging.WARNING)  # the progress bar and the table, not every node's start-up
     runner.interrupted.install()

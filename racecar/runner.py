@@ -70,8 +70,8 @@ def chosen_clock(args: argparse.Namespace) -> Clocking:
     """The clock a command's flags ask for (racecar.cli add_clock_arguments): lockstep unless
     --realtime, or a --time-scale, which only the real-time clock has."""
     if args.lockstep and args.time_scale is not None:
-        raise RunFailed("--time-scale paces the real-time clock; lockstep runs as fast as the loop answers: "
-                        "drop one of --lockstep and --time-scale")
+        raise ValueError("--time-scale paces the real-time clock; lockstep runs as fast as the loop answers: "
+                         "drop one of --lockstep and --time-scale")
     return Clocking(lockstep=not (args.realtime or args.time_scale is not None), time_scale=args.time_scale)
 
 

@@ -3,6 +3,8 @@ bit, on an idle machine and on one whose every core is kept busy; a service that
 ends the run with its name, not a hang."""
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -79,3 +81,13 @@ def test_a_tool_listening_to_everything_leaves_a_real_time_car_as_it_is(tmp_path
         listener.undeclare()
         assert "lockstep" not in mon.alive()
     assert accounts == []
+
+
+@pytest.mark.parametrize("argv", [["scenario", "scenarios/u_course_right.yaml", "--lockstep", "--time-scale", "2"],
+                                  ["experiment", "table1", "--lockstep", "--time-scale", "2"],
+                                  ["up", "--lockstep", "--time-scale", "2"]])
+def test_a_time_scale_with_lockstep_is_refused_at_once(argv):
+    result = subprocess.run([sys.executable, "-m", "racecar.cli", *argv], capture_output=True, text=True,
+                            timeout=STOP_TIMEOUT_S, cwd=ROOT)
+    assert result.returncode == 2
+    assert "--time-scale" in result.stderr and "lockstep" in result.stderr, result.stderr
