@@ -24,7 +24,8 @@ from schemas import (
 )
 
 T = TypeVar("T")
-HISTORY_DEPTH = 256  # unprocessed messages kept per key: ground truth must not be dropped
+HISTORY_DEPTH = 4096  # unprocessed messages kept per key: ground truth must not be dropped (a lockstep run
+#                      at 4x sends 160 states a second; this is 25 s of them behind)
 
 
 class Monitor:
@@ -77,6 +78,10 @@ class Monitor:
                 if remaining <= 0:
                     raise TimeoutError(f"timed out after {timeout_s} s waiting for {what}")
                 self._cond.wait(min(remaining, 0.1))
+
+    def heard(self, key: str) -> int:
+        """Messages on `key` (relative) this monitor has handled or dropped."""
+        return self.node.counters[f"{key}.handled"] + self.node.counters[f"{key}.dropped"]
 
     def latest_state(self) -> VehicleState | None:
         with self._cond:

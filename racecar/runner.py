@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import tempfile
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -139,11 +140,13 @@ def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_d
                                          or (until is not None and until(monitor)))
 
         monitor.wait_for(finished, wall_budget, f"the end of {loaded.path.name}")
+        ended_at = time.time()
         monitor.sim_control(keys.SIM_PAUSE)
         final_scans = monitor.states[-1].stamp
         status = monitor.wait_for(lambda: monitor.sim_status if monitor.sim_status and
                                   monitor.sim_status.stamp >= final_scans else None,
                                   STATUS_TIMEOUT_S, "the sim's closing status")
+        heard_everything(monitor, status.stamp, ended_at, strict=clocking.lockstep)
         limit = s.time_limit + 1e-9
         states = [st for st in monitor.states if st.stamp <= limit]
         series = ([m for m in monitor.follower if m.stamp <= limit], [m for m in monitor.safety if m.stamp <= limit],
@@ -164,6 +167,32 @@ def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_d
     metrics["safety_stops"] = safety_stops(series[1])
     metrics |= {"scans": status.scans, "clock": status.clock, "trajectory_hash": status.trajectory_hash}
     return RunRecord(metrics, states, *series)
+
+
+SERIES = (("safety", keys.SAFETY_STATUS), ("wall_follower", keys.FOLLOWER_STATUS), ("mux", keys.MUX_STATUS))
+
+
+def heard_everything(monitor: Monitor, end_stamp: float, ended_at: float, strict: bool) -> None:
+    """Wait until the monitor holds the run's last state and every status the loop's services sent
+    (their counts in a health report made after the run's end): the series a run's metrics are
+    computed from arrive on keys of their own, in no order with the sim's status. `strict` (lockstep):
+    RunFailed if the monitor dropped any, for then the metrics would not be the run's."""
+    def complete() -> bool:
+        if not monitor.states or monitor.states[-1].stamp < end_stamp - 1e-9:
+            return False
+        for service, key in SERIES:
+            report = monitor.health.get(service)
+            if report is None or report.wall_time < ended_at:
+                return False
+            if monitor.heard(key) < report.counters.get(f"{key}.sent", 0):
+                return False
+        return True
+
+    monitor.wait_for(complete, STATUS_TIMEOUT_S, "every state and status of the run")
+    dropped = {key: monitor.node.counters[f"{key}.dropped"] for key in (keys.SIM_STATE, *(k for _, k in SERIES))}
+    if strict and any(dropped.values()):
+        raise RunFailed(f"the runner's monitor could not keep up and dropped {dropped}: its metrics would not "
+                        "be the run's")
 
 
 def safety_stops(statuses: list[SafetyStatus]) -> int:
