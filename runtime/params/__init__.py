@@ -156,6 +156,7 @@ class PursuitParams(Params):
 class RecoveryParams(Params):
     stuck_time: Positive
     progress_distance: Positive
+    watch_gap: Positive
     stopped_speed: Positive
     dead_end_clearance: Positive
     speed: Positive

@@ -47,6 +47,8 @@ pursuit:
 recovery:
   stuck_time: 2.0                  # s without progress that is being stuck (the issue's bound is 5 s of no progress)
   progress_distance: 0.25          # m of odometry in stuck_time that is progress (less than half the car's length)
+  watch_gap: 0.2                   # s between two estimates past which the watch starts over: the car stopped for want
+                                   #   of eyes (perception out; mux.yaml's nav timeout, 0.2 s), it was not stuck
   stopped_speed: 0.05              # m/s, slower is at rest
   dead_end_clearance: 0.6          # m: stopped with no forward arc freer than this is a dead end, turned out of at once
   speed: 0.5                       # m/s of the manoeuvre's legs, the seed's slowest test speed halved

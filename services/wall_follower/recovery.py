@@ -88,6 +88,8 @@ class Recovering:
         if self.last_stamp is not None and estimate.stamp < self.last_stamp:
             self.progress.clear()  # a new run
             self.turn = None
+        elif self.last_stamp is not None and estimate.stamp - self.last_stamp > self.recovery.watch_gap + TIME_EPS:
+            self.progress.clear()  # no estimates meanwhile: the car stood for want of eyes, not stuck
         if odometry is not None and self.last_stamp is not None and estimate.stamp > self.last_stamp:
             dt = estimate.stamp - self.last_stamp
             self.odometer += abs(odometry.speed) * dt

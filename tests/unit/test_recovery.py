@@ -86,3 +86,19 @@ def test_a_car_asked_to_stand_still_is_not_stuck():
         stamp = i * 0.025
         plan = follower.update(WallEstimate(stamp=stamp, free_ahead=0.3, odometry={"stamp": stamp, **stopped}))
         assert plan.mode not in ("turn_round", "trapped") and plan.speed == 0.0
+
+
+def test_standing_through_a_perception_outage_is_not_being_stuck():
+    """Estimates 1.5 s apart (perception frozen, the car stopped for want of commands; its backlog came
+    in after the thaw), at rest on both sides, 2 s and more in all: the watch starts over at the gap,
+    so the estimates after it drive on, no manoeuvre; 2 s more at rest after it is being stuck."""
+    follower = make_follower(load(WallFollowerParams), CAR)
+    stopped = {"speed": 0.0, "steering_angle": 0.0}
+    modes = []
+    for stamp in (*(i * 0.025 for i in range(41)), *(2.5 + i * 0.025 for i in range(40))):
+        modes.append(follower.update(WallEstimate(stamp=stamp, free_ahead=0.3,
+                                                  odometry={"stamp": stamp, **stopped})).mode)
+    assert "turn_round" not in modes and "trapped" not in modes
+    later = [follower.update(WallEstimate(stamp=3.5 + i * 0.025, free_ahead=0.3,
+                                          odometry={"stamp": 3.5 + i * 0.025, **stopped})).mode for i in range(80)]
+    assert "turn_round" in later or "trapped" in later
