@@ -24,9 +24,6 @@ class StampHistory(Generic[T]):
             self._items.clear()
         self._items.append((stamp, message))
 
-    def clear(self) -> None:
-        self._items.clear()
-
     def at_or_before(self, stamp: float) -> T | None:
         """The newest message stamped at or before `stamp`; None if there is none."""
         for held, message in reversed(self._items):

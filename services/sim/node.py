@@ -283,7 +283,7 @@ class SimService:
         scan_instant = self.step_count % self.steps_per_scan == 0
         goes_out = self.scan_due() or (scan_instant and self.config.lidar.latency <= TIME_EPS)
         if goes_out:  # the clock first: the mux and safety see the instant before its scan's answers
-            self.clock_pub.put(Clock(stamp=self.sim.time, time_scale=0.0))
+            self.clock_pub.put(Clock(stamp=self.sim.time, time_scale=self.time_scale))
         self.publish_due_scans()
         if scan_instant:
             self.take_scan()
@@ -317,11 +317,12 @@ class SimService:
         bx, by = pose.x + front * math.cos(pose.yaw), pose.y + front * math.sin(pose.yaw)
         for cone in list(self.appearing):
             x, y, radius, gap = cone
-            if math.hypot(x - bx, y - by) - radius <= gap:
+            ahead = math.hypot(x - bx, y - by) - radius
+            if ahead <= gap:
                 obstacle_id = self.sim.world.add_obstacle(x, y, radius)
                 self.appearing.remove(cone)
                 self.node.log.info("obstacle %d stepped in at (%g, %g), %.2f m ahead of the bumper", obstacle_id,
-                                   x, y, math.hypot(x - bx, y - by) - radius)
+                                   x, y, ahead)
 
     def scan_due(self) -> bool:
         return bool(self.pending_scans) and self.pending_scans[0][0] <= self.sim.time + TIME_EPS
