@@ -23,17 +23,20 @@ from pathlib import Path
 import yaml
 
 from racecar import credentials, dashboard, echo, param, record, replay, runner, teleop
-from racecar.launch import ALIVE_TIMEOUT_S, VIEW, Stack, StackSpec, flags, free_port
+from racecar.launch import ALIVE_TIMEOUT_S, VIEW, PortInUse, Stack, StackSpec, check_port_free, flags, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
+from racecar.preflight import check_sim
 from racecar.runner import LOCKSTEP, RunFailed, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, ScenarioError, load_scenario
+from racecar.screen import LiveLine
 from racecar.view import command as view_command
 from runtime import keys
 from runtime.access import ROS2_BRIDGE, CredentialsError, check_exposure
 from runtime.bus import Shutdown, setup_logging
-from runtime.params import ParamError, SimParams, ViewParams, WallFollowerParams, load, load_car
+from runtime.params import CarParams, SimParams, ViewParams, WallFollowerParams, load, load_car
 from schemas import MuxStatus, SafetyStatus, VehicleState
+from services.wall_follower.limits import check_speeds
 
 STATUS_PERIOD_S = 0.25  # wall seconds between status line refreshes
 LIDAR_HELP = ("a LiDAR parameter file, or a packaged profile: realistic (the default: mixed pixels, lost returns "
@@ -95,6 +98,7 @@ def wait_for_view(stack: Stack, views: int) -> list[str]:
 def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerParams]:
     follower = load(WallFollowerParams, overrides={"side": args.side, "velocity": args.velocity,
                                                    "desired_distance": args.desired_distance})
+    check_speeds(follower, load_car(args.car).car if args.car else load(CarParams))  # now, not by a dying service
     start = args.start or ("right" if follower.side < 0 else "left")
     spec = StackSpec(
         port=args.port or free_port(),
@@ -131,7 +135,7 @@ def with_car(spec: StackSpec, car: str | None, ros2: str | None) -> None:
             files[section] = where / f"{section}_params.yaml"
             files[section].write_text(yaml.safe_dump(getattr(profile, section).model_dump()))
         extra = flags(car_params=files["car"], lidar_params=files["lidar"])
-    for name in ("sim", "wall_follower", "perception", "safety"):
+    for name in ("sim", "wall_follower", "perception", "safety", "mux"):
         with_lidar = name in ("sim", "safety")
         spec.args[name] = [*spec.args.get(name, []), *(extra if with_lidar else extra[:1])]
     if ros2:
@@ -144,11 +148,11 @@ def status_line(state: VehicleState | None, mux: MuxStatus | None, safety: Safet
     if state is None:
         return "waiting for the sim..."
     wall = state.wall_distance(side)
-    wall_text = f"wall {wall:5.2f} m err {wall - desired:+5.2f}" if wall is not None else "wall  --  "
-    return (f"t {state.stamp:7.2f} s | v {state.speed:5.2f} m/s | steer {state.steering_angle:+5.2f} rad | "
-            f"{wall_text} | mux {(mux.active if mux else None) or 'stop':6} | "
-            f"safety {'STOP' if safety and safety.engaged else 'ok':4} | "
-            f"{'COLLIDED' if state.collided else ''}")
+    wall_text = f"wall {wall:4.2f} m err {wall - desired:+5.2f}" if wall is not None else "wall --           "
+    # The order is what matters most first: a narrow terminal cuts the end (racecar/screen.py).
+    return (f"t {state.stamp:5.1f} s  v {state.speed:4.2f} m/s  steer {state.steering_angle:+4.2f}  {wall_text}  "
+            f"safety {'STOP' if safety and safety.engaged else 'ok'}  mux {(mux.active if mux else None) or 'stop'}"
+            f"{'  COLLIDED' if state.collided else ''}")
 
 
 def car_status_line(mux: MuxStatus | None, safety: SafetyStatus | None) -> str:
@@ -176,11 +180,19 @@ def cmd_up(args: argparse.Namespace) -> int:
     shutdown = Shutdown().install()
     try:
         spec, follower = spec_from_args(args)
-    except ParamError as exc:
+        if "sim" in spec.services:
+            check_sim(spec.args["sim"])  # a bad map or start pose: one line now, not a dead sim in seconds
+    except ValueError as exc:  # ParamError and MapError too
         print(f"racecar: {exc}", file=sys.stderr)
         return 2
     side, desired = follower.side, follower.desired_distance
-    print(f"racecar: router on {spec.endpoint}, logs in {spec.log_dir}", file=sys.stderr)
+    try:
+        for listen in spec.router_listen.split(","):
+            check_port_free(listen)
+    except PortInUse as exc:
+        print(f"racecar: {exc}", file=sys.stderr)
+        return 2
+    print(f"racecar: router listening on {spec.router_listen}, logs in {spec.log_dir}", file=sys.stderr)
     stack = Stack(spec)
     monitor: Monitor | None = None
     try:
@@ -192,7 +204,7 @@ def cmd_up(args: argparse.Namespace) -> int:
                 print(f"racecar: {line}", file=sys.stderr)
         if "sim" in spec.services:
             monitor.sim_control(keys.SIM_RESUME)
-        interactive = args.duration is None and sys.stdout.isatty()
+        live = LiveLine(sys.stdout)  # cut to the terminal's width: a wrapped status line adds a line a refresh
         while not shutdown.requested:
             if stack.dead():
                 print(f"\nracecar: exited unexpectedly: {stack.dead()}", file=sys.stderr)
@@ -203,12 +215,12 @@ def cmd_up(args: argparse.Namespace) -> int:
             if args.duration is None:
                 mux, safety = monitor.mux[-1] if monitor.mux else None, monitor.safety[-1] if monitor.safety else None
                 line = car_status_line(mux, safety) if args.ros2 else status_line(state, mux, safety, side, desired)
-                print(("\r" + line + "\033[K") if interactive else line, end="" if interactive else "\n", flush=True)
+                live.show(line)
             time.sleep(STATUS_PERIOD_S)  # refresh period of the display, not synchronisation
         if args.duration is not None:
             print(json.dumps(summarize(list(monitor.states), side, desired).as_dict()))
         else:
-            print()
+            live.done()
         return 0
     except (TimeoutError, RuntimeError) as exc:
         print(f"racecar: {exc} (see logs in {spec.log_dir})", file=sys.stderr)
@@ -258,6 +270,9 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     runner.interrupted.install()  # Ctrl-C ends the wait; the runner still stops every process
     try:
         metrics = run_scenario(loaded, clock, args.log_dir).metrics
+    except ScenarioError as exc:  # what the sim would refuse, found before anything started
+        print(f"racecar: {exc}", file=sys.stderr)
+        return 2
     except RunFailed as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 1
@@ -382,8 +397,19 @@ def main(argv: list[str] | None = None) -> int:
     _add_floor(sub)
     for tool in (credentials, echo, param, dashboard, teleop, record, replay, view_command):
         tool.register(sub)
+    add_verbose(parser)
     args = parser.parse_args(argv)
+    setup_logging("INFO" if getattr(args, "verbose", False) else "WARNING")
     return args.func(args)
+
+
+def add_verbose(parser: argparse.ArgumentParser) -> None:
+    """`--verbose` on every command and subcommand (wherever it is typed)."""
+    parser.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                        help="log at INFO on stderr (default: warnings and errors only)")
+    for action in parser._subparsers._group_actions if parser._subparsers else ():
+        for child in action.choices.values():
+            add_verbose(child)
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ the router last, each with SIGTERM (SIGKILL only if one hangs).
 """
 from __future__ import annotations
 
+import errno
 import os
 import signal
 import socket
@@ -61,6 +62,30 @@ def local_endpoint(listen: str) -> str:
     host, port = host_port(listen)
     host = {"0.0.0.0": "127.0.0.1", "::": "::1"}.get(host, host)
     return f"{protocol}/[{host}]:{port}" if ":" in host else f"{protocol}/{host}:{port}"
+
+
+class PortInUse(RuntimeError):
+    """The router's port is taken already: nothing was started."""
+
+
+def check_port_free(listen: str) -> None:
+    """PortInUse if something listens on `listen`'s port already (another router, another stack): a
+    connect there would reach it and take it for ours. Bound as the router will bind it (address
+    reuse on, so a port in TIME_WAIT is free)."""
+    host, port = host_port(listen)
+    if port == 0:
+        return
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise PortInUse(f"port {port} is in use already ({listen}): another router or stack runs there "
+                                "(7447 is also Zenoh's default); stop it, or choose another port (--port 0: any "
+                                "free one)") from None
+            raise PortInUse(f"cannot listen on {listen}: {exc.strerror}") from None
 
 
 def wait_for_port(endpoint: str, timeout_s: float, process: subprocess.Popen | None = None) -> None:
@@ -129,10 +154,16 @@ class Stack:
         return self
 
     def start_router(self) -> None:
+        for listen in self.spec.router_listen.split(","):
+            check_port_free(listen)
         router = self._spawn("router", [sys.executable, "-m", "racecar.router",
                                         *flags(listen=self.spec.router_listen, credentials=self.spec.credentials,
                                                namespace=self.spec.namespace or None)])
-        wait_for_port(self.spec.endpoint, ROUTER_START_TIMEOUT_S, router)
+        try:
+            wait_for_port(self.spec.endpoint, ROUTER_START_TIMEOUT_S, router)
+        except RuntimeError as exc:  # it exited: its own last words say why
+            last = self.log_text("router").strip().splitlines()
+            raise RuntimeError(f"the router {exc}" + (f": {last[-1]}" if last else "")) from None
 
     def start_service(self, name: str) -> subprocess.Popen:
         command = [sys.executable, "-m", f"services.{name}", *flags(connect=self.spec.endpoint,
@@ -159,7 +190,8 @@ class Stack:
             out: int | IO[bytes] = log
         else:
             out = subprocess.DEVNULL
-        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        # Its log is a file: INFO there (a `racecar` tool on a terminal logs warnings only), unless asked.
+        env = {"RACECAR_LOG_LEVEL": "INFO", **os.environ, "PYTHONUNBUFFERED": "1"}
         process = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                    env=env, start_new_session=True)
         self.processes[name] = process

@@ -87,12 +87,13 @@ def _run(args: argparse.Namespace, key: str, request: ParamsUpdate | None, names
     if isinstance(opened, int):
         return opened
     node, _ = opened
+    role = node.user or args.role  # a credential file is its own user's, whatever --role says
     try:
         with node:
             reply = node.ask(key.format(service=args.service), request, ParamsReply, QUERY_TIMEOUT_S)
         if reply is None:
-            print(f"racecar param: no answer from {args.service}: is it running, and may role {args.role!r} "
-                  "ask it?", file=sys.stderr)
+            print(f"racecar param: no answer from {args.service} within {QUERY_TIMEOUT_S:g} s: is it running, and "
+                  f"may role {role!r} ask it?", file=sys.stderr)
             return REFUSED
         if not reply.ok:
             print(f"racecar param: {args.service} refused: {reply.message}", file=sys.stderr)

@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from racecar.client import RawTap, add_client_arguments, open_tool
+from racecar.screen import LiveLine
 from runtime import access, keys
 from schemas import OccupancyMap, ParamsReply, WireError, decode, encode
 from schemas.export import rendered
@@ -137,6 +138,7 @@ def cmd_record(args: argparse.Namespace) -> int:
             print(f"racecar record: no map: the sim did not answer {keys.SIM_MAP}", file=sys.stderr)
         started = time.monotonic()
         next_progress = started + PROGRESS_PERIOD_S
+        progress = LiveLine(sys.stderr)
         try:
             while not shutdown.requested and (args.duration is None or time.monotonic() - started < args.duration):
                 sample = tap.get(timeout=0.1)
@@ -144,15 +146,15 @@ def cmd_record(args: argparse.Namespace) -> int:
                     recording.add(*sample)
                 if time.monotonic() >= next_progress:
                     next_progress += PROGRESS_PERIOD_S
-                    print(f"\rrecording {args.out}: {recording.messages} messages, {recording.bytes / 1e6:.1f} MB, "
-                          f"{time.monotonic() - started:.0f} s", end="", file=sys.stderr, flush=True)
+                    progress.show(f"recording {args.out}: {recording.messages} messages, "
+                                  f"{recording.bytes / 1e6:.1f} MB, {time.monotonic() - started:.0f} s")
         finally:
             for sample in tap.close():  # what arrived before the subscribers went
                 recording.add(*sample)
             recording.finish()
             elapsed = max(time.monotonic() - started, 1e-9)
-            print(f"\rrecorded {args.out}: {recording.messages} messages in {elapsed:.1f} s "
-                  f"({recording.messages / elapsed:.0f}/s, {recording.bytes / 1e6 / elapsed * 60:.1f} MB/min "
-                  f"of JSON), {tap.dropped} dropped, {recording.unknown} on unknown keys"
-                  + (f", {recording.invalid} invalid" if recording.invalid else ""), file=sys.stderr)
+            progress.done(f"recorded {args.out}: {recording.messages} messages in {elapsed:.1f} s "
+                          f"({recording.messages / elapsed:.0f}/s, {recording.bytes / 1e6 / elapsed * 60:.1f} MB/min "
+                          f"of JSON), {tap.dropped} dropped, {recording.unknown} on unknown keys"
+                          + (f", {recording.invalid} invalid" if recording.invalid else ""))
     return 0

@@ -29,6 +29,7 @@ import zenoh
 
 from racecar import bags
 from racecar.client import add_client_arguments, open_tool
+from racecar.screen import LiveLine
 from runtime import access, keys
 from runtime.bus import Node, Shutdown
 from runtime.params import CarParams, ParamError, load
@@ -269,6 +270,7 @@ class Player:
         self._wait_for_subscribers(node, shutdown)
         pacer = Pacer(self.rate)
         next_progress = time.monotonic() + PROGRESS_PERIOD_S
+        progress = LiveLine(sys.stderr)
         last_odom = -ODOM_LEAD_S
         for entry in entries:
             due = pacer.due(entry.log_time)
@@ -292,24 +294,25 @@ class Player:
                 if not answers.wait(entry.message.stamp, LOCKSTEP_TIMEOUT_S, shutdown):
                     self.unanswered += 1
                     if self.unanswered == 1:
-                        print(f"\nracecar replay: no answer from perception within {LOCKSTEP_TIMEOUT_S:g} s "
+                        progress.done()
+                        print(f"racecar replay: no answer from perception within {LOCKSTEP_TIMEOUT_S:g} s "
                               "(is it running, and may this role read perception/wall?)", file=sys.stderr)
                 pacer.hold(time.monotonic() - due)  # the recorded gaps from here on, not a burst
             if time.monotonic() >= next_progress:
                 next_progress += PROGRESS_PERIOD_S
-                print(f"\rreplaying {path}: {sum(self.sent.values())}/{total} messages, "
-                      f"{(pacer.last_log - pacer.first_log) / bags.NS_PER_S:.1f}/{self.summary.duration_s:.1f} s "
-                      f"at {pacer.achieved() or 0.0:.2f}x", end="", file=sys.stderr, flush=True)
+                progress.show(f"replaying {path}: {sum(self.sent.values())}/{total} messages, "
+                              f"{(pacer.last_log - pacer.first_log) / bags.NS_PER_S:.1f}/"
+                              f"{self.summary.duration_s:.1f} s at {pacer.achieved() or 0.0:.2f}x")
         if answers is not None:
             answers.close()
         achieved = pacer.achieved()
         counts = ", ".join(f"{k} {self.sent[k]}" for k in self.wanted)
         bad = sum(self.undecodable.values())
-        print(f"\r{'stopped' if shutdown.requested else 'replayed'} {path}: {sum(self.sent.values())} sent for "
-              f"{total} recorded ({counts}) at {achieved or 0.0:.2f}x (asked {self.rate:g}x), {bad} undecodable"
-              + (f" ({', '.join(f'{k} {n}' for k, n in sorted(self.undecodable.items()))})" if bad else "")
-              + (f", {self.unanswered} scans perception did not answer" if self.lockstep else ""),
-              file=sys.stderr)
+        progress.done(f"{'stopped' if shutdown.requested else 'replayed'} {path}: {sum(self.sent.values())} sent "
+                      f"for {total} recorded ({counts}) at {achieved or 0.0:.2f}x (asked {self.rate:g}x), {bad} "
+                      "undecodable"
+                      + (f" ({', '.join(f'{k} {n}' for k, n in sorted(self.undecodable.items()))})" if bad else "")
+                      + (f", {self.unanswered} scans perception did not answer" if self.lockstep else ""))
         return 0
 
     def _wait_for_subscribers(self, node, shutdown) -> None:

@@ -24,6 +24,7 @@ from runtime import host_tuning
 from runtime.access import CredentialsError, check_exposure, router_acl, router_auth
 from runtime.bus import DEFAULT_ENDPOINT, Shutdown, add_host_arguments, setup_logging, zenoh_config
 from runtime.params import HostParams, ParamError, load
+from runtime.session import zenoh_reason
 
 BAD_USAGE = 2
 
@@ -65,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             session = zenoh.open(config)
         except zenoh.ZError as exc:
-            log.error("cannot start the router on %s: %s", args.listen, exc)
+            log.error("cannot start the router on %s: %s", args.listen, zenoh_reason(exc))
             return 1
         log.info("listening on %s%s", args.listen, ", authenticated, roles enforced" if auth else
                  " (no authentication: loopback only)")

@@ -14,10 +14,13 @@ import yaml
 from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags
 from racecar.metrics import reached, scenario_metrics
 from racecar.monitor import Monitor
-from racecar.scenario import LoadedScenario
+from racecar.preflight import check_sim
+from racecar.scenario import LoadedScenario, ScenarioError
 from runtime import keys
 from runtime.bus import Shutdown
+from runtime.params import CarParams, load
 from schemas import FollowerStatus, MuxStatus, SafetyStatus, VehicleState
+from services.wall_follower.limits import check_speeds
 
 STATUS_TIMEOUT_S = 5.0  # wall seconds to wait for the sim's closing status
 WALL_MARGIN = 3.0  # a run may take this many times its sim time limit (divided by the time scale) in wall time
@@ -96,11 +99,12 @@ def stack_spec(loaded: LoadedScenario, clocking: Clocking, log_dir: Path,
     follower = flags(params=follower_file)
     safety = flags(params=safety_file)
     perception: list[str] = []
-    if car_params is not None:  # one car for every service that models it
-        for args in (sim, perception, follower, safety):
+    mux: list[str] = []
+    if car_params is not None:  # one car for every service that models it, the mux's limits too
+        for args in (sim, perception, follower, safety, mux):
             args += flags(car_params=car_params)
     return StackSpec(log_dir=log_dir, args={"sim": sim, "perception": perception, "wall_follower": follower,
-                                            "safety": safety})
+                                            "safety": safety, "mux": mux})
 
 
 def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_dir: Path | None = None,
@@ -116,6 +120,11 @@ def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_d
     spec = stack_spec(loaded, clocking, log_dir, car_params)
     for service, args in (extra_args or {}).items():
         spec.args[service] = spec.args.get(service, []) + args
+    try:
+        check_sim(spec.args["sim"])  # a start in a wall, or outside the map's walls: refused before any process
+        check_speeds(loaded.follower, load(CarParams, car_params))
+    except ValueError as exc:
+        raise ScenarioError(f"{loaded.path.name}: {exc}") from None
     end = (s.end.x, s.end.y, s.end.radius) if s.end else None
     wall_budget = clocking.wall_budget(s.time_limit)
     stack = Stack(spec)

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import zenoh
 
 from racecar.client import add_client_arguments, open_tool
+from racecar.screen import LiveLine
 from runtime import access, keys
 from runtime.bus import Node
 from runtime.params import CarParams, TeleopParams, load
@@ -157,13 +158,17 @@ class Teleop:
             self.sent += 1
 
     def status(self, now: float) -> str:
+        """One line, what matters first (a narrow terminal cuts the end): whether the keys drive, what
+        the car is told, and that letting go gives the car back to autonomy (or that keys take it
+        at teleop's own speed, not at the speed autonomy drives)."""
         k, m = self.keyboard, self.mux
-        held = "DRIVING (keys arriving)" if k.engaged(now) else "released: not publishing"
+        held = ("DRIVING, let go: back to autonomy" if k.engaged(now)
+                else f"released: not publishing, a key takes over at {k.speed:+.2f} m/s")
         car = (f"mux forwards {m.active or 'STOP'}: {m.output.speed:+.2f} m/s {m.output.steering_angle:+.2f} rad"
                if m is not None else "mux: not heard yet")
         rtt = f"{self.clock.rtt * 1000:.0f} ms" if self.clock.rtt is not None else "--"
         clock = "" if self.clock.tick is not None else " | waiting for the car's clock"
-        return (f"teleop {k.speed:+.2f} m/s {k.steering:+.2f} rad | {held} | {car} | round trip {rtt} | "
+        return (f"teleop {k.speed:+.2f} m/s {k.steering:+.2f} rad | {held} | {car} | rtt {rtt} | "
                 f"sent {self.sent}{clock}")
 
 
@@ -189,6 +194,7 @@ def cmd_teleop(args: argparse.Namespace) -> int:
     with node:
         teleop = Teleop(node, params, car)
         period = 1.0 / params.publish_rate
+        live = LiveLine(sys.stdout)
         print(__doc__.split("\n\n")[1], file=sys.stderr)
         try:
             tty.setcbreak(sys.stdin.fileno())  # keys one by one, unechoed; Ctrl-C still interrupts
@@ -201,8 +207,8 @@ def cmd_teleop(args: argparse.Namespace) -> int:
                 node.spin_until(deadline)  # handle the clock and status received meanwhile
                 now = time.monotonic()
                 teleop.tick(now)
-                print("\r" + teleop.status(now) + "\033[K", end="", flush=True)
+                live.show(teleop.status(now))
         finally:
             termios.tcsetattr(sys.stdin.fileno(), termios.TCSADRAIN, saved)
-            print()
+            live.done()
     return 0

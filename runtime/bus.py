@@ -35,7 +35,6 @@ out, is not on its way).
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
 import signal
@@ -51,6 +50,7 @@ from pydantic import BaseModel
 
 from runtime import access, host_tuning, keys
 from runtime.params import HostParams, ParamError, load
+from runtime.session import open_session, zenoh_config
 from schemas import LoopAck, NodeHealth, WireError, decode, encode
 from schemas.wire import media_type
 
@@ -62,10 +62,6 @@ QUERY_DEPTH = 16  # queries kept per queryable while the node is busy
 CONTROL_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH  # the control loop's keys (keys.CONTROL_LOOP)
 HEALTH_PERIOD_S = 1.0  # wall seconds between NodeHealth messages (and checks of the router link)
 WARN_EVERY_S = 5.0  # repeated warnings of one kind are folded into one line this often
-OPEN_RETRY_S = 0.2  # wait between attempts to reach the router
-# A lost router is retried from 0.1 s on, backing off to 0.5 s (Zenoh's default starts at 1 s and
-# backs off to 4 s): a restarted router is back in use within half a second.
-RECONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 1.5}
 
 log = logging.getLogger("runtime.bus")
 
@@ -118,29 +114,12 @@ def add_host_arguments(parser: argparse.ArgumentParser) -> None:
              "(default: packaged host.yaml; env RACECAR_HOST_PARAMS)")
 
 
-def zenoh_config(mode: str, connect: tuple[str, ...] = (), listen: tuple[str, ...] = (),
-                 base_file: str | None = None, auth: dict | None = None,
-                 tls: dict[str, str] | None = None) -> zenoh.Config:
-    config = zenoh.Config.from_file(base_file) if base_file else zenoh.Config()
-    config.insert_json5("mode", json.dumps(mode))
-    if auth is not None:
-        config.insert_json5("transport/auth/usrpwd", json.dumps(auth))
-    for name, value in (tls or {}).items():
-        config.insert_json5(f"transport/link/tls/{name}", json.dumps(value))
-    if connect:
-        config.insert_json5("connect/endpoints", json.dumps(list(connect)))
-        config.insert_json5("connect/retry", json.dumps(RECONNECT_RETRY))
-    if listen:
-        config.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    # Explicit endpoints only: no multicast chatter on the LAN, and tests on
-    # loopback cannot find each other's routers by accident.
-    config.insert_json5("scouting/multicast/enabled", json.dumps(False))
-    return config
-
-
-def setup_logging() -> None:
+def setup_logging(level: str = "INFO") -> None:
+    """Log to stderr at `level` (RACECAR_LOG_LEVEL wins). The first call in a process decides: the
+    `racecar` command makes it, at WARNING unless --verbose, so a tool's INFO chatter stays out of the
+    way; a service's log is its file, at INFO."""
     logging.basicConfig(
-        level=os.environ.get("RACECAR_LOG_LEVEL", "INFO").upper(),
+        level=os.environ.get("RACECAR_LOG_LEVEL", level).upper(),
         format="%(asctime)s %(name)s %(levelname)s %(message)s",
     )
 
@@ -173,23 +152,6 @@ class Shutdown:
 
     def request(self) -> None:
         self.requested = True
-
-
-def open_session(config: zenoh.Config, timeout_s: float, shutdown: Shutdown | None = None) -> zenoh.Session:
-    """Open a session, retrying until the router answers: services may start
-    before the router (docker compose starts them in any order)."""
-    deadline = time.monotonic() + timeout_s
-    first_failure = True
-    while True:
-        try:
-            return zenoh.open(config)
-        except zenoh.ZError as exc:
-            if time.monotonic() >= deadline or (shutdown is not None and shutdown.requested):
-                raise ConnectionError(f"cannot reach a Zenoh router: {exc}") from None
-            if first_failure:
-                log.info("no router reachable yet, retrying for %.0f s", timeout_s)
-                first_failure = False
-            time.sleep(OPEN_RETRY_S)
 
 
 # --------------------------------------------------------------- counters
@@ -381,12 +343,9 @@ class Node:
         role = bus.role or name
         auth, tls = access.client_credentials(bus.credentials, role) if bus.credentials else (None, None)
         config = zenoh_config(bus.mode, connect=bus.connect, base_file=bus.zenoh_config, auth=auth, tls=tls)
-        try:
-            self.session = open_session(config, bus.open_timeout_s, self.shutdown)
-        except ConnectionError as exc:
-            hint = f" (or it refused the credential of user {auth['user']!r})" if auth else \
-                " (or it requires credentials: --credentials DIR)"
-            raise ConnectionError(f"{exc}{hint}") from None
+        self.user = auth["user"] if auth else None  # whom the router knows this node as
+        self.session = open_session(config, bus.open_timeout_s, bus.connect, self.user,
+                                    lambda: self.shutdown.requested)
         self._subscribed: list[str] = []  # relative keys, for the loop's accounts (LoopAck)
         self._published: list[str] = []
         self._loop_names: tuple[str, ...] | None = None  # the counters loop_counts() reads, in its order

@@ -52,7 +52,7 @@ SAFETY_STATUS = "safety/status"
 MUX_STATUS = "mux/status"
 PARAMS_GET = "{service}/params/get"
 PARAMS_SET = "{service}/params/set"
-PARAMETERISED = ("wall_follower", "safety", "mux")  # the services whose parameters change at run time
+PARAMETERISED = ("perception", "wall_follower", "safety", "mux")  # the services whose parameters change at run time
 # A ROS 2 car's own keys, never ours (services/ros2_bridge, issue 15): zenoh-bridge-ros2dds's under its
 # Zenoh namespace `ros2` (ros2.yaml bridge_prefix), rmw_zenoh's under their domain id (ROS 2's default 0).
 ROS2_BRIDGE_KEYS = "ros2/**"

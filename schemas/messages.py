@@ -380,6 +380,9 @@ class MuxStatus(Message):
     locked: list[str] = Field(default_factory=list, description="the mux locks engaged now (mux.yaml `locks`)")
     lock_reason: Optional[str] = Field(None, description="why inputs are masked; None: no lock engaged")
     limited: bool = Field(False, description="the output's speed is held to the crawl speed by a lock")
+    clamped: bool = Field(False, description="the forwarded command asked for more speed or steering than the car's "
+                                             "limits (car.yaml) and was held to them")
+    clamped_total: int = Field(0, ge=0, description="outputs held to the car's limits since the mux started")
 
 
 class NodeHealth(Message):

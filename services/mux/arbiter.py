@@ -9,6 +9,9 @@ output is a stop.
 Each lock is a `MuxLock`, like a twist_mux lock but engaged by silence: while
 its key has not been heard for `timeout`, every input of lower priority is
 masked, and what it leaves unmasked is held to `crawl_speed`.
+
+Whatever wins is held to the car's limits (`CarLimits`, from car.yaml): a follower or an operator
+asking for more than the car can do gets the car's most, and the status says it was clamped.
 """
 from __future__ import annotations
 
@@ -64,12 +67,30 @@ class MuxLock:
 
 
 @dataclass(frozen=True)
+class CarLimits:
+    """What the mux lets through to the wheels: |speed| and |steering angle| (car.yaml)."""
+
+    max_speed: float = math.inf
+    max_steering_angle: float = math.inf
+
+    def clamp(self, speed: float, steering_angle: float) -> tuple[float, float, bool]:
+        """The command held to the limits, and whether that changed it."""
+        held_speed = max(-self.max_speed, min(self.max_speed, speed))
+        held_steering = max(-self.max_steering_angle, min(self.max_steering_angle, steering_angle))
+        return held_speed, held_steering, (held_speed, held_steering) != (speed, steering_angle)
+
+
+NO_LIMITS = CarLimits()
+
+
+@dataclass(frozen=True)
 class Selection:
     source: str | None  # None: no valid input
     speed: float
     steering_angle: float
     stamp: float | None = None  # the forwarded command's own stamp (None for the stop)
     limited: bool = False  # the speed was held to the crawl speed by an engaged lock
+    clamped: bool = False  # the command asked for more than the car's limits and got them
 
 
 STOP = Selection(None, 0.0, 0.0)
@@ -85,21 +106,22 @@ def mux_locks(params: MuxParams) -> list[MuxLock]:
 
 class Arbiter:
     def __init__(self, inputs: Iterable[MuxInput], locks: Iterable[MuxLock] = (),
-                 crawl_speed: float = math.inf) -> None:
+                 crawl_speed: float = math.inf, limits: CarLimits = NO_LIMITS) -> None:
         self.inputs = sorted(inputs, key=lambda i: -i.priority)  # highest first; a copy of the caller's list
         self._by_name = {i.name: i for i in self.inputs}
         self.locks = list(locks)
         self._locks_by_name = {lock.name: lock for lock in self.locks}
         self.crawl_speed = crawl_speed
+        self.limits = limits
 
     @classmethod
-    def from_params(cls, params: MuxParams) -> "Arbiter":
-        return cls(mux_inputs(params), mux_locks(params), params.crawl_speed)
+    def from_params(cls, params: MuxParams, limits: CarLimits = NO_LIMITS) -> "Arbiter":
+        return cls(mux_inputs(params), mux_locks(params), params.crawl_speed, limits)
 
     def retuned(self, params: MuxParams) -> "Arbiter":
         """An arbiter with new timeouts, priorities or crawl speed that keeps what this one has
         heard, so a change at run time does not drop the input in control for a tick."""
-        new = Arbiter.from_params(params)
+        new = Arbiter.from_params(params, self.limits)
         for mux_input in new.inputs:
             if mux_input.name in self._by_name:
                 mux_input.last = self._by_name[mux_input.name].last
@@ -141,11 +163,11 @@ class Arbiter:
                 break  # this input and every one below it are masked
             if mux_input.valid(now):
                 last = mux_input.last
-                speed = last.speed
+                speed, steering_angle, clamped = self.limits.clamp(last.speed, last.steering_angle)
                 limited = mask is not None and abs(speed) > self.crawl_speed
                 if limited:
                     speed = math.copysign(self.crawl_speed, speed)
-                return Selection(mux_input.name, speed, last.steering_angle, last.stamp, limited)
+                return Selection(mux_input.name, speed, steering_angle, last.stamp, limited, clamped)
         return STOP
 
     def ages(self, now: float) -> dict[str, float | None]:

@@ -4,14 +4,15 @@ any time scale."""
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 
 from runtime import keys
 from runtime.bus import Node
 from runtime.param_server import ParamServer
-from runtime.params import MuxParams, load
+from runtime.params import CarParams, MuxParams, load
 from runtime.sim_time import SimTime
 from schemas import Clock, DriveCommand, MuxStatus
-from services.mux.arbiter import Arbiter, MuxInput, Selection
+from services.mux.arbiter import Arbiter, CarLimits, MuxInput, Selection
 
 DESCRIPTION = "Priority mux: forwards the highest-priority valid drive input to drive/out."
 INPUT_DEPTH = 4  # commands kept per input while the node is busy: all of a burst is seen, in order
@@ -21,18 +22,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timeout", type=float, help="seconds every input stays valid (default: each input's, "
                                                       "from mux.yaml)")
     parser.add_argument("--params", help="mux parameter file (default: packaged mux.yaml)")
+    parser.add_argument("--car-params", help="car parameter file, whose speed and steering limits every forwarded "
+                                             "command is held to (default: packaged car.yaml)")
 
 
-def configure(args: argparse.Namespace) -> MuxParams:
-    return load(MuxParams, args.params, load(MuxParams, args.params).with_timeout(args.timeout))
+@dataclass(frozen=True)
+class MuxConfig:
+    params: MuxParams
+    limits: CarLimits
+
+
+def car_limits(car: CarParams) -> CarLimits:
+    return CarLimits(car.max_speed, car.max_steering_angle)
+
+
+def configure(args: argparse.Namespace) -> MuxConfig:
+    params = load(MuxParams, args.params, load(MuxParams, args.params).with_timeout(args.timeout))
+    return MuxConfig(params, car_limits(load(CarParams, args.car_params)))
 
 
 class MuxService:
-    def __init__(self, node: Node, params: MuxParams) -> None:
+    def __init__(self, node: Node, config: MuxConfig) -> None:
+        params = config.params
         self.params = params
-        self.arbiter = Arbiter.from_params(params)
+        self.arbiter = Arbiter.from_params(params, config.limits)
         self.time = SimTime()
         self.last_output: tuple[Selection, float] | None = None  # (selection, stamp)
+        self.clamped = 0  # outputs held to the car's limits
         self.out_pub = node.publisher(keys.DRIVE_OUT, DriveCommand)
         self.status_pub = node.publisher(keys.MUX_STATUS, MuxStatus)
         self.node = node
@@ -99,6 +115,12 @@ class MuxService:
 
     def publish(self, selection: Selection) -> None:
         now = self.now if self.now is not None else 0.0
+        if selection.clamped:
+            self.clamped += 1
+            self.node.counters.add(f"{selection.source}.clamped")
+            self.node.warn(f"{selection.source}.clamped", f"held a command of {selection.source} to the car's limits "
+                           f"(|speed| <= {self.arbiter.limits.max_speed:g} m/s, |steering| <= "
+                           f"{self.arbiter.limits.max_steering_angle:g} rad)")
         # The output keeps the stamp of the command it forwards, so the car can
         # tell how old the decision is (the sim counts late commands with it).
         stamp = selection.stamp if selection.stamp is not None else now
@@ -109,11 +131,12 @@ class MuxService:
         self.status_pub.put(MuxStatus(stamp=now, active=selection.source, output=output,
                                       input_age=self.arbiter.ages(now), locked=[lock.name for lock in engaged],
                                       lock_reason=self.arbiter.lock_reason(now) if engaged else None,
-                                      limited=selection.limited))
+                                      limited=selection.limited, clamped=selection.clamped,
+                                      clamped_total=self.clamped))
         self.last_output = (selection, now)
 
 
-def run(node: Node, params: MuxParams) -> None:
-    MuxService(node, params)
+def run(node: Node, config: MuxConfig) -> None:
+    MuxService(node, config)
     node.announce()
     node.spin()

@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from runtime import keys
 from runtime.bus import Node
+from runtime.param_server import ParamServer
 from runtime.params import CarParams, PerceptionParams, load
 from runtime.stamped import StampHistory
 from schemas import Odometry, ScanFrame, WallEstimate, decode_scan_frame
@@ -38,6 +39,12 @@ class PerceptionService:
         self.odometry: StampHistory[Odometry] = StampHistory()
         node.subscribe(keys.ODOM, Odometry, self.on_odometry)
         node.subscribe_decoded(keys.SCAN, decode_scan_frame, self.on_scan)  # no list of ranges: ScanFrame
+        ParamServer(node, lambda: self.config.params, self.retune)
+
+    def retune(self, params: PerceptionParams) -> None:
+        """New parameters from the next scan on; the fits and the local map start over with them."""
+        self.perception = ScanPerception(params, self.config.car)
+        self.config = replace(self.config, params=params)
 
     def on_odometry(self, odometry: Odometry) -> None:
         self.odometry.add(odometry.stamp, odometry)

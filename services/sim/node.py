@@ -128,7 +128,9 @@ def configure(args: argparse.Namespace) -> SimConfig:
         if not (radius > 0 and gap >= 0):
             raise ValueError(f"--appearing-obstacle {x:g},{y:g},{radius:g},{gap:g}: the radius must be positive "
                              f"and the gap not negative")
-    return SimConfig(car, lidar, sim, loaded.name, Simulator(world, car, lidar, start, args.seed), args.paused,
+    simulator = Simulator(world, car, lidar, start, args.seed)
+    simulator.check_start(start)
+    return SimConfig(car, lidar, sim, loaded.name, simulator, args.paused,
                      occupancy_message(loaded.name, loaded.static, sim.map_view_resolution),
                      load(LockstepParams, args.lockstep_params), end, appearing)
 

@@ -61,6 +61,16 @@ class Simulator:
             raise ValueError(f"pose ({pose.x:g}, {pose.y:g}, {pose.yaw:g}) overlaps the map or an obstacle "
                              f"at ({contact[0]:.2f}, {contact[1]:.2f})")
 
+    def check_start(self, pose: Pose) -> None:
+        """A run's start: a valid pose (check_pose) from which the LiDAR sees a wall. A map's background
+        (Levine's grey, round the building) is free by its thresholds, as map_server reads them, but a car
+        put there sees nothing, and its run would measure nothing."""
+        self.check_pose(pose)
+        if not (self.lidar.true_ranges(self.world, pose) <= self.lidar.params.range_max).any():
+            raise ValueError(f"pose ({pose.x:g}, {pose.y:g}, {pose.yaw:g}) sees no wall within the LiDAR's "
+                             f"{self.lidar.params.range_max:g} m: it is outside the map's walls (its unknown, "
+                             "grey space?)")
+
     def set_command(self, speed: float, steering: float, stamp: float | None = None) -> bool:
         """Obey a drive command (stamped `stamp`, default now); False, and ignored,
         when it would move the car but is older than the watchdog's timeout (a

@@ -15,6 +15,7 @@ from runtime.sim_time import SimTime
 from schemas import DriveCommand, FollowerParamsUpdate, FollowerStatus, MuxStatus, ParamsReply, WallEstimate
 from services.wall_follower import path_kernels
 from services.wall_follower.followers import make_follower
+from services.wall_follower.limits import check_speeds
 from services.wall_follower.updates import updated
 
 DESCRIPTION = "Wall follower: steers along a wall from perception/wall, publishes drive/nav_0."
@@ -40,7 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def configure(args: argparse.Namespace) -> FollowerConfig:
     overrides = {"controller": args.controller, "side": args.side, "velocity": args.velocity,
                  "desired_distance": args.desired_distance}
-    return FollowerConfig(load(WallFollowerParams, args.params, overrides), load(CarParams, args.car_params))
+    car = load(CarParams, args.car_params)
+    return FollowerConfig(check_speeds(load(WallFollowerParams, args.params, overrides), car), car)
 
 
 class FollowerService:
@@ -82,14 +84,15 @@ class FollowerService:
         return ParamsReply(ok=True, message=f"changed {changed}", params=self.params.model_dump())
 
     def put_in_force(self, params: WallFollowerParams) -> None:
-        """New parameters, from the next scan on."""
+        """New parameters, from the next scan on; ParamError (refused, nothing changed) for a speed
+        beyond the car's."""
+        check_speeds(params, self.car)
         if (params.controller, params.pursuit, params.recovery) != (self.params.controller, self.params.pursuit,
                                                                      self.params.recovery):
             self.follower = make_follower(params, self.car)  # a new controller starts from a clean state
         else:
             self.follower.params = params  # same controller: it keeps its state (integral, last command)
         self.params = params
-
 
 
 def run(node: Node, config: FollowerConfig) -> None:

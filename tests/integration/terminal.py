@@ -16,12 +16,12 @@ class Terminal:
     """A tmux pane running a command, as a person at a keyboard: keys in, screen out."""
 
     def __init__(self, name: str, command: list[str], socket: str = "racecar-tests",
-                 prefix: list[str] | None = None) -> None:
+                 prefix: list[str] | None = None, columns: int = 220) -> None:
         """`socket`: the tmux server's (its own, so the pane runs where `prefix`, e.g. `ip netns
-        exec NS`, starts that server)."""
+        exec NS`, starts that server); `columns`: the pane's width."""
         self.name = name
         self.tmux = [*(prefix or []), "tmux", "-L", socket]
-        subprocess.run([*self.tmux, "new-session", "-d", "-s", name, "-x", "220", "-y", "20",
+        subprocess.run([*self.tmux, "new-session", "-d", "-s", name, "-x", str(columns), "-y", "20",
                         " ".join(shlex.quote(c) for c in command) + "; echo EXITED $?; sleep 60"], check=True)
 
     def keys(self, *keys: str) -> None:

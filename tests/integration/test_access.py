@@ -4,11 +4,13 @@ the router, and every intruder below is refused, judged on the sim's ground
 truth (the car drives on as navigation commands)."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Callable
 
@@ -20,12 +22,14 @@ from runtime import keys
 from runtime.access import MONITOR, OPERATOR
 from runtime.bus import BusConfig, Node
 from runtime.params import MuxParams, TeleopParams, load
+from runtime.session import SessionRefused
 from schemas import DriveCommand, FollowerParamsUpdate, ParamsReply, Pose2D
 from tests.conftest import running_stack
 from tests.integration.terminal import Terminal, hold
 
 TIMEOUT_S = 30.0
 REFUSED_OPEN_S = 2.0  # how long an intruder keeps trying before its session is refused
+PATIENT_OPEN_S = 20.0  # an open timeout that a refusal must not wait out
 ATTEMPT_SIM_S = 1.5  # sim seconds of intrusion: a stop obeyed would bring the car to rest in under 0.4 s
 CRUISING = 0.5  # m/s: the car is still driving (navigation asks 1 m/s; an obeyed stop reaches 0)
 
@@ -73,10 +77,21 @@ def assert_no_effect(mon: Monitor, window: list) -> None:
     assert all(c.source == "nav_0" and c.speed > 0 for c in EXECUTED if c.stamp >= window[0].stamp)
 
 
+def refused_at_once(config: BusConfig, reason: str) -> str:
+    """A session the router refuses fails in well under the open timeout (no retrying a refusal),
+    in one line with `reason` and no Rust source path."""
+    started = time.monotonic()
+    with pytest.raises(SessionRefused, match=reason) as refused:
+        Node("intruder", dataclasses.replace(config, open_timeout_s=PATIENT_OPEN_S))
+    assert time.monotonic() - started < PATIENT_OPEN_S / 2
+    message = str(refused.value)
+    assert ".rs" not in message and "\n" not in message
+    return message
+
+
 def test_without_credentials_no_session_opens(secured):
     stack, _, _ = secured
-    with pytest.raises(ConnectionError, match="requires credentials"):
-        Node("intruder", bus(stack, None))
+    refused_at_once(bus(stack, None), "refused the session: it requires credentials")
 
 
 @pytest.mark.parametrize("user", [OPERATOR, "nobody"])
@@ -84,8 +99,27 @@ def test_a_wrong_password_is_refused(secured, tmp_path, user):
     stack, _, _ = secured
     forged = tmp_path / "forged.json5"
     forged.write_text(json.dumps({"transport": {"auth": {"usrpwd": {"user": user, "password": "guess"}}}}))
-    with pytest.raises(ConnectionError, match="refused the credential"):
-        Node("intruder", bus(stack, forged))
+    refused_at_once(bus(stack, forged), f"refused the session of user '{user}': a wrong password")
+
+
+def test_a_tool_with_a_wrong_password_says_so_in_one_line(secured, tmp_path):
+    stack, _, _ = secured
+    forged = tmp_path / "operator.json5"
+    forged.write_text(json.dumps({"transport": {"auth": {"usrpwd": {"user": OPERATOR, "password": "guess"}}}}))
+    started = time.monotonic()
+    answer = racecar(stack, forged, "param", "get", "safety")
+    assert answer.returncode == 1 and time.monotonic() - started < PATIENT_OPEN_S / 2
+    assert answer.stderr.strip().splitlines() == [
+        f"racecar param: the router at {stack.spec.endpoint} refused the session of user 'operator': a wrong "
+        "password or a user it does not know (see --credentials), a tls/ router reached over tcp/, or not a Zenoh "
+        "router"]
+
+
+def test_a_tool_names_the_role_of_the_credential_it_used(secured):
+    """`--credentials monitor.json5` is the monitor, whatever --role says."""
+    stack, _, credentials = secured
+    refused = racecar(stack, credentials / "monitor.json5", "param", "set", "safety", "threshold=2.0")
+    assert refused.returncode == 1 and "may role 'monitor' ask it?" in refused.stderr, refused.stderr
 
 
 def test_the_monitor_role_cannot_drive_reset_or_set_parameters(secured):
@@ -141,9 +175,15 @@ def test_the_operator_sets_parameters_and_bad_ones_change_nothing(secured):
     stack, mon, credentials = secured
     for argv, reason in ((("safety", "threshold=-1"), "threshold: Input should be greater than 0"),
                          (("wall_follower", "velocty=2"), "velocty: Extra inputs are not permitted"),
-                         (("mux", "locks=[]"), "fixed at start")):
+                         (("mux", "locks=[]"), "fixed at start"),
+                         (("wall_follower", "velocity=99"), "velocity=99 m/s is above the car's limit (0..4 m/s"),
+                         (("wall_follower", "velocity=-1"), "velocity=-1 m/s is negative")):
         refused = racecar(stack, credentials, "param", "set", *argv)
         assert refused.returncode == 1 and reason in refused.stderr, refused.stderr
+    # The car's ground truth over the next second: still navigation's 1 m/s, not 99, not reversing.
+    since = mon.states[-1].stamp
+    mon.wait_for(lambda: mon.states[-1].stamp > since + 1.0, TIMEOUT_S, "a second of ground truth")
+    assert all(0.9 < s.speed < 1.1 for s in mon.states if s.stamp > since)
     assert racecar(stack, credentials, "param", "set", "mux", "crawl_speed=0.3").returncode == 0
     assert json.loads(racecar(stack, credentials, "param", "get", "mux", "crawl_speed").stdout) == {"crawl_speed": 0.3}
     changed = racecar(stack, credentials, "param", "set", "wall_follower", "velocity=1.5")

@@ -341,3 +341,12 @@ def test_footprint_from_car_params():
     assert fp.back == -CAR.rear_axle_to_back
     assert fp.front == pytest.approx(CAR.length - CAR.rear_axle_to_back)
     assert fp.half_width == CAR.width / 2
+
+
+def test_a_start_that_sees_no_wall_is_refused_a_reset_there_is_not():
+    """A run started where the LiDAR sees nothing would measure nothing (a map's grey background)."""
+    far = Simulator(World([[-50.0, -12.0, 50.0, -12.0]]), CAR, EXACT, Pose(0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match=r"pose \(0, 0, 0\) sees no wall within the LiDAR's 10 m"):
+        far.check_start(Pose(0.0, 0.0, 0.0))
+    far.check_start(Pose(0.0, -9.0, 0.0))  # 3 m from the wall
+    far.reset(Pose(0.0, 0.0, 0.0))  # an operator's reset may put it anywhere free

@@ -1,0 +1,98 @@
+"""The operator's tools against a running stack, as a user types them: `racecar echo` takes the key a
+ROS user types (`/drive/out`), says so when nothing is published on a key (like `ros2 topic echo`)
+and keeps waiting, and `racecar param` reaches every service that has parameters."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from racecar.echo import SILENCE_NOTICE_S
+from tests.conftest import wait_until
+from tests.integration.terminal import Terminal
+
+TIMEOUT_S = 30.0
+NARROW = 80  # columns: the classic terminal's
+NOTICE_MARGIN_S = 10.0  # the interpreter's start and the session's open, on top of the notice's delay
+
+
+def racecar(stack, *argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "racecar.cli", *argv, f"--connect={stack.spec.endpoint}"],
+                          capture_output=True, text=True, timeout=TIMEOUT_S)
+
+
+def test_echo_reads_a_key_typed_with_a_leading_slash(stack_factory):
+    with stack_factory() as (stack, _mon):
+        echoed = racecar(stack, "echo", "/drive/out", "--count", "2")
+    assert echoed.returncode == 0, echoed.stderr
+    assert [json.loads(line)["source"] for line in echoed.stdout.splitlines()] in (["nav_0"] * 2, ["mux"] * 2,
+                                                                                   ["mux", "nav_0"])
+    assert "keys have no leading or trailing '/': reading drive/out" in echoed.stderr
+    refused = racecar(stack, "echo", "drive//out")
+    assert refused.returncode == 2 and "'drive//out' is not a key expression" in refused.stderr
+
+
+def test_echo_of_a_key_nobody_publishes_says_so_and_keeps_waiting(stack_factory):
+    with stack_factory() as (stack, _mon):
+        echo = subprocess.Popen([sys.executable, "-m", "racecar.cli", "echo", "drive/outt",
+                                 f"--connect={stack.spec.endpoint}"], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        started = time.monotonic()
+        lines: list[str] = []
+        reader = threading.Thread(target=lambda: lines.extend(echo.stderr), daemon=True)  # until echo exits
+        reader.start()
+        try:
+            notice = wait_until(lambda: next((line for line in lines if "drive/outt" in line), None),
+                                SILENCE_NOTICE_S + NOTICE_MARGIN_S, "echo's notice")
+            assert time.monotonic() - started >= SILENCE_NOTICE_S
+            assert "not a key of the stack (did you mean drive/out" in notice, lines
+            assert echo.poll() is None, "echo should keep waiting"
+        finally:
+            echo.send_signal(signal.SIGINT)
+            code = echo.wait(timeout=TIMEOUT_S)
+    assert code == 0 and echo.stdout.read() == ""
+
+
+def test_param_reaches_perception(stack_factory):
+    with stack_factory() as (stack, _mon):
+        read = racecar(stack, "param", "get", "perception", "max_fit_range", "min_points")
+        assert read.returncode == 0, read.stderr
+        assert json.loads(read.stdout) == {"max_fit_range": 3.0, "min_points": 10}
+        changed = racecar(stack, "param", "set", "perception", "max_fit_range=2.5")
+        assert changed.returncode == 0, changed.stderr
+        assert json.loads(racecar(stack, "param", "get", "perception", "max_fit_range").stdout) == \
+            {"max_fit_range": 2.5}
+        refused = racecar(stack, "param", "set", "perception", "min_points=-3")
+        assert refused.returncode == 1 and "min_points" in refused.stderr, refused.stderr
+
+
+@pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed (.ci/run installs it)")
+def test_up_status_line_stays_one_line_in_an_80_column_terminal():
+    """A status line wider than the terminal wraps, and a carriage return rewrites only its last part:
+    every refresh used to add a line (97 characters in 80 columns)."""
+    term = Terminal(f"up80-{os.getpid()}", [sys.executable, "-m", "racecar.cli", "up", "--port", "0"],
+                    columns=NARROW)
+    try:
+        def status_lines() -> list[str]:
+            return [line for line in term.screen().splitlines() if " m/s " in line]
+        first = wait_until(lambda: status_lines() and status_lines()[0].split(" s ")[0], TIMEOUT_S * 2,
+                           "racecar up's status line")
+        # A few refreshes later (the sim's time has moved on twice), still one line, within the width.
+        wait_until(lambda: status_lines() and status_lines()[0].split(" s ")[0] != first, TIMEOUT_S, "a refresh")
+        second = status_lines()[0].split(" s ")[0]
+        wait_until(lambda: status_lines() and status_lines()[0].split(" s ")[0] != second, TIMEOUT_S, "a refresh")
+        screen = term.screen()
+        assert len(status_lines()) == 1, screen
+        assert all(len(line) <= NARROW for line in screen.splitlines())
+        assert "mux nav_0" in status_lines()[0] or "mux stop" in status_lines()[0], screen
+        term.keys("C-c")
+        wait_until(lambda: "EXITED 0" in term.screen(), TIMEOUT_S, "racecar up to stop on Ctrl-C")
+    finally:
+        term.close()
