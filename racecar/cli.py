@@ -22,7 +22,8 @@ from pathlib import Path
 
 import yaml
 
-from racecar import credentials, dashboard, echo, param, record, replay, runner, teleop
+from racecar import credentials, dashboard, echo, graph, param, record, replay, runner, teleop
+from racecar.compile_kernels import ensure_compiled
 from racecar.launch import ALIVE_TIMEOUT_S, VIEW, PortInUse, Stack, StackSpec, check_port_free, flags, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
@@ -180,6 +181,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     shutdown = Shutdown().install()
     try:
         spec, follower = spec_from_args(args)
+        ensure_compiled("racecar")
         if "sim" in spec.services:
             check_sim(spec.args["sim"])  # a bad map or start pose: one line now, not a dead sim in seconds
     except ValueError as exc:  # ParamError and MapError too
@@ -268,6 +270,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         print(f"racecar: {exc}", file=sys.stderr)
         return 2
     runner.interrupted.install()  # Ctrl-C ends the wait; the runner still stops every process
+    ensure_compiled("racecar")
     try:
         metrics = run_scenario(loaded, clock, args.log_dir).metrics
     except ScenarioError as exc:  # what the sim would refuse, found before anything started
@@ -351,9 +354,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         except ValueError as exc:
             print(f"racecar: {exc}", file=sys.stderr)
             return 2
-    setup_logging()
-    logging.getLogger().setLevel(logging.WARNING)  # the progress bar and the table, not every node's start-up
     runner.interrupted.install()
+    ensure_compiled("racecar")
     from racecar.experiments import buildings, table1, table2
 
     try:
@@ -395,7 +397,7 @@ def main(argv: list[str] | None = None) -> int:
     _add_experiment(sub)
     _add_faults(sub)
     _add_floor(sub)
-    for tool in (credentials, echo, param, dashboard, teleop, record, replay, view_command):
+    for tool in (credentials, echo, graph, param, dashboard, teleop, record, replay, view_command):
         tool.register(sub)
     add_verbose(parser)
     args = parser.parse_args(argv)

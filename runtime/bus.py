@@ -38,6 +38,7 @@ import argparse
 import logging
 import os
 import signal
+import socket
 import threading
 import time
 from collections import Counter, deque
@@ -58,6 +59,7 @@ M = TypeVar("M", bound=BaseModel)
 C = TypeVar("C")
 T = TypeVar("T")
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+HOST = socket.gethostname()  # in each node's health report (racecar nodes)
 QUERY_DEPTH = 16  # queries kept per queryable while the node is busy
 CONTROL_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH  # the control loop's keys (keys.CONTROL_LOOP)
 HEALTH_PERIOD_S = 1.0  # wall seconds between NodeHealth messages (and checks of the router link)
@@ -655,8 +657,9 @@ class Node:
         if self._health is not None and now >= self._next_health:
             self._next_health = now + HEALTH_PERIOD_S
             self._check_router()
-            self._health.put(NodeHealth(service=self.name, wall_time=time.time(),
-                                        counters=self.counters.snapshot()))
+            self._health.put(NodeHealth(service=self.name, wall_time=time.time(), counters=self.counters.snapshot(),
+                                        role=self.user, host=HOST, pid=os.getpid(),
+                                        publishes=list(self._published), subscribes=list(self._subscribed)))
             self._ack_due = self._ack_listening  # the accounts again, in case one was lost
 
     def _check_router(self) -> None:

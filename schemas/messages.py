@@ -392,6 +392,12 @@ class NodeHealth(Message):
     service: str
     wall_time: Finite
     counters: dict[str, int]
+    # Who it is and what it uses, for `racecar nodes` and `racecar keys` (like `ros2 node info`):
+    role: Optional[str] = Field(None, description="the role it authenticated as (runtime/access.py)")
+    host: Optional[str] = Field(None, description="the host name of the machine it runs on")
+    pid: Optional[int] = Field(None, ge=0, description="its process id there")
+    publishes: list[str] = Field(default_factory=list, description="keys it publishes on, relative to the namespace")
+    subscribes: list[str] = Field(default_factory=list, description="keys it subscribes to, relative to the namespace")
 
 
 class Pose2D(Message):

@@ -218,3 +218,11 @@ def test_keyboard_teleop_drives_with_a_dead_man_and_hands_back(secured):
         mon.wait_for(lambda: mon.mux[-1].active == "nav_0", TIMEOUT_S, "navigation back after quitting")
     finally:
         term.close()
+
+
+def test_nodes_shows_the_role_each_service_authenticated_as(secured):
+    stack, _, credentials = secured
+    listed = racecar(stack, credentials, "nodes", "--window", "1.5", "--json", "--role=monitor")
+    assert listed.returncode == 0, listed.stderr
+    assert {row["node"]: row["role"] for row in json.loads(listed.stdout)} == \
+        {name: name for name in ("sim", "perception", "wall_follower", "safety", "mux")}

@@ -7,6 +7,7 @@ import json
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -96,3 +97,24 @@ def test_up_status_line_stays_one_line_in_an_80_column_terminal():
         wait_until(lambda: "EXITED 0" in term.screen(), TIMEOUT_S, "racecar up to stop on Ctrl-C")
     finally:
         term.close()
+
+
+def test_keys_and_nodes_show_the_running_graph(stack_factory):
+    with stack_factory() as (stack, _mon):
+        listed = racecar(stack, "keys", "--window", "2", "--json")
+        nodes = racecar(stack, "nodes", "--window", "1.5", "--json")
+        pids = {name: process.pid for name, process in stack.processes.items()}
+    assert listed.returncode == 0, listed.stderr
+    by_key = {row["key"]: row for row in json.loads(listed.stdout)}
+    scan = by_key["scan"]
+    assert 30.0 <= scan["rate_hz"] <= 45.0  # 40 Hz on the wall clock at time scale 1 (a real-time figure)
+    assert scan["publishers"] == ["sim"] and {"perception", "safety"} <= set(scan["subscribers"])
+    assert by_key["drive/out"]["publishers"] == ["mux"] and by_key["drive/out"]["subscribers"] == ["sim"]
+    assert by_key["drive/teleop"]["rate_hz"] == 0.0 and by_key["drive/teleop"]["subscribers"] == ["mux"]
+    assert 4000 < scan["mean_bytes"] < 5000  # 1081 float32 ranges and the header
+    assert nodes.returncode == 0, nodes.stderr
+    rows = {row["node"]: row for row in json.loads(nodes.stdout)}
+    assert set(rows) == {"sim", "perception", "wall_follower", "safety", "mux"}
+    for name, row in rows.items():
+        assert row["alive"] and row["pid"] == pids[name] and row["host"] == socket.gethostname()
+        assert row["health_age_s"] is not None and row["health_age_s"] < 3.0
