@@ -96,7 +96,7 @@ services:
   view:
     <<: *service
     # Read-only: the monitor role. Listens on all of the container's interfaces; the host publishes it.
-    command: ["python", "-m", "racecar.cli", "view", "--host=0.0.0.0"]
+    command: ["python", "-m", "racecar.cli", "view", "--view-host=0.0.0.0"]
     environment: {<<: *environment, RACECAR_CREDENTIALS: /run/secrets/monitor.json5, RACECAR_ROLE: monitor}
     secrets: [monitor.json5]
     ports:

@@ -1,7 +1,7 @@
 """The `racecar` command line.
 
     racecar up                      # router + five services, live status line, Ctrl-C stops all
-    racecar up --duration 60        # headless: run 60 sim seconds, print a JSON summary
+    racecar up --sim-duration 60    # headless: run 60 sim seconds, print a JSON summary
     racecar up --car mit_racecar --ros2 bridge   # the real ROS 2 car instead of the sim (or --ros2 rmw_zenoh)
     racecar scenario FILE [--json]  # run a scenario file through the stack, print its metrics
     racecar experiment table1|table2 [--json] [--out DIR]   # the seed report's Tables 1 and 2
@@ -32,10 +32,11 @@ from racecar.runner import LOCKSTEP, RunFailed, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, ScenarioError, load_scenario
 from racecar.screen import LiveLine
 from racecar.view import command as view_command
+from racecar.view.command import add_view_arguments, view_flags, views_asked
 from runtime import keys
 from runtime.access import ROS2_BRIDGE, CredentialsError, check_exposure
 from runtime.bus import Shutdown, setup_logging
-from runtime.params import CarParams, SimParams, ViewParams, WallFollowerParams, load, load_car
+from runtime.params import CarParams, SafetyParams, SimParams, ViewParams, WallFollowerParams, load, load_car
 from schemas import MuxStatus, SafetyStatus, VehicleState
 from services.wall_follower.limits import check_speeds
 
@@ -48,38 +49,44 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
     up = sub.add_parser("up", help="run the whole stack as separate processes",
                         description="Start the router and the five services, show a live status line, "
                                     "stop everything on Ctrl-C.")
-    up.add_argument("--port", type=int, default=7447, help="router port on 127.0.0.1 (0: any free port)")
+    follower, sim = load(WallFollowerParams), load(SimParams)
+    up.add_argument("--port", type=int, default=7447, help="router port on 127.0.0.1 (default %(default)s, Zenoh's "
+                                                          "own; 0: any free port)")
     up.add_argument("--listen", help="the router's endpoint instead, e.g. tcp/0.0.0.0:7447 to be reached from "
                                      "other machines (needs --credentials)")
     up.add_argument("--credentials", default=os.environ.get("RACECAR_CREDENTIALS"),
                     help="credentials directory (racecar credentials init DIR): every process authenticates "
                          "and the router enforces the roles (env RACECAR_CREDENTIALS)")
     up.add_argument("--namespace", default="", help="key prefix for this car")
-    up.add_argument("--duration", type=float, help="run this many sim seconds headless, then print a JSON summary")
+    up.add_argument("--sim-duration", type=float, metavar="SIM_S",
+                    help="run this many seconds of sim time headless, then print a JSON summary (default: until "
+                         "Ctrl-C)")
     up.add_argument("--map", help="builtin:NAME or a ROS map_server YAML file (default: sim.yaml's demo_map, "
                                   "the closed loop)")
     up.add_argument("--start", help="named start pose or X,Y,YAW")
     up.add_argument("--obstacle", action="append", default=[], metavar="X,Y,R", help="add a cone; repeatable")
-    up.add_argument("--time-scale", type=float, help="sim seconds per wall second")
+    up.add_argument("--time-scale", type=float, help=f"sim seconds per wall second (default {sim.time_scale:g}, "
+                                                      "sim.yaml)")
     up.add_argument("--lockstep", action="store_true",
                     help="the sim waits for the control loop's answer to every scan, then runs as fast as it can "
                          "(deterministic; the car's world, faults and driving by hand, want real time: the default)")
-    up.add_argument("--side", type=int, choices=(-1, 1), help="wall to follow: +1 left, -1 right")
-    up.add_argument("--velocity", type=float, help="m/s")
-    up.add_argument("--desired-distance", type=float, help="m")
-    up.add_argument("--threshold", type=float, help="safety stop threshold, m")
+    up.add_argument("--side", type=int, choices=(-1, 1),
+                    help=f"wall to follow: +1 left, -1 right (default {follower.side:+d}, wall_follower.yaml)")
+    up.add_argument("--velocity", type=float, help=f"m/s, at most the car's max_speed (default {follower.velocity:g}, "
+                                                   "wall_follower.yaml)")
+    up.add_argument("--desired-distance", type=float,
+                    help=f"m (default {follower.desired_distance:g}, wall_follower.yaml)")
+    up.add_argument("--threshold", type=float, help=f"safety stop threshold, m (default "
+                                                    f"{load(SafetyParams).threshold:g}, safety.yaml)")
     up.add_argument("--log-dir", type=Path, help="where each process writes its log (default: a temp dir)")
     up.add_argument("--car", help="a real car's figures for every service (runtime/params/cars: mit_racecar, f1tenth, "
                                   "or a car file): wheelbase, limits, LiDAR, and its ROS 2 topics for --ros2")
     up.add_argument("--ros2", choices=("bridge", "rmw_zenoh"),
                     help="drive the real ROS 2 car instead of the sim, its topics reaching this router through "
                          "zenoh-bridge-ros2dds (bridge) or rmw_zenoh: the ros2_bridge service in the sim's place")
-    view = load(ViewParams)
     up.add_argument("--view", action="store_true",
                     help="also run the live view (racecar view): a Foxglove WebSocket server and a web page")
-    up.add_argument("--view-host", default=view.host, help="address the view listens on (default %(default)s)")
-    up.add_argument("--foxglove-port", type=int, default=view.foxglove_port, help="(default %(default)s)")
-    up.add_argument("--web-port", type=int, default=view.web_port, help="(default %(default)s)")
+    add_view_arguments(up, load(ViewParams))
     up.set_defaults(func=cmd_up)
 
 
@@ -115,8 +122,7 @@ def spec_from_args(args: argparse.Namespace) -> tuple[StackSpec, WallFollowerPar
                                     desired_distance=follower.desired_distance),
             "safety": flags(threshold=args.threshold),
         },
-        view=(flags(host=args.view_host, foxglove_port=args.foxglove_port, web_port=args.web_port)
-              if args.view else None),
+        view=view_flags(args) if args.view else None,
     )
     if args.car or args.ros2:
         with_car(spec, args.car, args.ros2)
@@ -175,8 +181,9 @@ def cmd_up(args: argparse.Namespace) -> int:
         print("racecar: --lockstep runs the sim as fast as the loop answers: no --time-scale, and no real car "
               "(--ros2)", file=sys.stderr)
         return 2
-    if args.ros2 and args.duration is not None:
-        print("racecar: --duration counts the sim's seconds; on a real car (--ros2) stop with Ctrl-C", file=sys.stderr)
+    if args.ros2 and args.sim_duration is not None:
+        print("racecar: --sim-duration counts the sim's seconds; on a real car (--ros2) stop with Ctrl-C",
+              file=sys.stderr)
         return 2
     shutdown = Shutdown().install()
     try:
@@ -202,7 +209,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         monitor = Monitor(spec.bus(), name="racecar_up")
         monitor.wait_alive(spec.services, ALIVE_TIMEOUT_S, check=stack.check_running)
         if args.view:
-            for line in wait_for_view(stack, bool(args.foxglove_port) + bool(args.web_port)):
+            for line in wait_for_view(stack, views_asked(args)):
                 print(f"racecar: {line}", file=sys.stderr)
         if "sim" in spec.services:
             monitor.sim_control(keys.SIM_RESUME)
@@ -212,14 +219,14 @@ def cmd_up(args: argparse.Namespace) -> int:
                 print(f"\nracecar: exited unexpectedly: {stack.dead()}", file=sys.stderr)
                 return 1
             state = monitor.latest_state()
-            if args.duration is not None and state is not None and state.stamp >= args.duration:
+            if args.sim_duration is not None and state is not None and state.stamp >= args.sim_duration:
                 break
-            if args.duration is None:
+            if args.sim_duration is None:
                 mux, safety = monitor.mux[-1] if monitor.mux else None, monitor.safety[-1] if monitor.safety else None
                 line = car_status_line(mux, safety) if args.ros2 else status_line(state, mux, safety, side, desired)
                 live.show(line)
             time.sleep(STATUS_PERIOD_S)  # refresh period of the display, not synchronisation
-        if args.duration is not None:
+        if args.sim_duration is not None:
             print(json.dumps(summarize(list(monitor.states), side, desired).as_dict()))
         else:
             live.done()
@@ -334,7 +341,8 @@ def buildings_maps() -> tuple[str, ...]:
 def _add_floor(sub: argparse._SubParsersAction) -> None:
     fl = sub.add_parser("floor", help="generate a realistic building floor (ROS map_server map) and its scenarios",
                         description="Write DIR/floor_SEED.png and .yaml (map_server format) and a scenario per wall.")
-    fl.add_argument("--seed", type=int, default=0, help="the floor's seed (the same seed, the same floor)")
+    fl.add_argument("--seed", type=int, default=0,
+                    help="the floor's seed (the same seed, the same floor; default %(default)s)")
     fl.add_argument("--out", type=Path, required=True, help="directory to write to")
     fl.set_defaults(func=cmd_floor)
 
@@ -388,7 +396,8 @@ def cmd_faults(args: argparse.Namespace) -> int:
         return 1
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The `racecar` command and every subcommand."""
     parser = argparse.ArgumentParser(prog="racecar", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -400,7 +409,11 @@ def main(argv: list[str] | None = None) -> int:
     for tool in (credentials, echo, graph, param, dashboard, teleop, record, replay, view_command):
         tool.register(sub)
     add_verbose(parser)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     setup_logging("INFO" if getattr(args, "verbose", False) else "WARNING")
     return args.func(args)
 

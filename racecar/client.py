@@ -12,7 +12,7 @@ import time
 
 import zenoh
 
-from runtime.access import MONITOR, ROLES, CredentialsError
+from runtime.access import MONITOR, TOOL_ROLES, CredentialsError
 from runtime.bus import BusConfig, Node, Shutdown, add_bus_arguments, setup_logging
 
 CLIENT_OPEN_TIMEOUT_S = 10.0  # a person is waiting: fail sooner than a service would
@@ -21,7 +21,7 @@ CLIENT_OPEN_TIMEOUT_S = 10.0  # a person is waiting: fail sooner than a service 
 def add_client_arguments(parser: argparse.ArgumentParser, role: str = MONITOR) -> None:
     add_bus_arguments(parser)
     parser.set_defaults(open_timeout=CLIENT_OPEN_TIMEOUT_S)
-    parser.add_argument("--role", choices=ROLES, default=os.environ.get("RACECAR_ROLE", role),
+    parser.add_argument("--role", choices=TOOL_ROLES, default=os.environ.get("RACECAR_ROLE", role),
                         help="whose credential to use from a credentials directory (default %(default)s)")
 
 

@@ -63,7 +63,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                            "or --compare it with the current perception and safety",
                             description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("file", type=Path, help="an MCAP file: `racecar record`'s or a ROS 2 bag")
-    parser.add_argument("--rate", type=positive, default=1.0, help="replay speed: recorded seconds per wall second")
+    parser.add_argument("--rate", type=positive, default=1.0,
+                        help="replay speed: recorded seconds per wall second (default %(default)s)")
     parser.add_argument("--keys", nargs="+", metavar="KEY", default=list(DEFAULT_KEYS),
                         help="which recorded keys to publish (default: %(default)s)")
     parser.add_argument("--lockstep", action="store_true",

@@ -26,7 +26,8 @@ NODES = (*SERVICES, ROS2_BRIDGE)  # every process of the car: health reports and
 OPERATOR = "operator"
 MONITOR = "monitor"
 REPLAY = "replay"  # racecar replay: stands in for the car's sensors, and may hear perception's answers (--lockstep)
-ROLES = (*NODES, OPERATOR, MONITOR, REPLAY)
+TOOL_ROLES = (OPERATOR, MONITOR, REPLAY)  # the roles a person's tools take (--role)
+ROLES = (*NODES, *TOOL_ROLES)
 EVERYTHING = "**"
 
 

@@ -29,13 +29,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     view = load(ViewParams)
     parser = sub.add_parser("view", help="watch the car live: a Foxglove WebSocket server and a web page (read-only)",
                             description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--host", default=view.host, help="address the views listen on (default %(default)s)")
-    parser.add_argument("--foxglove-port", type=int, default=view.foxglove_port,
-                        help="Foxglove WebSocket port (default %(default)s; 0: no Foxglove server)")
-    parser.add_argument("--web-port", type=int, default=view.web_port,
-                        help="web page port (default %(default)s; 0: no web page)")
+    add_view_arguments(parser, view)
     add_client_arguments(parser, access.MONITOR)
     parser.set_defaults(func=cmd_view)
+
+
+def add_view_arguments(parser: argparse.ArgumentParser, view: ViewParams) -> None:
+    """The view's flags, the same names in `racecar view` and `racecar up --view`. A port of 0 is any
+    free one, as for the router's --port (the address line says which); --no-* leaves a view out."""
+    parser.add_argument("--view-host", default=view.host, help="address the views listen on (default %(default)s)")
+    parser.add_argument("--foxglove-port", type=int, default=view.foxglove_port,
+                        help="Foxglove WebSocket port (default %(default)s; 0: any free port)")
+    parser.add_argument("--web-port", type=int, default=view.web_port,
+                        help="web page port (default %(default)s; 0: any free port)")
+    parser.add_argument("--no-foxglove", action="store_true", help="no Foxglove server")
+    parser.add_argument("--no-web", action="store_true", help="no web page")
+
+
+def view_flags(args: argparse.Namespace) -> list[str]:
+    """The flags of `racecar view` that give it what `args` asked (racecar up --view)."""
+    return [f"--view-host={args.view_host}", f"--foxglove-port={args.foxglove_port}", f"--web-port={args.web_port}",
+            *(["--no-foxglove"] if args.no_foxglove else []), *(["--no-web"] if args.no_web else [])]
+
+
+def views_asked(args: argparse.Namespace) -> int:
+    return (not args.no_foxglove) + (not args.no_web)
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -46,24 +64,24 @@ def cmd_view(args: argparse.Namespace) -> int:
     with node:
         feed = ViewFeed(node)
         try:
-            if args.foxglove_port:
+            if not args.no_foxglove:
                 from racecar.view.foxglove_live import FoxgloveLive  # foxglove-sdk only when Foxglove is served
 
-                foxglove = FoxgloveLive(args.host, args.foxglove_port)
+                foxglove = FoxgloveLive(args.view_host, args.foxglove_port)
                 feed.add(foxglove)
                 print(f"{ANNOUNCES[0]}{foxglove.url} (Foxglove: Open connection → Foxglove WebSocket)", flush=True)
-            if args.web_port:
+            if not args.no_web:
                 from racecar.view.web import WebView
 
-                web = WebView(args.host, args.web_port, feed.dashboard)
+                web = WebView(args.view_host, args.web_port, feed.dashboard)
                 feed.add(web)
                 print(f"{ANNOUNCES[1]}{web.url}", flush=True)
         except OSError as exc:
             feed.close()
-            print(f"racecar view: cannot listen on {args.host}: {exc}", file=sys.stderr)
+            print(f"racecar view: cannot listen on {args.view_host}: {exc}", file=sys.stderr)
             return 1
-        if not host_is_loopback(args.host):
-            print(f"racecar view: listening on {args.host} without credentials: whoever reaches it sees the car "
+        if not host_is_loopback(args.view_host):
+            print(f"racecar view: listening on {args.view_host} without credentials: whoever reaches it sees the car "
                   "(read-only)", file=sys.stderr)
         try:
             while not shutdown.requested:

@@ -127,7 +127,7 @@ def test_foxglove_client_sees_the_scan_the_map_and_the_car_moving(stack_factory)
         mon.node.subscribe(keys.SCAN, LaserScan, keep, depth=64)
         occupancy = mon.query(keys.SIM_MAP, None, OccupancyMap)
         view = subprocess.Popen([sys.executable, "-m", "racecar.cli", "view", f"--connect={stack.spec.endpoint}",
-                                 f"--foxglove-port={port}", "--web-port=0"],
+                                 f"--foxglove-port={port}", "--no-web"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         client = None
         try:

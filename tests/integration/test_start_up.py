@@ -35,13 +35,13 @@ def test_a_scenario_with_negative_coordinates_runs_to_its_end(tmp_path):
 
 
 def test_up_takes_a_negative_start_pose():
-    result = racecar("up", "--duration", "1", "--map", "builtin:straight_wall", "--start=-3,1,0", "--port", "0")
+    result = racecar("up", "--sim-duration", "1", "--map", "builtin:straight_wall", "--start=-3,1,0", "--port", "0")
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout.splitlines()[-1])["distance_m"] > 0.1
 
 
 def test_a_service_that_dies_at_start_is_named_with_its_log():
-    result = racecar("up", "--duration", "1", "--threshold=-1", "--port", "0")  # safety refuses it
+    result = racecar("up", "--sim-duration", "1", "--threshold=-1", "--port", "0")  # safety refuses it
     assert result.returncode != 0
     assert "safety exited with code 2" in result.stderr
     assert "threshold" in result.stderr  # the last lines of its log
@@ -58,7 +58,7 @@ def one_line_refusal(result: subprocess.CompletedProcess, code: int, *reasons: s
 
 def test_a_start_inside_a_wall_is_refused_before_anything_starts(tmp_path):
     started = time.monotonic()
-    one_line_refusal(racecar("up", "--duration", "1", "--start=0,0,0", "--port", "0", "--log-dir", str(tmp_path)),
+    one_line_refusal(racecar("up", "--sim-duration", "1", "--start=0,0,0", "--port", "0", "--log-dir", str(tmp_path)),
                      2, "overlaps the map")  # the demo loop's corner
     assert not list(tmp_path.glob("*.log")), "nothing should have been spawned"
     scenario = tmp_path / "in_the_wall.yaml"
@@ -85,7 +85,7 @@ def test_a_port_in_use_is_refused_before_anything_starts(tmp_path):
         taken.listen()
         port = taken.getsockname()[1]
         started = time.monotonic()
-        result = racecar("up", "--duration", "1", "--port", str(port), "--log-dir", str(tmp_path))
+        result = racecar("up", "--sim-duration", "1", "--port", str(port), "--log-dir", str(tmp_path))
         elapsed = time.monotonic() - started
     one_line_refusal(result, 2, f"port {port} is in use already", "--port 0")
     assert elapsed < FAST_S and not list(tmp_path.glob("*.log"))

@@ -3,6 +3,7 @@ answer there, and Ctrl-C stops the view with everything else."""
 from __future__ import annotations
 
 import queue
+import re
 import signal
 import subprocess
 import sys
@@ -10,16 +11,14 @@ import threading
 import time
 import urllib.request
 
-from racecar.launch import free_port
-
 UP_S = 90.0  # router, five services and the view on a loaded 2-core machine
 STOP_S = 30.0
 
 
 def test_racecar_up_view_prints_where_to_watch_and_serves_there(tmp_path):
-    foxglove, web = free_port(), free_port()
+    """Port 0 is any free port, for the views as for the router: the lines say which."""
     up = subprocess.Popen([sys.executable, "-m", "racecar.cli", "up", "--view", "--port=0",
-                           f"--foxglove-port={foxglove}", f"--web-port={web}", f"--log-dir={tmp_path}"],
+                           "--foxglove-port=0", "--web-port=0", f"--log-dir={tmp_path}"],
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in up.stderr], daemon=True).start()
@@ -33,8 +32,9 @@ def test_racecar_up_view_prints_where_to_watch_and_serves_there(tmp_path):
                 continue
             if line.startswith(("racecar: Foxglove", "racecar: web page")):
                 announced.append(line.strip())
-        assert announced == [f"racecar: Foxglove: ws://127.0.0.1:{foxglove} (Foxglove: Open connection → Foxglove "
-                             "WebSocket)", f"racecar: web page: http://127.0.0.1:{web}/"], announced
+        found = re.fullmatch(r"racecar: Foxglove: ws://127\.0\.0\.1:(\d+) \(Foxglove: Open connection → Foxglove "
+                             r"WebSocket\)racecar: web page: http://127\.0\.0\.1:(\d+)/", "".join(announced))
+        assert found and 0 not in (foxglove := int(found[1]), web := int(found[2])) and foxglove != web, announced
         with urllib.request.urlopen(f"http://127.0.0.1:{web}/", timeout=10) as page:
             assert page.status == 200 and b"<canvas" in page.read()
     finally:

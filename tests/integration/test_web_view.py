@@ -88,7 +88,7 @@ def test_the_web_page_shows_the_car_driving_in_a_real_browser(stack_factory, tmp
     log_path = tmp_path / "view.log"
     with stack_factory(args={"sim": [f"--map={MAP}"]}) as (stack, _mon), open(log_path, "w") as log:
         view = subprocess.Popen([sys.executable, "-m", "racecar.cli", "view", f"--connect={stack.spec.endpoint}",
-                                 f"--web-port={port}", "--foxglove-port=0"],
+                                 f"--web-port={port}", "--no-foxglove"],
                                 stdout=log, stderr=subprocess.STDOUT)
         driver = None
         try:

@@ -40,6 +40,6 @@ def test_a_car_without_ros2_drives_the_sim_with_its_figures(tmp_path):
 
 
 def test_ros2_refuses_a_duration_and_an_unknown_car(tmp_path, capsys):
-    assert main(["up", "--ros2=bridge", "--duration=5", f"--log-dir={tmp_path}"]) == 2
+    assert main(["up", "--ros2=bridge", "--sim-duration=5", f"--log-dir={tmp_path}"]) == 2
     assert main(["up", "--car=no_such_car", f"--log-dir={tmp_path}"]) == 2
     assert "no_such_car" in capsys.readouterr().err
