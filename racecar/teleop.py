@@ -162,14 +162,14 @@ class Teleop:
         the car is told, and that letting go gives the car back to autonomy (or that keys take it
         at teleop's own speed, not at the speed autonomy drives)."""
         k, m = self.keyboard, self.mux
-        held = ("DRIVING, let go: back to autonomy" if k.engaged(now)
-                else f"released: not publishing, a key takes over at {k.speed:+.2f} m/s")
+        engaged = k.engaged(now)
+        held = "DRIVING, let go: back to autonomy" if engaged else "released: not publishing"
         car = (f"mux forwards {m.active or 'STOP'}: {m.output.speed:+.2f} m/s {m.output.steering_angle:+.2f} rad"
                if m is not None else "mux: not heard yet")
+        keyboard = f"keys {'at' if engaged else 'take over at'} {k.speed:+.2f} m/s {k.steering:+.2f} rad"
         rtt = f"{self.clock.rtt * 1000:.0f} ms" if self.clock.rtt is not None else "--"
         clock = "" if self.clock.tick is not None else " | waiting for the car's clock"
-        return (f"teleop {k.speed:+.2f} m/s {k.steering:+.2f} rad | {held} | {car} | rtt {rtt} | "
-                f"sent {self.sent}{clock}")
+        return f"{held} | {car} | {keyboard} | rtt {rtt} | sent {self.sent}{clock}"
 
 
 def register(sub: argparse._SubParsersAction) -> None:

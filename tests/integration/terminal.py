@@ -15,12 +15,13 @@ TIMEOUT_S = 30.0
 class Terminal:
     """A tmux pane running a command, as a person at a keyboard: keys in, screen out."""
 
-    def __init__(self, name: str, command: list[str], socket: str = "racecar-tests",
+    def __init__(self, name: str, command: list[str], socket: str | None = None,
                  prefix: list[str] | None = None, columns: int = 220) -> None:
-        """`socket`: the tmux server's (its own, so the pane runs where `prefix`, e.g. `ip netns
-        exec NS`, starts that server); `columns`: the pane's width."""
+        """`socket`: the tmux server's (default one of the terminal's own, so closing it kills no
+        other test's; its own also lets the pane run where `prefix`, e.g. `ip netns exec NS`,
+        starts that server); `columns`: the pane's width."""
         self.name = name
-        self.tmux = [*(prefix or []), "tmux", "-L", socket]
+        self.tmux = [*(prefix or []), "tmux", "-L", socket or f"racecar-tests-{name}"]
         subprocess.run([*self.tmux, "new-session", "-d", "-s", name, "-x", str(columns), "-y", "20",
                         " ".join(shlex.quote(c) for c in command) + "; echo EXITED $?; sleep 60"], check=True)
 

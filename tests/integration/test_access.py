@@ -29,6 +29,7 @@ from tests.integration.terminal import Terminal, hold
 
 TIMEOUT_S = 30.0
 REFUSED_OPEN_S = 2.0  # how long an intruder keeps trying before its session is refused
+NARROW = 80  # columns: the classic terminal's
 PATIENT_OPEN_S = 20.0  # an open timeout that a refusal must not wait out
 ATTEMPT_SIM_S = 1.5  # sim seconds of intrusion: a stop obeyed would bring the car to rest in under 0.4 s
 CRUISING = 0.5  # m/s: the car is still driving (navigation asks 1 m/s; an obeyed stop reaches 0)
@@ -195,16 +196,24 @@ def test_the_operator_sets_parameters_and_bad_ones_change_nothing(secured):
 
 
 @pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed (.ci/run installs it)")
+def status_lines(term: Terminal) -> list[str]:
+    return [line for line in term.screen().splitlines() if "mux forwards" in line]
+
+
 def test_keyboard_teleop_drives_with_a_dead_man_and_hands_back(secured):
+    """In an 80-column terminal: its status line is cut to the width (it wrapped at 120, a line more at
+    every refresh) and says that letting go hands the car back to autonomy."""
     stack, mon, credentials = secured
     term = Terminal(f"teleop-{os.getpid()}", [sys.executable, "-m", "racecar.cli", "teleop",
-                                              f"--connect={stack.spec.endpoint}", f"--credentials={credentials}"])
+                                              f"--connect={stack.spec.endpoint}", f"--credentials={credentials}"],
+                    columns=NARROW)
     try:
         mon.wait_for(lambda: "released: not publishing" in term.screen() and "forwards nav_0" in term.screen(),
                      TIMEOUT_S, "teleop up, idle, showing the mux")
         # Holding space (stop): the car comes to rest under teleop, and the screen says so.
         hold(mon, term, "Space", lambda: mon.states[-1].speed < 0.05 and mon.mux[-1].active == "teleop", "rest")
-        assert "DRIVING" in term.screen() and "forwards teleop: +0.00 m/s" in term.screen()
+        assert "DRIVING, let go: back to autonomy" in term.screen() and "forwards teleop: +0.00 m/s" in term.screen()
+        assert len(status_lines(term)) == 1 and all(len(line) <= NARROW for line in term.screen().splitlines())
         # Let go: publishing stops; after the dead-man and the mux's timeout navigation drives again.
         released = mon.states[-1].stamp
         mon.wait_for(lambda: mon.mux[-1].active == "nav_0", TIMEOUT_S, "navigation back")

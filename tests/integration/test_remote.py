@@ -98,7 +98,7 @@ def test_teleop_from_the_other_host_over_a_slow_lossy_link(remote):
     proxy.delay, proxy.loss = DELAY_S, LOSS
     term = teleop_there(host, proxy, credentials)
     try:
-        mon.wait_for(lambda: "forwards nav_0" in term.screen() and "round trip" in term.screen(), TIMEOUT_S,
+        mon.wait_for(lambda: "forwards nav_0" in term.screen() and "rtt " in term.screen(), TIMEOUT_S,
                      "teleop up on the other host")
         hold(mon, term, "Space", lambda: mon.states[-1].speed < 0.05 and mon.mux[-1].active == "teleop", "rest")
         mon.wait_for(lambda: mon.mux[-1].active == "nav_0" and mon.states[-1].speed > 0.5, TIMEOUT_S,
@@ -118,7 +118,7 @@ def test_a_partition_mid_drive_brings_the_car_to_rest_and_the_backlog_is_not_exe
     assert mon.sim_control(keys.SIM_RESET, START).ok
     term = teleop_there(host, proxy, credentials)
     try:
-        mon.wait_for(lambda: "round trip" in term.screen() and "ms" in term.screen(), TIMEOUT_S, "teleop up")
+        mon.wait_for(lambda: "rtt " in term.screen() and "ms" in term.screen(), TIMEOUT_S, "teleop up")
         hold(mon, term, "Up", lambda: mon.states[-1].speed > 0.9 and mon.mux[-1].active == "teleop", "1 m/s")
         speed = mon.states[-1].speed
         stale_before = mon.health["mux"].counters.get("drive/teleop.stale", 0)

@@ -91,6 +91,18 @@ def test_a_port_in_use_is_refused_before_anything_starts(tmp_path):
     assert elapsed < FAST_S and not list(tmp_path.glob("*.log"))
 
 
+def test_up_prints_the_address_it_listens_on(tmp_path):
+    """`--listen tcp/0.0.0.0:P` used to be printed as `router on tcp/127.0.0.1:P`."""
+    credentials = tmp_path / "credentials"
+    assert racecar("credentials", "init", str(credentials)).returncode == 0
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    result = racecar("up", "--sim-duration", "0.5", f"--listen=tcp/0.0.0.0:{port}", f"--credentials={credentials}")
+    assert result.returncode == 0, result.stderr
+    assert f"racecar: router listening on tcp/0.0.0.0:{port}, logs in " in result.stderr
+
+
 def test_a_tool_with_no_router_says_nothing_listens_in_one_line():
     with socket.socket() as probe:  # a port nothing listens on
         probe.bind(("127.0.0.1", 0))

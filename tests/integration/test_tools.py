@@ -118,3 +118,14 @@ def test_keys_and_nodes_show_the_running_graph(stack_factory):
     for name, row in rows.items():
         assert row["alive"] and row["pid"] == pids[name] and row["host"] == socket.gethostname()
         assert row["health_age_s"] is not None and row["health_age_s"] < 3.0
+
+
+def test_record_into_a_pipe_writes_whole_lines_and_no_log_chatter(stack_factory, tmp_path):
+    with stack_factory() as (stack, _mon):
+        recorded = racecar(stack, "record", str(tmp_path / "run.mcap"), "--duration", "2.5")
+        read = racecar(stack, "param", "get", "safety", "threshold")
+    assert recorded.returncode == 0, recorded.stderr
+    assert "\r" not in recorded.stderr and "INFO" not in recorded.stderr, recorded.stderr
+    lines = recorded.stderr.splitlines()
+    assert lines[-1].startswith("recorded ") and all(line.startswith("record") for line in lines), lines
+    assert read.returncode == 0 and read.stderr == "", read.stderr  # no INFO line at its end any more
