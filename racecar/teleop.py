@@ -166,10 +166,12 @@ class Teleop:
         held = "DRIVING, let go: back to autonomy" if engaged else "released: not publishing"
         car = (f"mux forwards {m.active or 'STOP'}: {m.output.speed:+.2f} m/s {m.output.steering_angle:+.2f} rad"
                if m is not None else "mux: not heard yet")
-        keyboard = f"keys {'at' if engaged else 'take over at'} {k.speed:+.2f} m/s {k.steering:+.2f} rad"
         rtt = f"{self.clock.rtt * 1000:.0f} ms" if self.clock.rtt is not None else "--"
         clock = "" if self.clock.tick is not None else " | waiting for the car's clock"
-        return f"{held} | {car} | {keyboard} | rtt {rtt} | sent {self.sent}{clock}"
+        # Released, the speed a key takes over at comes first: teleop's own, not the one autonomy drives at.
+        parts = ([held, car, f"keys at {k.speed:+.2f} m/s {k.steering:+.2f} rad"] if engaged
+                 else [held, f"keys take over at {k.speed:+.2f} m/s", car])
+        return " | ".join(parts) + f" | rtt {rtt} | sent {self.sent}{clock}"
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -210,6 +210,7 @@ def test_keyboard_teleop_drives_with_a_dead_man_and_hands_back(secured):
     try:
         mon.wait_for(lambda: "released: not publishing" in term.screen() and "forwards nav_0" in term.screen(),
                      TIMEOUT_S, "teleop up, idle, showing the mux")
+        assert "keys take over at +0.00 m/s" in term.screen()  # teleop's own speed, not navigation's
         # Holding space (stop): the car comes to rest under teleop, and the screen says so.
         hold(mon, term, "Space", lambda: mon.states[-1].speed < 0.05 and mon.mux[-1].active == "teleop", "rest")
         assert "DRIVING, let go: back to autonomy" in term.screen() and "forwards teleop: +0.00 m/s" in term.screen()
