@@ -96,6 +96,10 @@ def table(rows: list[dict], heads: tuple[str, ...]) -> list[str]:
     return [fit("  ".join(c.ljust(w) for c, w in zip(line, widths)).rstrip(), width) for line in cells]
 
 
+def show(rows: list[dict], heads: tuple[str, ...], as_json: bool) -> None:
+    print(json.dumps(rows) if as_json else "\n".join(table(rows, heads)))
+
+
 def text(value: object) -> str:
     if value is None:
         return "-"
@@ -111,11 +115,8 @@ def cmd_keys(args: argparse.Namespace) -> int:
     node, _ = opened
     with node:
         traffic, health, dropped = listen(node, args.window)
-    rows = [traffic[key].row(key, args.window) for key in sorted(traffic)]
-    if args.json:
-        print(json.dumps(rows))
-    else:
-        print("\n".join(table(rows, ("key", "rate_hz", "mean_bytes", "publishers", "subscribers"))))
+    show([traffic[key].row(key, args.window) for key in sorted(traffic)],
+         ("key", "rate_hz", "mean_bytes", "publishers", "subscribers"), args.json)
     if not health:
         print(f"racecar keys: no service's health report in {args.window:g} s: is the stack up, on this "
               "namespace?", file=sys.stderr)
@@ -142,10 +143,7 @@ def cmd_nodes(args: argparse.Namespace) -> int:
                      "health_age_s": round(now - arrived, 1) if arrived is not None else None,
                      "role": report.role if report else None, "host": report.host if report else None,
                      "pid": report.pid if report else None})
-    if args.json:
-        print(json.dumps(rows))
-    else:
-        print("\n".join(table(rows, ("node", "alive", "health_age_s", "role", "host", "pid"))))
+    show(rows, ("node", "alive", "health_age_s", "role", "host", "pid"), args.json)
     if not rows:
         print("racecar nodes: no node alive and no health report: is the stack up, on this namespace?",
               file=sys.stderr)
