@@ -114,7 +114,7 @@ class StackSpec:
     start_router: bool = True
     listen: str | None = None  # the router's endpoint, default loopback at `port`
     credentials: str | None = None  # a credentials directory: authenticate everyone, enforce the roles
-    view: list[str] | None = None  # `racecar view` flags (--host, ports): run the live view too; None: no view
+    view: list[str] | None = None  # `racecar view` flags (--view-host, ports): run the live view too; None: no view
 
     def __post_init__(self) -> None:
         if self.listen is not None:

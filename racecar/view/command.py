@@ -2,13 +2,13 @@
 process (the monitor role suffices):
 
     racecar view                                   # ws://127.0.0.1:8765 and http://127.0.0.1:8080/
-    racecar view --connect tcp/CAR:7447 --credentials monitor.json5 --host 0.0.0.0
+    racecar view --connect tcp/CAR:7447 --credentials monitor.json5 --view-host 0.0.0.0
 
 Foxglove: Open connection → Foxglove WebSocket → ws://HOST:8765, then import
 the layout racecar/view/layout.json. The web page needs nothing installed.
 The views themselves take no credentials (like a Foxglove bridge): anyone who
 reaches their ports sees the car, nobody can drive it. They listen on loopback
-unless --host says otherwise."""
+unless --view-host says otherwise."""
 from __future__ import annotations
 
 import argparse

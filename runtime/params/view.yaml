@@ -1,5 +1,5 @@
 # `racecar view`: where its Foxglove server and web page listen, and what they draw.
-host: 127.0.0.1        # loopback: the views take no credentials, so reaching them from elsewhere is a choice (--host)
+host: 127.0.0.1        # loopback: the views take no credentials, so reaching them from elsewhere is a choice (--view-host)
 foxglove_port: 8765    # the Foxglove WebSocket server's customary port (Foxglove's docs, foxglove_bridge's default)
 web_port: 8080         # the built-in web page (ours; the usual unprivileged HTTP port)
 # The web page (racecar/view/web.py): what each browser is sent, and how often. Ours, sized for a phone on Wi-Fi.

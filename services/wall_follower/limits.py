@@ -15,8 +15,8 @@ def commanded_speeds(params: WallFollowerParams) -> dict[str, float]:
 
 def check_speeds(params: WallFollowerParams, car: CarParams) -> WallFollowerParams:
     """`params`, or ParamError naming each speed outside [0, the car's max_speed]."""
-    wrong = [f"{name}={speed:g} m/s is {'negative' if speed < 0 else 'above'} the car's limit "
-             f"(0..{car.max_speed:g} m/s, car max_speed)"
+    wrong = [f"{name}={speed:g} m/s is {'negative' if speed < 0 else 'above the car limit'}: a follower's speeds "
+             f"are 0..{car.max_speed:g} m/s (car max_speed)"
              for name, speed in commanded_speeds(params).items() if not 0.0 <= speed <= car.max_speed]
     if wrong:
         raise ParamError("; ".join(wrong))

@@ -177,7 +177,8 @@ def test_the_operator_sets_parameters_and_bad_ones_change_nothing(secured):
     for argv, reason in ((("safety", "threshold=-1"), "threshold: Input should be greater than 0"),
                          (("wall_follower", "velocty=2"), "velocty: Extra inputs are not permitted"),
                          (("mux", "locks=[]"), "fixed at start"),
-                         (("wall_follower", "velocity=99"), "velocity=99 m/s is above the car's limit (0..4 m/s"),
+                         (("wall_follower", "velocity=99"), "velocity=99 m/s is above the car limit: a follower's "
+                                                                    "speeds are 0..4 m/s (car max_speed)"),
                          (("wall_follower", "velocity=-1"), "velocity=-1 m/s is negative")):
         refused = racecar(stack, credentials, "param", "set", *argv)
         assert refused.returncode == 1 and reason in refused.stderr, refused.stderr
