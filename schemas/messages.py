@@ -223,6 +223,11 @@ class VehicleState(Message):
     mit_mean_abs_y_right: Optional[Finite] = Field(None, description="the same for y < 0")
     paused: bool = False
     watchdog: bool = Field(False, description="the car-side watchdog is braking: no fresh drive command")
+    # The body's motion (car.yaml `model`; the kinematic model's wheels never slip: slip angle 0):
+    slip_angle: Finite = Field(0.0, description="rad, between the heading and the velocity at the centre of gravity")
+    yaw_rate: Finite = Field(0.0, description="rad/s, left positive")
+    lateral_acceleration: Finite = Field(0.0, description="m/s^2, left positive")
+    sliding: bool = Field(False, description="an axle's tires at their friction limit: the car slides")
 
     def wall_distance(self, side: int) -> Optional[float]:
         return self.wall_distance_left if side > 0 else self.wall_distance_right

@@ -19,7 +19,7 @@ from racecar.metrics import settle_time, wall_error_series
 from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.tables import cell, clock_note, markdown_table
-from runtime.params import SafetyParams, WallFollowerParams, load
+from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from services.sim.courses import u_course
 from services.sim.maps import builtin
 
@@ -48,6 +48,12 @@ class Row:
     safety_stops: int  # the safety controller should never need to act here: any stop is a false stop
     late_commands: int | None  # scans whose command came late: a slow machine, not a bad controller
     clock: str = ""  # which clock made the run (lockstep, realtime)
+    # As the seed measured (Table 1, section 3.2: "desired and estimated distances"): the desired distance
+    # minus the follower's own estimate of it, after the same first seconds; not the ground truth above.
+    estimated_max_error_m: float | None = None
+    estimated_min_error_m: float | None = None
+    estimated_avg_error_m: float | None = None
+    car_model: str = ""  # the car's model (car.yaml `model`): kinematic, single_track
 
 
 def scenario(controller: str, velocity: float, lidar: str = DEFAULT_LIDAR) -> LoadedScenario:
@@ -64,7 +70,22 @@ def scenario(controller: str, velocity: float, lidar: str = DEFAULT_LIDAR) -> Lo
     return LoadedScenario(Path("table1.yaml"), s, follower, load(SafetyParams))
 
 
+def estimated_errors(record: RunRecord, desired: float) -> dict[str, float | None]:
+    """Max and min of |desired - estimate| and the signed average, the seed's way (FollowerStatus)."""
+    errors = np.array([desired - m.estimated_distance for m in record.follower
+                       if m.estimated_distance is not None and m.stamp >= SKIP_S])
+    if errors.size == 0:
+        return {}
+    return {"estimated_max_error_m": round(float(np.abs(errors).max()), 4),
+            "estimated_min_error_m": round(float(np.abs(errors).min()), 4),
+            "estimated_avg_error_m": round(float(errors.mean()), 4)}
+
+
 def row(controller: str, velocity: float, record: RunRecord, desired: float = 1.0) -> Row:
+    return replace(ground_truth_row(controller, velocity, record, desired), **estimated_errors(record, desired))
+
+
+def ground_truth_row(controller: str, velocity: float, record: RunRecord, desired: float = 1.0) -> Row:
     stamps, errors = wall_error_series(record.states, -1, desired, after_s=SKIP_S)
     all_stamps, all_errors = wall_error_series(record.states, -1, desired)
     r = lambda v: round(float(v), 4)  # noqa: E731
@@ -90,7 +111,8 @@ def run(out: Path | None, clocking: Clocking, velocities=VELOCITIES, controllers
         log_dir = (out / "logs" / f"{controller}_{velocity:g}") if out else None
         record = run_scenario(scenario(controller, velocity, lidar), clocking, log_dir, car_params)
         records[(controller, velocity)] = record
-        rows.append(replace(row(controller, velocity, record), clock=record.metrics["clock"]))
+        rows.append(replace(row(controller, velocity, record), clock=record.metrics["clock"],
+                            car_model=load(CarParams, car_params).model))
     return rows, records
 
 
@@ -98,18 +120,23 @@ def run(out: Path | None, clocking: Clocking, velocities=VELOCITIES, controllers
 def markdown(rows: list[Row]) -> str:
     head = ("controller", "velocity (m/s)", "max error (m)", "min error (m)", "average error (m)", "mean abs error (m)",
             "RMS error (m)", "settle within 0.1 m (s)", "collided", "safety stops", "late commands",
-            "seed report: max / min / average (m)")
+            "as the seed measured: max / min / average (m)", "seed report: max / min / average (m)")
     cells = []
     for x in rows:
         seed = SEED_TABLE1.get(x.velocity) if x.controller == "seed" else None
         seed_text = f"{seed[0]:.2f} / {seed[1]:.0f} / {seed[2]:.3f}" if seed else ""
         cells.append([x.controller, f"{x.velocity:g}", cell(x.max_error_m), cell(x.min_error_m), cell(x.avg_error_m),
                       cell(x.mean_abs_error_m), cell(x.rms_error_m), cell(x.settle_time_s), cell(x.collided),
-                      str(x.safety_stops), cell(x.late_commands), seed_text])
+                      str(x.safety_stops), cell(x.late_commands),
+                      f"{cell(x.estimated_max_error_m)} / {cell(x.estimated_min_error_m)} / "
+                      f"{cell(x.estimated_avg_error_m)}", seed_text])
+    models = sorted({x.car_model for x in rows if x.car_model})
     return markdown_table(head, cells) + (
         "\n\nErrors: true LiDAR-to-wall distance (sim ground truth) minus the desired 1.0 m, "
         f"after the first {SKIP_S:g} s; max and min of |error|, average of the signed error, "
-        "as the seed's columns. The seed's figures are from the real car.\n") + clock_note(rows)
+        "as the seed's columns. As the seed measured: the desired 1.0 m minus the follower's own estimate "
+        "of the distance (its FollowerStatus), over the same seconds. The seed's figures are from the real "
+        f"car. Car model: {', '.join(models) or 'kinematic'} (car.yaml `model`).\n") + clock_note(rows)
 
 
 def write_outputs(rows: list[Row], records: dict, out: Path) -> None:

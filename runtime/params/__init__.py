@@ -14,7 +14,7 @@ from typing import Annotated, Any, Literal, Optional, TypeVar
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from schemas import DriveInput
 from schemas.messages import beam_angles
@@ -34,7 +34,28 @@ class Params(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+WHEELBASE_TOLERANCE_M = 1e-3  # the single-track model's lf + lr against the wheelbase: a millimetre
+
+
+class SingleTrackParams(Params):
+    """The CommonRoad single-track model's parameters (services/sim/dynamics.py), as f1tenth_gym names
+    them: mass m, yaw inertia I, lf, lr, h_cg, C_Sf, C_Sr, mu, and the speed below which it is the
+    kinematic model (f1tenth_gym v_switch)."""
+
+    mass: Positive  # kg
+    yaw_inertia: Positive  # kg m^2
+    cog_to_front_axle: Positive  # m, lf
+    cog_to_rear_axle: Positive  # m, lr
+    cog_height: NonNegative  # m, h_cg: longitudinal load transfer
+    cornering_front: Positive  # 1/rad, C_Sf: lateral force per slip angle per newton of normal load
+    cornering_rear: Positive  # 1/rad, C_Sr
+    friction: Positive  # mu: no axle's lateral force exceeds mu times its normal load
+    kinematic_below: NonNegative  # m/s
+
+
 class CarParams(Params):
+    model: Literal["kinematic", "single_track"] = "kinematic"
+    single_track: Optional[SingleTrackParams] = None
     wheelbase: Positive
     max_steering_angle: Positive
     max_speed: Positive
@@ -47,6 +68,17 @@ class CarParams(Params):
     max_steering_rate: Positive
     command_delay: NonNegative
     command_timeout: Positive
+
+    @model_validator(mode="after")
+    def _single_track_fits(self) -> "CarParams":
+        if self.model == "single_track" and self.single_track is None:
+            raise ValueError("model single_track needs the single_track section (mass, tires, ...)")
+        st = self.single_track  # checked where it is used: a kinematic car of a new wheelbase needs no new axles
+        axles = st.cog_to_front_axle + st.cog_to_rear_axle if st is not None else self.wheelbase
+        if self.model == "single_track" and abs(axles - self.wheelbase) > WHEELBASE_TOLERANCE_M:
+            raise ValueError(f"single_track: cog_to_front_axle + cog_to_rear_axle = {axles:g} m, not the "
+                             f"wheelbase {self.wheelbase:g} m")
+        return self
 
     @property
     def rear_axle_to_front(self) -> float:

@@ -13,3 +13,18 @@ command_delay: 0.02       # s from a drive command reaching the car to it taking
 command_timeout: 0.2       # s of sim time without a drive command before the car brakes to rest at max_deceleration:
                            #   the VESC firmware's app timeout (`timeout_msec`, 1000 ms by default, with a brake current);
                            #   ours is 4 periods of the mux's 0.05 s re-send, so it never fires while the mux is healthy
+# How the body moves (services/sim/dynamics.py): kinematic (the bicycle above: no slip) or single_track
+# (CommonRoad's single-track model with slipping tires, f1tenth_gym's vehicle_dynamics_st).
+model: kinematic
+single_track:
+  # The F1TENTH car's published figures (f1tenth_gym f110_env.py `params`): the same Traxxas Slash 4x4
+  # chassis as this car; its mass and inertia with a Jetson, a battery and a LiDAR aboard, measured there.
+  mass: 3.74                # kg, f1tenth_gym `m`
+  yaw_inertia: 0.04712      # kg m^2, f1tenth_gym `I`
+  cog_to_front_axle: 0.15625 # m, f1tenth_gym's split lf : lr = 0.15875 : 0.17145, on this car's 0.325 m wheelbase
+  cog_to_rear_axle: 0.16875  # m, the rest of the wheelbase
+  cog_height: 0.074         # m, f1tenth_gym `h`
+  cornering_front: 4.718    # 1/rad, f1tenth_gym `C_Sf`
+  cornering_rear: 5.4562    # 1/rad, f1tenth_gym `C_Sr`
+  friction: 1.0489          # f1tenth_gym `mu`
+  kinematic_below: 0.5      # m/s, f1tenth_gym vehicle_dynamics_st's switch (`if abs(x[3]) < 0.5`; CommonRoad's is 0.1)

@@ -422,7 +422,8 @@ class SimService:
             collided=t.collided, collision_point=t.collision_point, distance_driven=t.distance,
             wall_distance_left=left, wall_distance_right=right, obstacle_clearance=self.sim.take_min_clearance(),
             mit_mean_abs_y_left=mit_left, mit_mean_abs_y_right=mit_right, paused=self.paused,
-            watchdog=self.sim.watchdog.engaged))
+            watchdog=self.sim.watchdog.engaged, slip_angle=t.slip_angle, yaw_rate=t.yaw_rate,
+            lateral_acceleration=t.lateral_acceleration, sliding=t.sliding))
 
     def publish_status(self) -> None:
         now = time.monotonic()

@@ -10,6 +10,7 @@ import numpy as np
 
 from runtime.params import CarParams, LidarParams
 from schemas.messages import MAX_RECENT_RESTS
+from services.sim import dynamics
 from services.sim.geometry import Footprint, Pose
 from services.sim.lidar import Lidar
 from services.sim.vehicle import Actuators, advance_arc
@@ -27,6 +28,11 @@ class Truth:
     collided: bool = False
     collision_point: tuple[float, float] | None = None
     distance: float = 0.0
+    # How the body moves (services/sim/dynamics.py; the kinematic model's wheels never slip):
+    slip_angle: float = 0.0  # rad, between the heading and the velocity at the centre of gravity
+    yaw_rate: float = 0.0  # rad/s
+    lateral_acceleration: float = 0.0  # m/s^2, left positive
+    sliding: bool = False  # an axle at its friction limit
     min_clearance: float | None = None  # footprint to nearest obstacle surface since the last read
     # (sim time, distance driven) of the car's last few stops, oldest first: the first after a fault is still
     # there if the car has twitched and stopped again by the time anyone reads it (SimStatus.recent_rests).
@@ -51,6 +57,7 @@ class Simulator:
         self.watchdog = CommandWatchdog(car.command_timeout)
         self.time = 0.0
         self.truth = Truth(start)
+        self.body = self._body_at(start)
         self.check_pose(start)
 
     def check_pose(self, pose: Pose) -> None:
@@ -88,6 +95,24 @@ class Simulator:
         self.check_pose(pose)
         self.actuators.stop_now()
         self.truth = Truth(pose)
+        self.body = self._body_at(pose)
+
+    def _body_at(self, pose: Pose) -> dynamics.BodyState | None:
+        """The single-track model's state, at rest with its rear axle at `pose` (None: kinematic)."""
+        return dynamics.at_rear_axle(self.car.single_track, pose) if self.car.model == "single_track" else None
+
+    def _move(self, t: Truth, v0: float, distance: float, steering: float, speed: float, dt: float) -> Pose:
+        """Where the step takes the rear axle, the body's motion noted in `t`."""
+        if self.body is None:  # the kinematic bicycle: an exact arc, no slip
+            curvature = math.tan(steering) / self.car.wheelbase
+            t.yaw_rate, t.lateral_acceleration = speed * curvature, speed * speed * curvature
+            return advance_arc(t.pose, distance, curvature)
+        params = self.car.single_track
+        body, motion = dynamics.step(params, self.body, v0, speed, steering, dt)
+        self.body = body
+        t.slip_angle, t.yaw_rate = body.slip_angle, body.yaw_rate
+        t.lateral_acceleration, t.sliding = motion.lateral_acceleration, motion.sliding
+        return dynamics.rear_axle(params, body)
 
     def step(self, dt: float) -> None:
         t = self.truth
@@ -97,12 +122,14 @@ class Simulator:
             return
         if self.watchdog.expired(now):
             self.actuators.brake()
+        v0 = self.actuators.speed
         distance, steering, speed = self.actuators.step(now, dt)
-        pose = advance_arc(t.pose, distance, math.tan(steering) / self.car.wheelbase)
+        pose = self._move(t, v0, distance, steering, speed, dt)
         t.steering = steering
         contact = self.world.contact(pose, self.footprint)
         if contact is not None:
             t.collided, t.collision_point, t.speed = True, contact, 0.0
+            self.body = self._body_at(t.pose)  # stopped where it hit
             t.rest(self.time, t.distance)
             self.actuators.stop_now()
             return

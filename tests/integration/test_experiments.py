@@ -22,8 +22,12 @@ def test_table1_reproduces_the_protocol_and_the_new_controller_meets_its_targets
     assert [(r["controller"], r["velocity"]) for r in rows] == [("seed", 1.5), ("pursuit", 1.5)]
     for r in rows:
         assert set(r) == {"controller", "velocity", "max_error_m", "min_error_m", "avg_error_m", "mean_abs_error_m",
-                          "rms_error_m", "settle_time_s", "collided", "clock"}
-        assert r["clock"] == "lockstep"
+                          "rms_error_m", "settle_time_s", "collided", "clock", "estimated_max_error_m",
+                          "estimated_min_error_m", "estimated_avg_error_m", "car_model"}
+        assert r["clock"] == "lockstep" and r["car_model"] == "kinematic"
+        # As the seed measured: the desired distance minus the follower's own estimate, beside the truth.
+        assert 0.0 <= r["estimated_min_error_m"] <= r["estimated_max_error_m"] < 1.0
+        assert r["estimated_max_error_m"] != r["max_error_m"]  # a measure of its own, not the truth again
         assert not r["collided"]
     pursuit = rows[1]
     assert pursuit["mean_abs_error_m"] <= 0.05 and pursuit["max_error_m"] <= 0.25

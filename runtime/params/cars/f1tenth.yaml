@@ -12,6 +12,9 @@ car:
   max_acceleration: 2.5     # m/s^2, f1tenth_system vesc.yaml throttle_interpolator `max_acceleration`
   max_deceleration: 2.5     # m/s^2, the same smoother braking
   max_steering_rate: 3.2    # rad/s, throttle_interpolator `max_servo_speed` (f1tenth_gym `sv_max` 3.2 too)
+  single_track:             # the rest as car.yaml's, which are f1tenth_gym's
+    cog_to_front_axle: 0.15875  # m, f1tenth_gym `lf`
+    cog_to_rear_axle: 0.17145   # m, f1tenth_gym `lr`
 lidar:
   beams: 1081               # Hokuyo UST-10LX (F1TENTH build's LiDAR): 0.25 deg over 270 deg; f1tenth_gym_ros
                             #   simulates 1080 beams over 4.7 rad (config/sim.yaml `scan_beams`, `scan_fov`)
