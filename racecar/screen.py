@@ -1,12 +1,16 @@
-"""Lines that a tool rewrites in place (a status, a progress count): on a terminal one line, cut to
-its width so it never wraps (a wrapped line is not rewritten by a carriage return, so every refresh
-would add one); into a pipe or a log, one whole line per refresh and no control characters."""
+"""Lines that a tool rewrites in place (a status, a progress count, an experiment's runs): on a
+terminal one line, cut to its width so it never wraps (a wrapped line is not rewritten by a carriage
+return, so every refresh would add one); into a pipe or a log, one whole line per refresh and no
+control characters."""
 from __future__ import annotations
 
 import os
 import shutil
 import sys
-from typing import TextIO
+import time
+from typing import Iterable, Iterator, TextIO, TypeVar
+
+T = TypeVar("T")
 
 ELLIPSIS = "…"
 CLEAR_TO_END = "\033[K"
@@ -52,3 +56,38 @@ class LiveLine:
             self.stream.write(text + "\n")
         self.stream.flush()
         self.shown = False
+
+
+class RunProgress:
+    """An experiment's runs: tqdm's bar on a terminal; into a pipe or a log, one line per run done
+    (tqdm would write its carriage returns there). Iterate it as the jobs; `set_postfix_str` names
+    the run under way."""
+
+    def __init__(self, jobs: Iterable[T], desc: str, enabled: bool = True, stream: TextIO | None = None) -> None:
+        self.jobs = list(jobs)
+        self.desc = desc
+        self.enabled = enabled
+        self.stream = stream if stream is not None else sys.stderr
+        self.postfix = ""
+        self.bar = None
+        if enabled and self.stream.isatty():
+            from tqdm import tqdm  # the tools' extra, only where a bar is drawn
+
+            self.bar = tqdm(self.jobs, desc=desc, unit="run", file=self.stream)
+
+    def set_postfix_str(self, text: str) -> None:
+        self.postfix = text
+        if self.bar is not None:
+            self.bar.set_postfix_str(text)
+
+    def __iter__(self) -> Iterator[T]:
+        if self.bar is not None:
+            yield from self.bar
+            return
+        started = time.monotonic()
+        for done, job in enumerate(self.jobs, 1):
+            yield job
+            if self.enabled:
+                self.stream.write(f"{self.desc}: {done}/{len(self.jobs)} runs in {time.monotonic() - started:.0f} s"
+                                  f" (last: {self.postfix})\n")
+                self.stream.flush()

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import tempfile
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -28,6 +27,7 @@ from racecar import floors
 from racecar.metrics import reached
 from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
+from racecar.screen import RunProgress
 from racecar.tables import cell, clock_note, markdown_table, write_csv
 from runtime.params import SafetyParams, WallFollowerParams, load
 from schemas import VehicleState
@@ -163,12 +163,10 @@ def row(route: Route, controller: str, velocity: float, record: RunRecord) -> Ro
 
 def run(out: Path | None, clocking: Clocking, maps, velocities, controllers,
         progress: bool = True) -> tuple[list[Row], dict]:
-    from tqdm import tqdm
-
     table = routes(out / "floors" if out else None)
     jobs = [(r, c, v) for m in maps for r in table[m] for c in controllers for v in velocities]
     rows, records = [], {}
-    bar = tqdm(jobs, desc="buildings", unit="run", file=sys.stderr, disable=not progress)
+    bar = RunProgress(jobs, "buildings", enabled=progress)
     for route, controller, velocity in bar:
         bar.set_postfix_str(f"{route.label} {controller} {velocity:g} m/s")
         log_dir = (out / "logs" / f"{route.label.replace(' ', '_')}_{controller}_{velocity:g}") if out else None

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import json
-import sys
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -18,6 +17,7 @@ import numpy as np
 from racecar.metrics import settle_time, wall_error_series
 from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
+from racecar.screen import RunProgress
 from racecar.tables import cell, clock_note, markdown_table
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from services.sim.courses import u_course
@@ -101,11 +101,9 @@ def ground_truth_row(controller: str, velocity: float, record: RunRecord, desire
 def run(out: Path | None, clocking: Clocking, velocities=VELOCITIES, controllers=CONTROLLERS,
         progress: bool = True, car_params: Path | None = None,
         lidar: str = DEFAULT_LIDAR) -> tuple[list[Row], dict[tuple[str, float], RunRecord]]:
-    from tqdm import tqdm
-
     rows, records = [], {}
     jobs = [(c, v) for c in controllers for v in velocities]
-    bar = tqdm(jobs, desc="table1", unit="run", file=sys.stderr, disable=not progress)
+    bar = RunProgress(jobs, "table1", enabled=progress)
     for controller, velocity in bar:
         bar.set_postfix_str(f"{controller} {velocity:g} m/s")
         log_dir = (out / "logs" / f"{controller}_{velocity:g}") if out else None

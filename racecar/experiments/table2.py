@@ -14,7 +14,6 @@ the cone's surface, from the sim's ground truth.
 from __future__ import annotations
 
 import json
-import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from racecar.launch import flags
 from racecar.monitor import Monitor
 from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
+from racecar.screen import RunProgress
 from racecar.tables import cell, clock_note, markdown_table, write_csv
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from services.sim.maps import builtin
@@ -123,11 +123,9 @@ def cases(seed_velocities=SEED_VELOCITIES, new_velocities=NEW_VELOCITIES, thresh
 
 def run(out: Path | None, clocking: Clocking, seed_velocities, new_velocities, thresholds=THRESHOLDS,
         progress: bool = True, lidar: str = DEFAULT_LIDAR):
-    from tqdm import tqdm
-
     rows = []
     jobs = list(cases(seed_velocities, new_velocities, thresholds))
-    bar = tqdm(jobs, desc="table2", unit="run", file=sys.stderr, disable=not progress)
+    bar = RunProgress(jobs, "table2", enabled=progress)
     for controller, v, t, obstacle in bar:
         bar.set_postfix_str(f"{controller} {v:g} m/s {obstacle} T={t}")
         name = f"{controller}_{v:g}_{t}_{obstacle.replace(' ', '_')}"
