@@ -106,6 +106,19 @@ class LidarParams(Params):
     edge_jump: Positive = 0.3
     mixed_pixel_probability: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
     latency: NonNegative = 0.0
+    # A spinning head takes its beams one after another: one turn a scan, each beam 1/rate of a turn
+    # per angle_increment after the last (ROS LaserScan time_increment), the scan stamped at its first.
+    sweep: bool = False
+
+    @property
+    def time_increment(self) -> float:
+        """s between two beams (0: all at one instant)."""
+        return self.angle_increment / (2 * math.pi) / self.rate_hz if self.sweep else 0.0
+
+    @property
+    def sweep_duration(self) -> float:
+        """s from the first beam to the last."""
+        return self.time_increment * (self.beams - 1)
 
     @property
     def angle_min(self) -> float:

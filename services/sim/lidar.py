@@ -5,6 +5,8 @@ range resolution; no return beyond range_max (reported as inf).
 Also the noise-free measures the run metrics need."""
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from runtime.params import LidarParams
@@ -13,6 +15,7 @@ from services.sim.geometry import Pose
 from services.sim.lidar_artifacts import incidence, lost_returns, mixed_pixels
 from services.sim.world import World
 
+SWEEP_GROUP_S = 0.001  # s of a sweep cast from one pose: 57 beams of the UST-10LX's 17.4 us each
 MIT_BOX_AHEAD_M = 1.5  # the MIT wall_follower test scores beams with 0 < x < 1.5 m in the laser frame
 
 
@@ -24,12 +27,26 @@ class Lidar:
         self.beam_angles = params.beam_angles
         self.fan = BeamFan(self.beam_angles)
         self._half_fans: dict[int, tuple[BeamFan, BeamFan]] = {}  # fan_beams -> (left, right) for wall_distances
+        # A sweep is cast in groups of beams taken within SWEEP_GROUP_S of each other, each group from the
+        # pose at its middle beam's time: at 4 m/s a beam is then at most 2 mm from where it was taken.
+        per_group = max(1, int(SWEEP_GROUP_S / params.time_increment)) if params.sweep else params.beams
+        self._sweep_groups = [(i, min(i + per_group, params.beams)) for i in range(0, params.beams, per_group)]
+        self._sweep_fans = [BeamFan(self.beam_angles[i:j]) for i, j in self._sweep_groups]
 
     def origin(self, pose: Pose) -> tuple[float, float]:
         return pose.x + self.mount_x * np.cos(pose.yaw), pose.y + self.mount_x * np.sin(pose.yaw)
 
     def true_ranges(self, world: World, pose: Pose) -> np.ndarray:
         return world.cast_fan(self.origin(pose), pose.yaw, self.fan, self.params.range_max)
+
+    def swept_ranges(self, world: World, pose_at: Callable[[float], Pose], start: float) -> np.ndarray:
+        """True ranges of a sweep begun at `start`: beam i taken at start + i * time_increment, from the
+        pose `pose_at` gives for that time, as a spinning head takes them while the car moves."""
+        out = np.empty(self.params.beams)
+        for (i, j), fan in zip(self._sweep_groups, self._sweep_fans):
+            pose = pose_at(start + (i + j - 1) / 2 * self.params.time_increment)
+            out[i:j] = world.cast_fan(self.origin(pose), pose.yaw, fan, self.params.range_max)
+        return out
 
     def measure(self, true_ranges: np.ndarray) -> np.ndarray:
         """What the sensor reports for these true ranges (no return: inf)."""

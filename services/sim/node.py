@@ -12,6 +12,8 @@ from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from runtime import keys
 from runtime.bus import Node, ServiceFailed
 from runtime.params import CarParams, LidarParams, LockstepParams, SimParams, load, whole_steps
@@ -151,7 +153,9 @@ class SimService:
         self.awaiting: float | None = None
         self.answered = True
         self.scans = 0
-        self.pending_scans: deque[tuple[float, LaserScan]] = deque()  # (due, scan): the LiDAR's latency
+        # (due, stamp, measured ranges): the LiDAR's latency; a sweeping LiDAR's ranges (None here) are
+        # cast once its sweep is over, each beam from the pose of its own time.
+        self.pending_scans: deque[tuple[float, float, np.ndarray | None]] = deque()
         self.late_commands = 0
         self.run_sim_s = 0.0  # sim and wall time spent running (not paused): the real-time factor
         self.run_wall_s = 0.0
@@ -383,18 +387,23 @@ class SimService:
         self.scans += 1
         lidar = self.config.lidar
         true_ranges = self.sim.lidar.true_ranges(self.sim.world, self.sim.truth.pose)
-        self._mit = self.sim.lidar.mit_mean_abs_y(true_ranges)
-        scan = LaserScan(
-            stamp=self.sim.time, frame_id="laser", angle_min=lidar.angle_min,
-            angle_max=lidar.angle_min + lidar.angle_increment * (lidar.beams - 1),
-            angle_increment=lidar.angle_increment, time_increment=0.0, scan_time=1.0 / lidar.rate_hz,
-            range_min=lidar.range_min, range_max=lidar.range_max,
-            ranges=self.sim.lidar.measure(true_ranges).tolist())
+        self._mit = self.sim.lidar.mit_mean_abs_y(true_ranges)  # the ground truth's measure: of this instant
+        measured = None if lidar.sweep else self.sim.lidar.measure(true_ranges)
         self.publish_state(hashed=True)
         t = self.sim.truth
         self.odom_pub.put(Odometry(stamp=self.sim.time, speed=t.speed, steering_angle=t.steering))
-        self.pending_scans.append((self.sim.time + lidar.latency, scan))
+        due = self.sim.time + max(lidar.latency, lidar.sweep_duration)  # not before its last beam is taken
+        self.pending_scans.append((due, self.sim.time, measured))
         self.publish_due_scans()
+
+    def laser_scan(self, stamp: float, ranges: np.ndarray) -> LaserScan:
+        lidar = self.config.lidar
+        return LaserScan(
+            stamp=stamp, frame_id="laser", angle_min=lidar.angle_min,
+            angle_max=lidar.angle_min + lidar.angle_increment * (lidar.beams - 1),
+            angle_increment=lidar.angle_increment, time_increment=lidar.time_increment,
+            scan_time=1.0 / lidar.rate_hz, range_min=lidar.range_min, range_max=lidar.range_max,
+            ranges=ranges.tolist())
 
     def publish_due_scans(self) -> None:
         """Scans reach the bus `latency` after they were taken, stamped when they were taken."""
@@ -402,9 +411,11 @@ class SimService:
             # A command is late if the previous scan, once out, got none by the time this one is out.
             if self.awaiting is not None and not self.answered:
                 self.late_commands += 1
-            scan = self.pending_scans.popleft()[1]
-            self.awaiting, self.answered = scan.stamp, False
-            self.scan_pub.put(scan)
+            _, stamp, ranges = self.pending_scans.popleft()
+            if ranges is None:  # a sweep: its beams as the head took them, the car moving meanwhile
+                ranges = self.sim.lidar.measure(self.sim.swept_ranges(stamp))
+            self.awaiting, self.answered = stamp, False
+            self.scan_pub.put(self.laser_scan(stamp, ranges))
 
     def publish_state(self, hashed: bool = False) -> None:
         """The ground truth now; `hashed`: a state of the run itself (each scan's, and the last),

@@ -17,6 +17,7 @@ from services.sim.vehicle import Actuators, advance_arc
 from services.sim.watchdog import CommandWatchdog
 from services.sim.world import World
 
+POSE_HISTORY_STEPS = 64  # steps of poses kept for a sweeping LiDAR (0.32 s at 200 Hz, a 25 ms sweep's many times)
 TIME_DECIMALS = 9  # sim time is kept to the nanosecond, so 4000 steps of 5 ms are exactly 20 s
 
 
@@ -58,6 +59,7 @@ class Simulator:
         self.time = 0.0
         self.truth = Truth(start)
         self.body = self._body_at(start)
+        self.history: deque[tuple[float, Pose]] = deque([(0.0, start)], maxlen=POSE_HISTORY_STEPS)
         self.check_pose(start)
 
     def check_pose(self, pose: Pose) -> None:
@@ -96,6 +98,7 @@ class Simulator:
         self.actuators.stop_now()
         self.truth = Truth(pose)
         self.body = self._body_at(pose)
+        self.history = deque([(self.time, pose)], maxlen=POSE_HISTORY_STEPS)  # no sweep across a jump
 
     def _body_at(self, pose: Pose) -> dynamics.BodyState | None:
         """The single-track model's state, at rest with its rear axle at `pose` (None: kinematic)."""
@@ -138,6 +141,7 @@ class Simulator:
         t.speed = speed
         t.distance += abs(distance)
         t.pose = pose
+        self.history.append((self.time, pose))
         clearance = self.world.obstacle_clearance(pose, self.footprint)
         if clearance is not None and (t.min_clearance is None or clearance < t.min_clearance):
             t.min_clearance = clearance
@@ -146,6 +150,23 @@ class Simulator:
         """The smallest obstacle clearance since the last call (then starts over)."""
         value, self.truth.min_clearance = self.truth.min_clearance, None
         return value
+
+    def pose_at(self, time: float) -> Pose:
+        """The rear axle's pose at `time` within the last POSE_HISTORY_STEPS steps, linear between two
+        steps (the nearest end outside them)."""
+        history = self.history
+        if time <= history[0][0]:
+            return history[0][1]
+        for (t0, a), (t1, b) in zip(history, list(history)[1:]):
+            if time <= t1:
+                u = (time - t0) / (t1 - t0) if t1 > t0 else 1.0
+                turn = math.atan2(math.sin(b.yaw - a.yaw), math.cos(b.yaw - a.yaw))
+                return Pose(a.x + u * (b.x - a.x), a.y + u * (b.y - a.y), a.yaw + u * turn)
+        return history[-1][1]
+
+    def swept_ranges(self, start: float) -> np.ndarray:
+        """The true ranges of a scan whose first beam was taken at `start`, each beam at its own time."""
+        return self.lidar.swept_ranges(self.world, self.pose_at, start)
 
     def scan(self) -> np.ndarray:
         return self.lidar.scan(self.world, self.truth.pose)

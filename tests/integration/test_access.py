@@ -21,7 +21,7 @@ from racecar.monitor import Monitor
 from runtime import keys
 from runtime.access import MONITOR, OPERATOR
 from runtime.bus import BusConfig, Node
-from runtime.params import MuxParams, TeleopParams, load
+from runtime.params import MuxParams, TeleopParams, WallFollowerParams, load
 from runtime.session import SessionRefused
 from schemas import DriveCommand, FollowerParamsUpdate, ParamsReply, Pose2D
 from tests.conftest import running_stack
@@ -31,6 +31,8 @@ TIMEOUT_S = 30.0
 REFUSED_OPEN_S = 2.0  # how long an intruder keeps trying before its session is refused
 NARROW = 80  # columns: the classic terminal's
 PATIENT_OPEN_S = 20.0  # an open timeout that a refusal must not wait out
+FOLLOWER_VELOCITY = load(WallFollowerParams).velocity  # m/s, what the secured stack drives at
+SPEED_TOLERANCE = 0.02  # m/s: the motor reaches its target from below
 ATTEMPT_SIM_S = 1.5  # sim seconds of intrusion: a stop obeyed would bring the car to rest in under 0.4 s
 CRUISING = 0.5  # m/s: the car is still driving (navigation asks 1 m/s; an obeyed stop reaches 0)
 
@@ -182,10 +184,13 @@ def test_the_operator_sets_parameters_and_bad_ones_change_nothing(secured):
                          (("wall_follower", "velocity=-1"), "velocity=-1 m/s is negative")):
         refused = racecar(stack, credentials, "param", "set", *argv)
         assert refused.returncode == 1 and reason in refused.stderr, refused.stderr
-    # The car's ground truth over the next second: still navigation's 1 m/s, not 99, not reversing.
-    since = mon.states[-1].stamp
-    mon.wait_for(lambda: mon.states[-1].stamp > since + 1.0, TIMEOUT_S, "a second of ground truth")
-    assert all(0.9 < s.speed < 1.1 for s in mon.states if s.stamp > since)
+    # The car's ground truth over the next second: never past navigation's 1 m/s (it slows for corners),
+    # never reversing, still driving.
+    since = mon.states[-1]
+    mon.wait_for(lambda: mon.states[-1].stamp > since.stamp + 1.0, TIMEOUT_S, "a second of ground truth")
+    window = [s for s in mon.states if s.stamp > since.stamp]
+    assert all(0.0 <= s.speed <= FOLLOWER_VELOCITY + SPEED_TOLERANCE for s in window), max(s.speed for s in window)
+    assert window[-1].distance_driven - since.distance_driven > 0.3  # min_speed 0.5 m/s at worst
     assert racecar(stack, credentials, "param", "set", "mux", "crawl_speed=0.3").returncode == 0
     assert json.loads(racecar(stack, credentials, "param", "get", "mux", "crawl_speed").stdout) == {"crawl_speed": 0.3}
     changed = racecar(stack, credentials, "param", "set", "wall_follower", "velocity=1.5")
