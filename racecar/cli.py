@@ -40,6 +40,8 @@ from runtime.params import CarParams, SafetyParams, SimParams, ViewParams, WallF
 from schemas import MuxStatus, SafetyStatus, VehicleState
 from services.wall_follower.limits import check_speeds
 
+CAR_PARAMS_HELP = ("a car parameter file for every service (e.g. `model: single_track`, the car whose tires slip, "
+                   "or a longer command_delay, to see how the controllers cope with latency)")
 STATUS_PERIOD_S = 0.25  # wall seconds between status line refreshes
 LIDAR_HELP = ("a LiDAR parameter file, or a packaged profile: realistic (the default: mixed pixels, lost returns "
               "at grazing incidence, datasheet noise, scan latency) or packaged (lidar.yaml's clean sensor)")
@@ -305,8 +307,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     add_clock_arguments(t1)
     t1.add_argument("--velocities", type=float, nargs="+", help="instead of 1.0 1.25 1.5 1.75 2.0 2.5 3.0 3.5 4.0")
     t1.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
-    t1.add_argument("--car-params", type=Path, help="a car parameter file for every service (e.g. a longer "
-                                                      "command_delay, to see how the controllers cope with latency)")
+    t1.add_argument("--car-params", type=Path, help=CAR_PARAMS_HELP)
     t1.add_argument("--lidar-params", default=DEFAULT_LIDAR, help=LIDAR_HELP)
     t1.set_defaults(func=cmd_experiment)
     t2 = which.add_parser("table2",
@@ -319,6 +320,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
                     help="the predictive controller's speeds, instead of 0.5 1.0 ... 4.0")
     t2.add_argument("--thresholds", type=float, nargs="*", help="the seed controller's, instead of 0.4 0.5 ... 1.2")
     t2.add_argument("--lidar-params", default=DEFAULT_LIDAR, help=LIDAR_HELP)
+    t2.add_argument("--car-params", type=Path, help=CAR_PARAMS_HELP)
     t2.set_defaults(func=cmd_experiment)
     bd = which.add_parser("buildings", help="wall following in buildings (Levine Hall, a closed loop, a dead end, "
                                             "generated floors), "
@@ -328,6 +330,7 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     add_clock_arguments(bd)
     bd.add_argument("--maps", nargs="+", choices=buildings_maps(), help="instead of all of them")
     bd.add_argument("--velocities", type=float, nargs="+", help="instead of 1 2 3 4")
+    bd.add_argument("--car-params", type=Path, help=CAR_PARAMS_HELP)
     bd.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
     bd.set_defaults(func=cmd_experiment)
 

@@ -162,7 +162,7 @@ def row(route: Route, controller: str, velocity: float, record: RunRecord) -> Ro
 
 
 def run(out: Path | None, clocking: Clocking, maps, velocities, controllers,
-        progress: bool = True) -> tuple[list[Row], dict]:
+        progress: bool = True, car_params: Path | None = None) -> tuple[list[Row], dict]:
     table = routes(out / "floors" if out else None)
     jobs = [(r, c, v) for m in maps for r in table[m] for c in controllers for v in velocities]
     rows, records = [], {}
@@ -170,7 +170,7 @@ def run(out: Path | None, clocking: Clocking, maps, velocities, controllers,
     for route, controller, velocity in bar:
         bar.set_postfix_str(f"{route.label} {controller} {velocity:g} m/s")
         log_dir = (out / "logs" / f"{route.label.replace(' ', '_')}_{controller}_{velocity:g}") if out else None
-        record = run_scenario(scenario(route, controller, velocity), clocking, log_dir)
+        record = run_scenario(scenario(route, controller, velocity), clocking, log_dir, car_params)
         records[(route, controller, velocity)] = record
         rows.append(replace(row(route, controller, velocity, record), clock=record.metrics["clock"]))
     return rows, records
@@ -245,7 +245,8 @@ def main(args) -> int:
     maps = tuple(args.maps) if args.maps else MAPS
     velocities = tuple(args.velocities) if args.velocities else VELOCITIES
     controllers = tuple(args.controllers) if args.controllers else CONTROLLERS
-    rows, records = run(args.out, chosen_clock(args), maps, velocities, controllers, progress=not args.json)
+    rows, records = run(args.out, chosen_clock(args), maps, velocities, controllers, progress=not args.json,
+                        car_params=args.car_params)
     if args.out:
         write_outputs(rows, records, args.out)
     if args.json:

@@ -79,9 +79,10 @@ def stopped_for(monitor: Monitor, hold: float) -> bool:
 
 
 def run_case(controller: str, velocity: float, threshold: float | None, obstacle: str, clocking: Clocking,
-             log_dir: Path | None, lidar: str = DEFAULT_LIDAR) -> tuple[Row, RunRecord]:
+             log_dir: Path | None, lidar: str = DEFAULT_LIDAR,
+             car_params: Path | None = None) -> tuple[Row, RunRecord]:
     x = cone_x(velocity)
-    car = load(CarParams)
+    car = load(CarParams, car_params)
     safety_args = flags(controller=controller, threshold=threshold)
     time_limit = x / velocity + velocity / car.max_acceleration + HOLD_S + 4.0
     until = lambda m: stopped_for(m, HOLD_S)  # noqa: E731
@@ -94,7 +95,8 @@ def run_case(controller: str, velocity: float, threshold: float | None, obstacle
     else:
         y = LANE_Y + (OFFSET_Y if obstacle == "offset" else 0.0)
         loaded = scenario(velocity, (x, y), time_limit, lidar)
-    record = run_scenario(loaded, clocking, log_dir, until=until, extra_args={"safety": safety_args, "sim": sim_args})
+    record = run_scenario(loaded, clocking, log_dir, car_params, until=until,
+                          extra_args={"safety": safety_args, "sim": sim_args})
     running = [st for st in record.states if not st.paused]
     last = running[-1]
     clearance = next((st.obstacle_clearance for st in reversed(running) if st.obstacle_clearance is not None), None)
@@ -122,14 +124,15 @@ def cases(seed_velocities=SEED_VELOCITIES, new_velocities=NEW_VELOCITIES, thresh
 
 
 def run(out: Path | None, clocking: Clocking, seed_velocities, new_velocities, thresholds=THRESHOLDS,
-        progress: bool = True, lidar: str = DEFAULT_LIDAR):
+        progress: bool = True, lidar: str = DEFAULT_LIDAR, car_params: Path | None = None):
     rows = []
     jobs = list(cases(seed_velocities, new_velocities, thresholds))
     bar = RunProgress(jobs, "table2", enabled=progress)
     for controller, v, t, obstacle in bar:
         bar.set_postfix_str(f"{controller} {v:g} m/s {obstacle} T={t}")
         name = f"{controller}_{v:g}_{t}_{obstacle.replace(' ', '_')}"
-        row, _ = run_case(controller, v, t, obstacle, clocking, (out / "logs" / name) if out else None, lidar)
+        row, _ = run_case(controller, v, t, obstacle, clocking, (out / "logs" / name) if out else None, lidar,
+                          car_params)
         rows.append(row)
     return rows
 
@@ -194,7 +197,8 @@ def main(args) -> int:
     seed_v = tuple(args.seed_velocities) if args.seed_velocities is not None else SEED_VELOCITIES
     new_v = tuple(args.velocities) if args.velocities is not None else NEW_VELOCITIES
     thresholds = tuple(args.thresholds) if args.thresholds is not None else THRESHOLDS
-    rows = run(args.out, chosen_clock(args), seed_v, new_v, thresholds, progress=not args.json, lidar=args.lidar_params)
+    rows = run(args.out, chosen_clock(args), seed_v, new_v, thresholds, progress=not args.json, lidar=args.lidar_params,
+               car_params=args.car_params)
     if args.out:
         write_outputs(rows, args.out)
     if args.json:
