@@ -24,7 +24,7 @@ import yaml
 
 from racecar import credentials, dashboard, echo, graph, param, record, replay, runner, teleop
 from racecar.compile_kernels import ensure_compiled
-from racecar.launch import ALIVE_TIMEOUT_S, VIEW, PortInUse, Stack, StackSpec, check_port_free, flags, free_port
+from racecar.launch import ALIVE_TIMEOUT_S, VIEW, PortInUse, Stack, StackSpec, flags, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
 from racecar.preflight import check_sim
@@ -198,8 +198,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         return 2
     side, desired = follower.side, follower.desired_distance
     try:
-        for listen in spec.router_listen.split(","):
-            check_port_free(listen)
+        spec.check_ports_free()
     except PortInUse as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 2

@@ -20,6 +20,7 @@ from typing import IO
 
 from runtime.access import MONITOR, OPERATOR, SERVICES, split_endpoint
 from runtime.bus import BusConfig
+from runtime.session import listening
 
 VIEW = "view"  # the live view's process name (racecar/view)
 STOP_TIMEOUT_S = 10.0  # SIGTERM grace before SIGKILL
@@ -89,16 +90,13 @@ def check_port_free(listen: str) -> None:
 
 
 def wait_for_port(endpoint: str, timeout_s: float, process: subprocess.Popen | None = None) -> None:
-    host, port = host_port(endpoint)
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if process is not None and process.poll() is not None:
             raise RuntimeError(f"exited with code {process.returncode} before listening on {endpoint}")
-        try:
-            with socket.create_connection((host, port), timeout=0.2):
-                return
-        except OSError:
-            time.sleep(0.05)  # poll interval while the router binds its port
+        if listening(endpoint):
+            return
+        time.sleep(0.05)  # poll interval while the router binds its port
     raise TimeoutError(f"nothing listening on {endpoint} after {timeout_s} s")
 
 
@@ -123,6 +121,11 @@ class StackSpec:
     @property
     def router_listen(self) -> str:
         return self.listen or f"tcp/127.0.0.1:{self.port}"
+
+    def check_ports_free(self) -> None:
+        """PortInUse if any endpoint the router would listen on is taken (check_port_free)."""
+        for listen in self.router_listen.split(","):
+            check_port_free(listen)
 
     @property
     def endpoint(self) -> str:
@@ -154,8 +157,7 @@ class Stack:
         return self
 
     def start_router(self) -> None:
-        for listen in self.spec.router_listen.split(","):
-            check_port_free(listen)
+        self.spec.check_ports_free()
         router = self._spawn("router", [sys.executable, "-m", "racecar.router",
                                         *flags(listen=self.spec.router_listen, credentials=self.spec.credentials,
                                                namespace=self.spec.namespace or None)])

@@ -102,6 +102,7 @@ def run(out: Path | None, clocking: Clocking, velocities=VELOCITIES, controllers
         progress: bool = True, car_params: Path | None = None,
         lidar: str = DEFAULT_LIDAR) -> tuple[list[Row], dict[tuple[str, float], RunRecord]]:
     rows, records = [], {}
+    car_model = load(CarParams, car_params).model
     jobs = [(c, v) for c in controllers for v in velocities]
     bar = RunProgress(jobs, "table1", enabled=progress)
     for controller, velocity in bar:
@@ -110,7 +111,7 @@ def run(out: Path | None, clocking: Clocking, velocities=VELOCITIES, controllers
         record = run_scenario(scenario(controller, velocity, lidar), clocking, log_dir, car_params)
         records[(controller, velocity)] = record
         rows.append(replace(row(controller, velocity, record), clock=record.metrics["clock"],
-                            car_model=load(CarParams, car_params).model))
+                            car_model=car_model))
     return rows, records
 
 

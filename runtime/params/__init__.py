@@ -80,6 +80,11 @@ class CarParams(Params):
                              f"wheelbase {self.wheelbase:g} m")
         return self
 
+    def within_limits(self, speed: float, steering_angle: float) -> tuple[float, float]:
+        """A drive command held to the car's speed and steering limits (the VESC and the servo's end stops)."""
+        return (max(-self.max_speed, min(self.max_speed, speed)),
+                max(-self.max_steering_angle, min(self.max_steering_angle, steering_angle)))
+
     @property
     def rear_axle_to_front(self) -> float:
         """Distance from the rear axle (the car's reference point) to the front bumper."""

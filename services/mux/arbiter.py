@@ -10,8 +10,9 @@ Each lock is a `MuxLock`, like a twist_mux lock but engaged by silence: while
 its key has not been heard for `timeout`, every input of lower priority is
 masked, and what it leaves unmasked is held to `crawl_speed`.
 
-Whatever wins is held to the car's limits (`CarLimits`, from car.yaml): a follower or an operator
-asking for more than the car can do gets the car's most, and the status says it was clamped.
+Whatever wins is held to the car's limits (car.yaml, `CarParams.within_limits`, the sim's actuators'
+clamp too): a follower or an operator asking for more than the car can do gets the car's most, and
+the status says it was clamped.
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ import math
 from dataclasses import dataclass
 from typing import Iterable
 
-from runtime.params import MuxParams
+from runtime.params import CarParams, MuxParams
 from runtime.sim_time import TIME_EPS
 
 
@@ -67,23 +68,6 @@ class MuxLock:
 
 
 @dataclass(frozen=True)
-class CarLimits:
-    """What the mux lets through to the wheels: |speed| and |steering angle| (car.yaml)."""
-
-    max_speed: float = math.inf
-    max_steering_angle: float = math.inf
-
-    def clamp(self, speed: float, steering_angle: float) -> tuple[float, float, bool]:
-        """The command held to the limits, and whether that changed it."""
-        held_speed = max(-self.max_speed, min(self.max_speed, speed))
-        held_steering = max(-self.max_steering_angle, min(self.max_steering_angle, steering_angle))
-        return held_speed, held_steering, (held_speed, held_steering) != (speed, steering_angle)
-
-
-NO_LIMITS = CarLimits()
-
-
-@dataclass(frozen=True)
 class Selection:
     source: str | None  # None: no valid input
     speed: float
@@ -106,22 +90,23 @@ def mux_locks(params: MuxParams) -> list[MuxLock]:
 
 class Arbiter:
     def __init__(self, inputs: Iterable[MuxInput], locks: Iterable[MuxLock] = (),
-                 crawl_speed: float = math.inf, limits: CarLimits = NO_LIMITS) -> None:
+                 crawl_speed: float = math.inf, car: CarParams | None = None) -> None:
+        """`car`: whose limits every forwarded command is held to (None: none)."""
         self.inputs = sorted(inputs, key=lambda i: -i.priority)  # highest first; a copy of the caller's list
         self._by_name = {i.name: i for i in self.inputs}
         self.locks = list(locks)
         self._locks_by_name = {lock.name: lock for lock in self.locks}
         self.crawl_speed = crawl_speed
-        self.limits = limits
+        self.car = car
 
     @classmethod
-    def from_params(cls, params: MuxParams, limits: CarLimits = NO_LIMITS) -> "Arbiter":
-        return cls(mux_inputs(params), mux_locks(params), params.crawl_speed, limits)
+    def from_params(cls, params: MuxParams, car: CarParams | None = None) -> "Arbiter":
+        return cls(mux_inputs(params), mux_locks(params), params.crawl_speed, car)
 
     def retuned(self, params: MuxParams) -> "Arbiter":
         """An arbiter with new timeouts, priorities or crawl speed that keeps what this one has
         heard, so a change at run time does not drop the input in control for a tick."""
-        new = Arbiter.from_params(params, self.limits)
+        new = Arbiter.from_params(params, self.car)
         for mux_input in new.inputs:
             if mux_input.name in self._by_name:
                 mux_input.last = self._by_name[mux_input.name].last
@@ -163,7 +148,9 @@ class Arbiter:
                 break  # this input and every one below it are masked
             if mux_input.valid(now):
                 last = mux_input.last
-                speed, steering_angle, clamped = self.limits.clamp(last.speed, last.steering_angle)
+                speed, steering_angle = (last.speed, last.steering_angle) if self.car is None else \
+                    self.car.within_limits(last.speed, last.steering_angle)
+                clamped = (speed, steering_angle) != (last.speed, last.steering_angle)
                 limited = mask is not None and abs(speed) > self.crawl_speed
                 if limited:
                     speed = math.copysign(self.crawl_speed, speed)

@@ -12,7 +12,7 @@ from runtime.param_server import ParamServer
 from runtime.params import CarParams, MuxParams, load
 from runtime.sim_time import SimTime
 from schemas import Clock, DriveCommand, MuxStatus
-from services.mux.arbiter import Arbiter, CarLimits, MuxInput, Selection
+from services.mux.arbiter import Arbiter, MuxInput, Selection
 
 DESCRIPTION = "Priority mux: forwards the highest-priority valid drive input to drive/out."
 INPUT_DEPTH = 4  # commands kept per input while the node is busy: all of a burst is seen, in order
@@ -29,23 +29,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 @dataclass(frozen=True)
 class MuxConfig:
     params: MuxParams
-    limits: CarLimits
-
-
-def car_limits(car: CarParams) -> CarLimits:
-    return CarLimits(car.max_speed, car.max_steering_angle)
+    car: CarParams  # whose limits every forwarded command is held to
 
 
 def configure(args: argparse.Namespace) -> MuxConfig:
     params = load(MuxParams, args.params, load(MuxParams, args.params).with_timeout(args.timeout))
-    return MuxConfig(params, car_limits(load(CarParams, args.car_params)))
+    return MuxConfig(params, load(CarParams, args.car_params))
 
 
 class MuxService:
     def __init__(self, node: Node, config: MuxConfig) -> None:
         params = config.params
         self.params = params
-        self.arbiter = Arbiter.from_params(params, config.limits)
+        self.car = config.car
+        self.arbiter = Arbiter.from_params(params, config.car)
         self.time = SimTime()
         self.last_output: tuple[Selection, float] | None = None  # (selection, stamp)
         self.clamped = 0  # outputs held to the car's limits
@@ -119,8 +116,8 @@ class MuxService:
             self.clamped += 1
             self.node.counters.add(f"{selection.source}.clamped")
             self.node.warn(f"{selection.source}.clamped", f"held a command of {selection.source} to the car's limits "
-                           f"(|speed| <= {self.arbiter.limits.max_speed:g} m/s, |steering| <= "
-                           f"{self.arbiter.limits.max_steering_angle:g} rad)")
+                           f"(|speed| <= {self.car.max_speed:g} m/s, |steering| <= "
+                           f"{self.car.max_steering_angle:g} rad)")
         # The output keeps the stamp of the command it forwards, so the car can
         # tell how old the decision is (the sim counts late commands with it).
         stamp = selection.stamp if selection.stamp is not None else now

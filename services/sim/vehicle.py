@@ -48,11 +48,9 @@ class Actuators:
 
     def command(self, now: float, speed: float, steering: float) -> None:
         """A command received at sim time `now` takes effect `command_delay` later, clamped to the limits."""
-        c = self.car
-        speed = max(-c.max_speed, min(c.max_speed, speed))
-        steering = max(-c.max_steering_angle, min(c.max_steering_angle, steering))
+        speed, steering = self.car.within_limits(speed, steering)
         self.last_command = (speed, steering)
-        self._pending.append((now + c.command_delay, speed, steering))
+        self._pending.append((now + self.car.command_delay, speed, steering))
 
     def brake(self) -> None:
         """Brake to rest at the braking limit from now on, steering held (the

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from runtime.params import CarParams, MuxParams, load
-from services.mux.arbiter import STOP, Arbiter, CarLimits, MuxInput, MuxLock, Selection, mux_inputs
+from services.mux.arbiter import STOP, Arbiter, MuxInput, MuxLock, Selection, mux_inputs
 
 PARAMS = load(MuxParams)
 
@@ -219,7 +219,7 @@ def test_forget_drops_every_command_and_heartbeat(locked):
 def test_every_forwarded_command_is_held_to_the_car_limits():
     """A follower (or an operator) asking for more than car.yaml allows gets the car's most, and says so."""
     car = load(CarParams)
-    mux = Arbiter.from_params(PARAMS, CarLimits(car.max_speed, car.max_steering_angle))
+    mux = Arbiter.from_params(PARAMS, car)
     mux.heard("safety_alive", 1.0)
     mux.offer("nav_0", 99.0, 1.0, now=1.0)
     assert mux.select(1.0) == Selection("nav_0", car.max_speed, car.max_steering_angle, None, False, True)
@@ -227,10 +227,10 @@ def test_every_forwarded_command_is_held_to_the_car_limits():
     assert mux.select(1.05) == Selection("nav_0", -car.max_speed, -car.max_steering_angle, None, False, True)
     mux.offer("nav_0", car.max_speed, -car.max_steering_angle, now=1.1)
     assert not mux.select(1.1).clamped  # at the limits exactly: untouched
-    assert mux.retuned(PARAMS).limits == mux.limits  # a run-time retune keeps them
+    assert mux.retuned(PARAMS).car == mux.car  # a run-time retune keeps them
 
 
 def test_the_crawl_speed_applies_after_the_car_limits(locked):
-    locked.limits = CarLimits(4.0, 0.34)
+    locked.car = load(CarParams)  # 4 m/s, 0.34 rad
     locked.offer("teleop", 9.0, 0.0, now=1.0)  # safety silent: teleop crawls, and asked too much besides
     assert locked.select(1.0) == Selection("teleop", PARAMS.crawl_speed, 0.0, None, True, True)
