@@ -23,7 +23,7 @@ command_timeout: 0.2       # s of sim time without a drive command before the ca
                            #   ours is 4 periods of the mux's 0.05 s re-send, so it never fires while the mux is healthy
 # How the body moves (services/sim/dynamics.py): kinematic (the bicycle above: no slip) or single_track
 # (CommonRoad's single-track model with slipping tires, f1tenth_gym's vehicle_dynamics_st).
-model: kinematic
+model: single_track
 single_track:
   # The F1TENTH car's published figures (f1tenth_gym f110_env.py `params`): the same Traxxas Slash 4x4
   # chassis as this car; its mass and inertia with a Jetson, a battery and a LiDAR aboard, measured there.

@@ -24,7 +24,7 @@ def test_table1_reproduces_the_protocol_and_the_new_controller_meets_its_targets
         assert set(r) == {"controller", "velocity", "max_error_m", "min_error_m", "avg_error_m", "mean_abs_error_m",
                           "rms_error_m", "settle_time_s", "collided", "clock", "estimated_max_error_m",
                           "estimated_min_error_m", "estimated_avg_error_m", "car_model"}
-        assert r["clock"] == "lockstep" and r["car_model"] == "kinematic"
+        assert r["clock"] == "lockstep" and r["car_model"] == "single_track"  # the packaged car
         # As the seed measured: the desired distance minus the follower's own estimate, beside the truth.
         assert 0.0 <= r["estimated_min_error_m"] <= r["estimated_max_error_m"] < 1.0
         assert r["estimated_max_error_m"] != r["max_error_m"]  # a measure of its own, not the truth again

@@ -17,7 +17,7 @@ from services.sim.simulator import Simulator
 from services.sim.vehicle import advance_arc
 from services.sim.world import World
 
-CAR = load(CarParams).model_copy(update={"command_timeout": 1e9})
+CAR = load(CarParams, overrides={"model": "kinematic"}).model_copy(update={"command_timeout": 1e9})
 CLEAN = load(LidarParams).model_copy(update={"noise_std": 0.0, "range_resolution": 0.0})
 SWEEPING = CLEAN.model_copy(update={"sweep": True})
 DT = load(SimParams).physics_dt

@@ -22,7 +22,7 @@ from services.sim.world import World
 # The physics below holds one command for seconds, as a mux re-sending it would: the
 # watchdog, which would brake after command_timeout, has tests of its own (test_watchdog.py).
 HELD_S = 1e9
-CAR = load(CarParams).model_copy(update={"command_timeout": HELD_S})
+CAR = load(CarParams, overrides={"model": "kinematic"}).model_copy(update={"command_timeout": HELD_S})
 DT = load(SimParams).physics_dt
 LIDAR = load(LidarParams).model_copy(update={"noise_std": 0.0})
 A_MAX, B_MAX = CAR.max_acceleration, CAR.max_deceleration

@@ -12,7 +12,7 @@ from services.sim.geometry import Pose
 from services.sim.simulator import Simulator
 from services.sim.world import World
 
-CAR = load(CarParams).model_copy(update={"command_timeout": 1e9})
+CAR = load(CarParams, overrides={"model": "kinematic"}).model_copy(update={"command_timeout": 1e9})
 DT = load(SimParams).physics_dt
 CLEAN = load(LidarParams).model_copy(update={"noise_std": 0.0, "range_resolution": 0.0})
 SWEEPING = CLEAN.model_copy(update={"sweep": True})

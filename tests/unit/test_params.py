@@ -93,7 +93,7 @@ def test_params_are_frozen():
 
 
 def test_overrides_apply():
-    car = load(CarParams, overrides={"wheelbase": 0.33, "max_speed": 2.0})
+    car = load(CarParams, overrides={"model": "kinematic", "wheelbase": 0.33, "max_speed": 2.0})
     assert car.wheelbase == 0.33 and car.max_speed == 2.0
     assert car.width == load(CarParams).width
 
@@ -149,8 +149,8 @@ def test_bad_value_names_file_and_field(tmp_path, model, field, value):
 def test_a_file_of_your_own_may_give_only_some_values(tmp_path):
     data = packaged(CarParams)
     del data["lidar_x"]
-    car = load(CarParams, write(tmp_path, "car.yaml", {**data, "wheelbase": 0.33}))
-    assert car.wheelbase == 0.33 and car.lidar_x == load(CarParams).lidar_x
+    car = load(CarParams, write(tmp_path, "car.yaml", {**data, "max_speed": 3.0}))
+    assert car.max_speed == 3.0 and car.lidar_x == load(CarParams).lidar_x
 
 
 def test_nested_values_merge_over_the_packaged_ones(tmp_path):
@@ -239,8 +239,8 @@ def test_empty_file_with_overrides_loads(tmp_path):
 
 def test_own_file_is_used(tmp_path):
     data = packaged(CarParams)
-    data["wheelbase"] = 0.5
-    assert load(CarParams, write(tmp_path, "mine.yaml", data)).wheelbase == 0.5
+    data["max_speed"] = 2.5
+    assert load(CarParams, write(tmp_path, "mine.yaml", data)).max_speed == 2.5
 
 
 # -------------------------------------------------------------- whole_steps
@@ -258,3 +258,9 @@ def test_whole_steps_rejects_fractions(period, dt):
         whole_steps(period, dt, "scan period")
     assert "scan period" in str(exc.value)
     assert "whole number of physics steps" in str(exc.value)
+
+
+def test_a_new_wheelbase_on_the_single_track_car_asks_for_its_axles():
+    """The packaged car is single-track: its axles must add up to a wheelbase given on its own."""
+    with pytest.raises(ParamError, match="not the wheelbase 0.33"):
+        load(CarParams, overrides={"wheelbase": 0.33})

@@ -16,8 +16,9 @@ from services.sim.world import World
 # An ideal car (no delay, instant speed and steering) isolates geometry and
 # integration; tests/unit/test_dynamics.py covers the real actuation limits.
 # Commands are held for seconds (as if re-sent); the watchdog has tests of its own (test_watchdog.py).
-CAR = load(CarParams).model_copy(update={"command_timeout": 1e9, "command_delay": 0.0, "max_acceleration": 1e15,
-                                         "max_deceleration": 1e15, "max_steering_rate": 1e15})
+KINEMATIC = load(CarParams, overrides={"model": "kinematic"})  # the bicycle these tests integrate exactly
+CAR = KINEMATIC.model_copy(update={"command_timeout": 1e9, "command_delay": 0.0, "max_acceleration": 1e15,
+                                   "max_deceleration": 1e15, "max_steering_rate": 1e15})
 LIDAR = load(LidarParams)
 EXACT = LIDAR.model_copy(update={"noise_std": 0.0})
 FAN = load(SimParams).truth_fan_beams

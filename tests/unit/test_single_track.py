@@ -139,11 +139,12 @@ def test_past_mu_g_the_car_slides_wide_instead_of_turning_tighter():
     assert v / abs(s.yaw_rate) > CAR.wheelbase / math.tan(steering)
 
 
-def test_the_packaged_car_stays_kinematic_and_its_trajectory_unchanged():
-    """The single-track model is chosen per car file; the default car drives as before (bit for bit)."""
-    assert CAR.model == "kinematic"
-    sim = Simulator(World([[-50.0, -1.0, 50.0, -1.0]]), CAR.model_copy(update={"command_timeout": 1e9}),
-                    load_lidar(), Pose(0.0, 0.0, 0.0))
+def test_the_packaged_car_is_single_track_and_the_kinematic_one_stays_selectable():
+    """The single-track car is the packaged default; `model: kinematic` in a car file is the bicycle
+    without slip, as it always drove."""
+    assert CAR.model == "single_track"
+    kinematic = load(CarParams, overrides={"model": "kinematic", "command_timeout": 1e9})
+    sim = Simulator(World([[-50.0, -1.0, 50.0, -1.0]]), kinematic, load_lidar(), Pose(0.0, 0.0, 0.0))
     sim.set_command(2.0, 0.1)
     for _ in range(200):
         sim.step(DT)
@@ -156,4 +157,5 @@ def test_a_single_track_car_file_must_carry_its_parameters_and_fit_its_wheelbase
         CarParams.model_validate({**CAR.model_dump(), "model": "single_track", "single_track": None})
     with pytest.raises(ValueError, match="not the wheelbase"):
         CarParams.model_validate({**CAR.model_dump(), "model": "single_track", "wheelbase": 0.4})
-    assert CarParams.model_validate({**CAR.model_dump(), "wheelbase": 0.4}).wheelbase == 0.4  # kinematic: unused
+    kinematic = {**CAR.model_dump(), "model": "kinematic", "wheelbase": 0.4}
+    assert CarParams.model_validate(kinematic).wheelbase == 0.4  # kinematic: its axles unused
