@@ -24,6 +24,8 @@ import yaml
 
 from racecar import credentials, dashboard, echo, graph, param, record, replay, runner, teleop
 from racecar.compile_kernels import ensure_compiled
+from racecar.fleet_runner import run_fleet
+from racecar.fleet_scenario import is_fleet_file, load_fleet
 from racecar.launch import ALIVE_TIMEOUT_S, VIEW, PortInUse, Stack, StackSpec, flags, free_port
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
@@ -260,7 +262,7 @@ def _add_scenario(sub: argparse._SubParsersAction) -> None:
     sc = sub.add_parser("scenario", help="run a scenario file through the whole stack and print its metrics",
                         description="Start the multi-process stack on a scenario file, wait for its end, "
                                     "stop everything and print the metrics.")
-    sc.add_argument("file", type=Path, help="scenario YAML file")
+    sc.add_argument("file", type=Path, help="scenario YAML file (a fleet's, with `cars:`, runs every car)")
     sc.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     add_clock_arguments(sc)
     sc.add_argument("--log-dir", type=Path, help="where each process writes its log (default: a temp dir)")
@@ -270,7 +272,8 @@ def _add_scenario(sub: argparse._SubParsersAction) -> None:
 def cmd_scenario(args: argparse.Namespace) -> int:
     setup_logging()
     try:
-        loaded = load_scenario(args.file)
+        fleet = is_fleet_file(args.file)
+        loaded = load_fleet(args.file) if fleet else load_scenario(args.file)
     except ScenarioError as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 2
@@ -282,7 +285,10 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     runner.interrupted.install()  # Ctrl-C ends the wait; the runner still stops every process
     ensure_compiled("racecar")
     try:
-        metrics = run_scenario(loaded, clock, args.log_dir).metrics
+        if fleet:
+            metrics = run_fleet(loaded, clock, args.log_dir).metrics
+        else:
+            metrics = run_scenario(loaded, clock, args.log_dir).metrics
     except ScenarioError as exc:  # what the sim would refuse, found before anything started
         print(f"racecar: {exc}", file=sys.stderr)
         return 2
@@ -291,12 +297,21 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         return 1
     if args.json:
         print(json.dumps(metrics))
+    elif fleet:
+        print(f"fleet scenario {args.file}")
+        for name, car in metrics["cars"].items():
+            print_metrics(f"  car {name}", car, "    ")
+        print_metrics("  together", {k: v for k, v in metrics.items() if k != "cars"}, "    ")
     else:
-        width = max(map(len, metrics))
-        print(f"scenario {args.file}")
-        for key, value in metrics.items():
-            print(f"  {key:<{width}}  {value}")
+        print_metrics(f"scenario {args.file}", metrics, "  ")
     return 0
+
+
+def print_metrics(title: str, metrics: dict, indent: str) -> None:
+    width = max(map(len, metrics))
+    print(title)
+    for key, value in metrics.items():
+        print(f"{indent}{key:<{width}}  {value}")
 
 
 def _add_experiment(sub: argparse._SubParsersAction) -> None:

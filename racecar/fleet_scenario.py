@@ -15,7 +15,7 @@ one-car scenario file (racecar/scenario.py).
 
 `load_fleet` checks it whole (names, cars, followers, the map) and `fleet_world` puts the cars in
 the world (services/sim/fleet.py), refusing starts that overlap a wall, an obstacle or another car.
-The sim node and `racecar up --fleet` that will run such a file are not built yet."""
+`racecar scenario FILE` runs it (racecar/fleet_runner.py)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -25,6 +25,7 @@ from pydantic import Field, ValidationError
 
 from racecar.scenario import DEFAULT_LIDAR, Circle, Follower, ScenarioError, Start, _beside, _params, _Strict
 from runtime.params import CarParams, LidarParams, ParamError, WallFollowerParams, load, load_car, read_mapping
+from schemas.messages import CarName
 from schemas.validation import first_error
 from services.sim.fleet import CarSpec, Fleet
 from services.sim.geometry import Pose
@@ -32,7 +33,6 @@ from services.sim.maps import MapError, load_map
 from services.sim.world import World
 from services.wall_follower.limits import check_speeds
 
-CarName = Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]{1,32}$")]  # one key segment: no /, *, $ or spaces
 MAX_CARS = 16  # f1tenth_gym's worlds are a handful of agents; more is a typo, not a race
 
 
@@ -61,6 +61,14 @@ class LoadedCar:
 class LoadedFleet:
     def __init__(self, path: Path, scenario: FleetScenario, cars: list[LoadedCar]) -> None:
         self.path, self.scenario, self.cars = path, scenario, cars
+
+
+def is_fleet_file(path: str | Path) -> bool:
+    """Whether the scenario file at `path` is a fleet's (it lists `cars`); ScenarioError if unreadable."""
+    try:
+        return "cars" in read_mapping(Path(path))
+    except ParamError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def load_fleet(path: str | Path) -> LoadedFleet:

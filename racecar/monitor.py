@@ -14,6 +14,7 @@ from runtime.bus import BusConfig, Node, Shutdown
 from runtime.params import MuxParams, load
 from schemas import (
     DriveCommand,
+    FleetStatus,
     FollowerStatus,
     MuxStatus,
     NodeHealth,
@@ -39,12 +40,14 @@ class Monitor:
         self.follower: list[FollowerStatus] = []
         self.health: dict[str, NodeHealth] = {}
         self.sim_status: SimStatus | None = None
+        self.fleet: list[FleetStatus] = []  # a fleet sim's accounts of its cars together (sim/fleet)
         self.node.subscribe(keys.SIM_STATE, VehicleState, self._append(self.states), depth=HISTORY_DEPTH)
         self.node.subscribe(keys.MUX_STATUS, MuxStatus, self._append(self.mux), depth=HISTORY_DEPTH)
         self.node.subscribe(keys.SAFETY_STATUS, SafetyStatus, self._append(self.safety), depth=HISTORY_DEPTH)
         self.node.subscribe(keys.FOLLOWER_STATUS, FollowerStatus, self._append(self.follower), depth=HISTORY_DEPTH)
         self.node.subscribe(keys.HEALTH.format(service="*"), NodeHealth, self._on_health, depth=HISTORY_DEPTH)
         self.node.subscribe(keys.SIM_STATUS, SimStatus, self._on_sim_status, depth=4)
+        self.node.subscribe(keys.SIM_FLEET, FleetStatus, self._append(self.fleet), depth=4)
         self._thread = threading.Thread(target=self.node.spin, name="monitor", daemon=True)
         self._thread.start()
 

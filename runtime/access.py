@@ -48,7 +48,7 @@ def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
     params_get = tuple(keys.PARAMS_GET.format(service=s) for s in keys.PARAMETERISED)
     params_set = tuple(keys.PARAMS_SET.format(service=s) for s in keys.PARAMETERISED)
     table = {
-        "sim": Grants(publishes=(keys.SCAN, keys.CLOCK, keys.SIM_STATE, keys.ODOM, keys.SIM_STATUS),
+        "sim": Grants(publishes=(keys.SCAN, keys.CLOCK, keys.SIM_STATE, keys.ODOM, keys.SIM_STATUS, keys.SIM_FLEET),
                       subscribes=(keys.DRIVE_OUT, keys.LOOP_ACK.format(service="*")),
                       answers=(*sim_controls, keys.SIM_MAP)),
         "perception": Grants(publishes=(keys.WALL,), subscribes=(keys.SCAN, keys.ODOM)),

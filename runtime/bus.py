@@ -393,9 +393,10 @@ class Node:
         self._declared.append(self.session.liveliness().declare_subscriber(
             self.key(keys.LOCKSTEP_ACTIVE), on_lockstep, history=True))
 
-    def announce_lockstep(self) -> zenoh.LivelinessToken:
-        """The lockstep sim's token (keys.LOCKSTEP_ACTIVE): while it is there the loop's nodes account."""
-        token = self.session.liveliness().declare_token(self.key(keys.LOCKSTEP_ACTIVE))
+    def announce_lockstep(self, prefix: str = "") -> zenoh.LivelinessToken:
+        """The lockstep sim's token (keys.LOCKSTEP_ACTIVE): while it is there the loop's nodes account.
+        `prefix`: a fleet sim's car (`car1/`), whose stack listens under its own namespace."""
+        token = self.session.liveliness().declare_token(self.key(prefix + keys.LOCKSTEP_ACTIVE))
         self._declared.append(token)
         return token
 
@@ -562,6 +563,12 @@ class Node:
         """Declare this node's liveliness token: call once its subscriptions
         exist, so whoever waits on `alive/<name>` knows the node is listening."""
         self._token = self.session.liveliness().declare_token(self.key(keys.ALIVE.format(service=self.name)))
+
+    def announce_as(self, prefix: str) -> None:
+        """A liveliness token under `prefix` too (a fleet sim's car, `car1/`): its stack's tools, under their
+        namespace, see this node as theirs."""
+        self._declared.append(self.session.liveliness().declare_token(
+            self.key(prefix + keys.ALIVE.format(service=self.name))))
 
     # running
     @property

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from schemas import (
     Clock,
     DriveCommand,
+    FleetStatus,
     FollowerParamsUpdate,
     FollowerStatus,
     LaserScan,
@@ -41,6 +42,7 @@ SIM_RESET = "sim/reset"
 SIM_OBSTACLE_ADD = "sim/obstacles/add"
 SIM_OBSTACLE_REMOVE = "sim/obstacles/remove"
 SIM_MAP = "sim/map"
+SIM_FLEET = "sim/fleet"  # a fleet sim's only key of its own: each car's are under its name
 WALL = "perception/wall"
 FOLLOWER_STATUS = "wall_follower/status"
 FOLLOWER_PARAMS = "wall_follower/params"
@@ -98,6 +100,8 @@ KEYS: tuple[KeyInfo, ...] = (
             "ground truth: pose, speed, collision, true wall distances; with every scan"),
     KeyInfo(ODOM, Odometry, "sim (the car)", "measured speed and steering angle, with every scan (like VESC odometry)"),
     KeyInfo(SIM_STATUS, SimStatus, "sim", "real-time factor, late commands, obstacles; twice a second"),
+    KeyInfo(SIM_FLEET, FleetStatus, "sim (a fleet)", "the cars of a fleet together: closest approach of each pair, "
+            "contacts; with every sim/status (each car's keys are under its name: car1/scan, ...)"),
     KeyInfo(SIM_PAUSE, None, "sim (queryable)", "pause the simulation", SimControlReply),
     KeyInfo(SIM_RESUME, None, "sim (queryable)", "resume the simulation", SimControlReply),
     KeyInfo(SIM_RESET, Pose2D, "sim (queryable)", "place the car at rest at a pose (like /initialpose)",

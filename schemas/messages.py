@@ -474,6 +474,37 @@ class SimStatus(Message):
                                                         "end zone, collision, at rest)")
 
 
+CAR_NAME_PATTERN = r"[A-Za-z0-9_-]{1,32}"  # one key segment: no /, *, $ or spaces
+CarName = Annotated[str, Field(pattern=f"^{CAR_NAME_PATTERN}$",
+                                description="a car of a fleet: its namespace, one key segment")]
+
+
+class CarPair(Message):
+    """Two cars of a fleet, in name order, and the least gap between their bodies so far."""
+
+    cars: tuple[CarName, CarName]
+    gap: Annotated[float, Field(ge=0.0, allow_inf_nan=False, description="m, 0 once they have touched")]
+
+
+class CarContact(Message):
+    """Two cars of a fleet coming into touch: both stop there, as a car that hits a wall does."""
+
+    stamp: Stamp
+    cars: tuple[CarName, CarName]
+    x: Finite
+    y: Finite
+
+
+class FleetStatus(Message):
+    """A fleet sim's account of the cars together (sim/fleet), with every SimStatus: each car's own
+    status is on <car>/sim/status."""
+
+    stamp: Stamp
+    cars: list[CarName]
+    closest: list[CarPair] = Field(description="every pair's closest approach so far")
+    contacts: list[CarContact] = Field(description="every time two cars came into touch, in time order")
+
+
 class LoopAck(Message):
     """A control-loop service's account of its traffic (lockstep/<service>), sent after it has
     handled what it had while a lockstep sim listens: how many messages it has published and
@@ -521,6 +552,9 @@ MESSAGE_TYPES: tuple[type[Message], ...] = (
     PlacedObstacle,
     SimControlReply,
     SimStatus,
+    CarPair,
+    CarContact,
+    FleetStatus,
     OccupancyMap,
 )
 

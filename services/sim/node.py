@@ -4,39 +4,34 @@ clock, scan and ground truth, obeys drive/out, and answers control queries
 from __future__ import annotations
 
 import argparse
-import hashlib
 import math
-import struct
 import time
-from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
-
-import numpy as np
 
 from runtime import keys
 from runtime.bus import Node, ServiceFailed
 from runtime.params import CarParams, LidarParams, LockstepParams, SimParams, load, whole_steps
 from runtime.sim_time import TIME_EPS
 from schemas import (
+    CarContact,
+    CarPair,
     Clock,
-    DriveCommand,
-    LaserScan,
-    LoopAck,
+    FleetStatus,
     Obstacle,
     ObstacleId,
     OccupancyMap,
-    Odometry,
-    PlacedObstacle,
     Pose2D,
     SimControlReply,
-    SimStatus,
-    VehicleState,
 )
+from services.sim.car_port import CarPort
 from services.sim.courses import COURSES
+from services.sim.fleet import Fleet
+from services.sim.fleet_cars import add_fleet_arguments, fleet_of
 from services.sim.geometry import Pose
-from services.sim.lockstep import LoopBarrier
-from services.sim.maps import load_map, occupancy_message
+from services.sim.lockstep import Shortfall
+from services.sim.maps import LoadedMap, load_map, occupancy_message
 from services.sim.run_end import RunEnd
 from services.sim.simulator import Simulator
 
@@ -57,6 +52,7 @@ class SimConfig:
     lockstep: LockstepParams
     end: RunEnd = RunEnd()
     appearing: tuple[tuple[float, float, float, float], ...] = ()  # (x, y, radius, gap): in at the bumper's gap
+    fleet: Fleet | None = None  # several cars in the world (--fleet-car): `simulator` is the first's, by name
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -87,6 +83,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--end-on-collision", action="store_true", help="pause once the car collides")
     parser.add_argument("--end-at-rest", type=float, metavar="S",
                         help="pause once the car has been at rest this long after it moved")
+    add_fleet_arguments(parser)
 
 
 def parse_floats(text: str, count: int, what: str) -> tuple[float, ...]:
@@ -101,16 +98,20 @@ def parse_floats(text: str, count: int, what: str) -> tuple[float, ...]:
     return values
 
 
+def start_pose(spec: str, loaded: LoadedMap) -> Pose:
+    """--start: a named start of the map, or X,Y,YAW."""
+    if spec in loaded.starts:
+        return loaded.starts[spec]
+    if "," in spec:
+        return Pose(*parse_floats(spec, 3, "--start"))
+    named = f" ({', '.join(loaded.starts)})" if loaded.starts else " (a map file has none: give X,Y,YAW)"
+    raise ValueError(f"--start {spec!r}: not X,Y,YAW nor a named start of {loaded.name}{named}")
+
+
 def configure(args: argparse.Namespace) -> SimConfig:
     sim = load(SimParams, args.sim_params, {"map": args.map, "time_scale": args.time_scale, "clock": args.clock})
     loaded = load_map(sim.map, Path.cwd())
-    if args.start in loaded.starts:
-        start = loaded.starts[args.start]
-    elif "," in args.start:
-        start = Pose(*parse_floats(args.start, 3, "--start"))
-    else:
-        named = f" ({', '.join(loaded.starts)})" if loaded.starts else " (a map file has none: give X,Y,YAW)"
-        raise ValueError(f"--start {args.start!r}: not X,Y,YAW nor a named start of {loaded.name}{named}")
+    start = None if args.fleet_car else start_pose(args.start, loaded)  # a fleet's cars carry their own
     world = loaded.world()
     if args.no_course_obstacles:
         for obstacle_id, *_ in world.obstacle_items():
@@ -130,62 +131,62 @@ def configure(args: argparse.Namespace) -> SimConfig:
         if not (radius > 0 and gap >= 0):
             raise ValueError(f"--appearing-obstacle {x:g},{y:g},{radius:g},{gap:g}: the radius must be positive "
                              f"and the gap not negative")
-    simulator = Simulator(world, car, lidar, start, args.seed)
-    simulator.check_start(start)
+    fleet = fleet_of(args.fleet_car, world, car, lidar, args.seed) if args.fleet_car else None
+    if fleet is not None:
+        if appearing or zone is not None:
+            raise ValueError("--appearing-obstacle and --end-zone are one car's: not for a fleet (--fleet-car)")
+        simulator = fleet.cars[min(fleet.cars)]
+    else:
+        simulator = Simulator(world, car, lidar, start, args.seed)
+        simulator.check_start(start)
     return SimConfig(car, lidar, sim, loaded.name, simulator, args.paused,
                      occupancy_message(loaded.name, loaded.static, sim.map_view_resolution),
-                     load(LockstepParams, args.lockstep_params), end, appearing)
+                     load(LockstepParams, args.lockstep_params), end, appearing, fleet)
 
 
 class SimService:
     def __init__(self, node: Node, config: SimConfig) -> None:
         self.node = node
         self.config = config
-        self.sim = config.simulator
+        self.sim = config.simulator  # the one car's, or a fleet's first (by name): the world's clock
         dt = config.sim.physics_dt
         self.steps_per_scan = whole_steps(1.0 / config.lidar.rate_hz, dt, "LiDAR period")
         self.steps_per_clock = whole_steps(config.sim.clock_period, dt, "clock_period")
         self.step_count = 0
         self.paused = config.paused
         self.lockstep = config.sim.clock == "lockstep"
-        # Late-command accounting: the stamp of the last scan, and whether a
-        # drive command answering it (stamped at or after it) has arrived.
-        self.awaiting: float | None = None
-        self.answered = True
-        self.scans = 0
-        # (due, stamp, measured ranges): the LiDAR's latency; a sweeping LiDAR's ranges (None here) are
-        # cast once its sweep is over, each beam from the pose of its own time.
-        self.pending_scans: deque[tuple[float, float, np.ndarray | None]] = deque()
-        self.late_commands = 0
         self.run_sim_s = 0.0  # sim and wall time spent running (not paused): the real-time factor
         self.run_wall_s = 0.0
         self.next_status = 0.0
-        self._mit: tuple[float | None, float | None] = (None, None)  # MIT test measure of the last scan
-        self.states = 0
-        self.trajectory = hashlib.sha256()  # over every state published while running
         self.end_reason: str | None = None
         self.lockstep_error: str | None = None
-        self.barrier = LoopBarrier(config.lockstep.services)
         self.awaiting_loop = False  # in a barrier: wake the loop once the control loop is quiet
         self.appearing = list(config.appearing)  # cones still to step in
-        self.scan_pub = node.publisher(keys.SCAN, LaserScan)
-        self.clock_pub = node.publisher(keys.CLOCK, Clock)
-        self.state_pub = node.publisher(keys.SIM_STATE, VehicleState)
-        self.odom_pub = node.publisher(keys.ODOM, Odometry)
-        self.status_pub = node.publisher(keys.SIM_STATUS, SimStatus)
         node.stop_loop_acks()  # the sim reads the loop's accounts; it owes none
         node.lockstep = self.lockstep  # then nothing it sends may be lost to a full queue
-        node.subscribe(keys.DRIVE_OUT, DriveCommand, self.on_drive, depth=4)
+        lockstep = config.lockstep if self.lockstep else None
+        fan = config.sim.truth_fan_beams
+        if config.fleet is None:  # one car: its keys are the stack's own
+            self.ports = [CarPort(node, "", self.sim, lockstep, fan)]
+        else:  # a fleet: each car's keys under its name, as its stack's --namespace puts them
+            self.ports = [CarPort(node, f"{name}/", sim, lockstep, fan)
+                          for name, sim in sorted(config.fleet.cars.items())]
+            self.fleet_pub = node.publisher(keys.SIM_FLEET, FleetStatus)
         if self.lockstep:
-            node.subscribe(keys.LOOP_ACK.format(service="*"), LoopAck, self.barrier.on_ack, depth=64)
             node.on_handled = self.check_loop
-            node.announce_lockstep()  # the loop's nodes start accounting
-        node.queryable(keys.SIM_PAUSE, None, lambda: self.set_paused(True), self.refuse)
-        node.queryable(keys.SIM_RESUME, None, lambda: self.set_paused(False), self.refuse)
-        node.queryable(keys.SIM_RESET, Pose2D, self.reset, self.refuse)
-        node.queryable(keys.SIM_OBSTACLE_ADD, Obstacle, self.add_obstacle, self.refuse)
-        node.queryable(keys.SIM_OBSTACLE_REMOVE, ObstacleId, self.remove_obstacle, self.refuse)
-        node.queryable(keys.SIM_MAP, None, lambda: config.occupancy, self.refuse)
+            for port in self.ports:  # the loop's nodes of every car start accounting
+                node.announce_lockstep(port.prefix)
+        # The world's controls under each car's name, so its stack's tools work as on a car of its own, and
+        # a fleet's under none too (sim/pause pauses the world); a reset is one car's.
+        for prefix in [p.prefix for p in self.ports] + ([""] if config.fleet is not None else []):
+            world = partial(node.queryable, on_error=self.refuse)
+            world(prefix + keys.SIM_PAUSE, None, lambda: self.set_paused(True))
+            world(prefix + keys.SIM_RESUME, None, lambda: self.set_paused(False))
+            world(prefix + keys.SIM_OBSTACLE_ADD, Obstacle, self.add_obstacle)
+            world(prefix + keys.SIM_OBSTACLE_REMOVE, ObstacleId, self.remove_obstacle)
+            world(prefix + keys.SIM_MAP, None, lambda: config.occupancy)
+        for port in self.ports:
+            port.queryable(keys.SIM_RESET, Pose2D, partial(self.reset, port), self.refuse)
 
     @property
     def time_scale(self) -> float:
@@ -193,17 +194,6 @@ class SimService:
         return 0.0 if self.lockstep else self.config.sim.time_scale
 
     # ---------------------------------------------------------- inputs
-    def on_drive(self, command: DriveCommand) -> None:
-        if not self.sim.set_command(command.speed, command.steering_angle, command.stamp):
-            age = self.sim.time - command.stamp
-            kind = f"{keys.DRIVE_OUT}.stale"
-            self.node.counters.add(kind)
-            self.node.warn(kind, f"ignored a drive command {age:.3f} s old (the watchdog's timeout is "
-                                 f"{self.config.car.command_timeout:g} s)")
-            return
-        if self.awaiting is not None and command.stamp >= self.awaiting:
-            self.answered = True
-
     def reply(self, message: str, ok: bool = True, obstacle_id: int | None = None) -> SimControlReply:
         return SimControlReply(ok=ok, message=message, stamp=self.sim.time, paused=self.paused,
                                obstacle_id=obstacle_id)
@@ -215,13 +205,17 @@ class SimService:
         changed = paused != self.paused
         self.paused = paused
         self._anchor()
-        self.publish_state()
+        self.publish_states()
         verb = "paused" if paused else "running"
         return self.reply(verb if changed else f"already {verb}")
 
-    def reset(self, pose: Pose2D) -> SimControlReply:
-        self.sim.reset(Pose(pose.x, pose.y, pose.yaw))  # ValueError (overlap) -> refused
-        self.publish_state()
+    def reset(self, port: CarPort, pose: Pose2D) -> SimControlReply:
+        place = Pose(pose.x, pose.y, pose.yaw)
+        if self.config.fleet is None:
+            self.sim.reset(place)  # ValueError (overlap) -> refused
+        else:
+            self.config.fleet.reset(port.prefix.rstrip("/"), place)  # not onto another car either
+        port.publish_state(self.paused)
         return self.reply(f"car placed at ({pose.x:g}, {pose.y:g}, {pose.yaw:g})")
 
     def add_obstacle(self, obstacle: Obstacle) -> SimControlReply:
@@ -237,9 +231,12 @@ class SimService:
         self.anchor_wall, self.anchor_step = time.monotonic(), self.step_count
 
     def run(self) -> None:
-        self.publish_state()
+        self.publish_states()
         self.node.announce()
-        self.node.log.info("map %s, start %s, %s, %s clock", self.config.map_name, self.sim.truth.pose,
+        for port in self.ports if self.config.fleet is not None else ():
+            self.node.announce_as(port.prefix)  # each car's stack sees its sim (alive/sim under its name)
+        self.node.log.info("map %s, %s, %s, %s clock", self.config.map_name,
+                           ", ".join(f"{p.prefix or 'start '}{p.sim.truth.pose}" for p in self.ports),
                            "paused" if self.paused else "running", self.config.sim.clock)
         # The schedule starts here, not before the first state: its ray casts load numba's compiled caster
         # (0.2 s), which the first steps would otherwise rush to make up, reading no commands meanwhile.
@@ -262,16 +259,29 @@ class SimService:
             self.run_sim_s += self.config.sim.physics_dt
             self.run_wall_s += time.monotonic() - started
 
+    def put_clock(self) -> None:
+        clock = Clock(stamp=self.sim.time, time_scale=self.time_scale)
+        for port in self.ports:
+            port.clock_pub.put(clock)
+
+    def sense(self) -> bool:
+        """Send the scans due now and take this instant's, if it is one; whether it was."""
+        for port in self.ports:
+            port.publish_due_scans()
+        scan_instant = self.step_count % self.steps_per_scan == 0
+        if scan_instant:
+            for port in self.ports:
+                port.take_scan(self.paused)
+        return scan_instant
+
     def step_realtime(self) -> None:
         """One physics step, then input until the step's wall deadline at the time scale."""
         dt, scale = self.config.sim.physics_dt, self.config.sim.time_scale
         if not self.advance():
             return
         if self.step_count % self.steps_per_clock == 0:
-            self.clock_pub.put(Clock(stamp=self.sim.time, time_scale=scale))
-        self.publish_due_scans()
-        if self.step_count % self.steps_per_scan == 0:
-            self.take_scan()
+            self.put_clock()
+        self.sense()
         due = self.anchor_wall + (self.step_count - self.anchor_step) * dt / scale
         if time.monotonic() - due > self.config.sim.max_lag:
             self.node.counters.add("overruns")
@@ -287,12 +297,11 @@ class SimService:
             return
         stepped = time.perf_counter_ns()
         scan_instant = self.step_count % self.steps_per_scan == 0
-        goes_out = self.scan_due() or (scan_instant and self.config.lidar.latency <= TIME_EPS)
+        # Every car's LiDAR turns at one rate (configure checks it): their scans are due together.
+        goes_out = self.ports[0].scan_due() or (scan_instant and self.config.lidar.latency <= TIME_EPS)
         if goes_out:  # the clock first: the mux and safety see the instant before its scan's answers
-            self.clock_pub.put(Clock(stamp=self.sim.time, time_scale=self.time_scale))
-        self.publish_due_scans()
-        if scan_instant:
-            self.take_scan()
+            self.put_clock()
+        self.sense()
         # Where lockstep's wall time goes (benchmarks.lockstep_rate): physics, sensing and sending,
         # then waiting for the loop (await_loop).
         self.node.counters.add_all(("lockstep.physics_ns", stepped - started),
@@ -303,18 +312,36 @@ class SimService:
     def advance(self) -> bool:
         """One physics step; False if the run is over there (then paused, its last state sent)."""
         self.step_count += 1
-        self.sim.step(self.config.sim.physics_dt)
+        dt = self.config.sim.physics_dt
+        if self.config.fleet is None:
+            self.sim.step(dt)
+        else:
+            self.config.fleet.step(dt)
         if self.appearing:
             self.drop_in_obstacles()
-        reason = self.config.end.reason(self.sim.time, self.sim.truth)
+        reason = self.end_of_run()
         if reason is None:
             return True
         self.end_reason = reason
         self.node.log.info("run over at %.3f s: %s; paused", self.sim.time, reason)
-        self.publish_state(hashed=True)  # the run's last state, still running: the state the end is judged on
+        self.publish_states(hashed=True)  # the run's last state, still running: the state the end is judged on
         self.paused = True
         self.next_status = 0.0  # say so at once
         return False
+
+    def end_of_run(self) -> str | None:
+        """Why the run ends now: the one car's reason; a fleet's time limit, or its first car's reason,
+        named (a collision, say)."""
+        end = self.config.end
+        if self.config.fleet is None:
+            return end.reason(self.sim.time, self.sim.truth)
+        if end.time_limit is not None and self.sim.time >= end.time_limit - TIME_EPS:
+            return "time limit"
+        for port in self.ports:
+            reason = replace(end, time_limit=None).reason(port.sim.time, port.sim.truth)
+            if reason is not None:
+                return f"{port.prefix.rstrip('/')}: {reason}"
+        return None
 
     def drop_in_obstacles(self) -> None:
         """Cones that step in once the front bumper is their gap away, at the physics step it happens
@@ -330,24 +357,33 @@ class SimService:
                 self.node.log.info("obstacle %d stepped in at (%g, %g), %.2f m ahead of the bumper", obstacle_id,
                                    x, y, ahead)
 
-    def scan_due(self) -> bool:
-        return bool(self.pending_scans) and self.pending_scans[0][0] <= self.sim.time + TIME_EPS
+    def quiet(self) -> Shortfall | None:
+        """None once every car's control loop is quiet; else the first car's shortfall."""
+        for port in self.ports:
+            shortfall = port.shortfall()
+            if shortfall is not None:
+                return shortfall
+        return None
 
     def check_loop(self) -> None:
         """After each item the node handled: in a barrier, wake the loop once the control loop is quiet."""
-        if self.awaiting_loop and self.barrier.shortfall(*self.node.loop_counts()) is None:
+        if self.awaiting_loop and self.quiet() is None:
             self.node.wake()
 
     def await_accounts(self) -> None:
         """Before the first lockstep step: an account from every service of the loop, so the barrier
         knows where each one's counting starts."""
         deadline = time.monotonic() + self.config.lockstep.start_timeout
-        while self.node.running and self.barrier.absent():
+        while self.node.running:
+            absent = [port.prefix + name for port in self.ports for name in port.barrier.absent()]
+            if not absent:
+                break
             if time.monotonic() >= deadline:
-                self.fail(f"lockstep: no account from {', '.join(self.barrier.absent())} within "
+                self.fail(f"lockstep: no account from {', '.join(absent)} within "
                           f"{self.config.lockstep.start_timeout:g} s of the start (is it running, on this bus?)")
             self.node.spin_once(0.05)
-        self.barrier.begin(*self.node.loop_counts())
+        for port in self.ports:
+            port.begin_barrier()
 
     def await_loop(self) -> None:
         timeout = self.config.lockstep.answer_timeout
@@ -356,18 +392,20 @@ class SimService:
         self.awaiting_loop = True
         try:
             while self.node.running:
-                shortfall = self.barrier.shortfall(*self.node.loop_counts())
+                shortfall = self.quiet()
                 if shortfall is None:
-                    self.barrier.begin(*self.node.loop_counts())
-                    self.answered = True  # the loop has said all it will about this scan: nothing is late
+                    for port in self.ports:
+                        port.begin_barrier()
+                        port.answered = True  # the loop has said all it will about this scan: nothing is late
                     # Where lockstep's wall time goes: waiting for the loop, against the sim's own steps.
                     self.node.counters.add_all(("lockstep.barriers", 1),
                                                ("lockstep.wait_ns", time.perf_counter_ns() - started))
                     return
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
-                    self.fail(f"lockstep: the scan stamped {self.awaiting:.3f} s got no full answer within "
-                              f"{timeout:g} s: {shortfall}")
+                    late = next(p for p in self.ports if p.shortfall() is not None)
+                    self.fail(f"lockstep: the scan stamped {late.awaiting:.3f} s got no full answer within "
+                              f"{timeout:g} s: {late.prefix}{shortfall}")
                 self.node.spin_once(min(remaining, 0.05))
         finally:
             self.awaiting_loop = False
@@ -380,80 +418,27 @@ class SimService:
         self.publish_status()
         raise ServiceFailed(LOCKSTEP_FAILED, message)
 
-    def take_scan(self) -> None:
-        """The LiDAR's scan of this instant, with the ground truth and odometry of the instant sent
-        before it (whoever pairs them by stamp has them first), out once its latency is over (at once
-        with none). A scan due now went out before: its answers start while this one is cast."""
-        self.scans += 1
-        lidar = self.config.lidar
-        true_ranges = self.sim.lidar.true_ranges(self.sim.world, self.sim.truth.pose)
-        self._mit = self.sim.lidar.mit_mean_abs_y(true_ranges)  # the ground truth's measure: of this instant
-        measured = None if lidar.sweep else self.sim.lidar.measure(true_ranges)
-        self.publish_state(hashed=True)
-        t = self.sim.truth
-        self.odom_pub.put(Odometry(stamp=self.sim.time, speed=t.speed, steering_angle=t.steering))
-        due = self.sim.time + max(lidar.latency, lidar.sweep_duration)  # not before its last beam is taken
-        self.pending_scans.append((due, self.sim.time, measured))
-        self.publish_due_scans()
-
-    def laser_scan(self, stamp: float, ranges: np.ndarray) -> LaserScan:
-        lidar = self.config.lidar
-        return LaserScan(
-            stamp=stamp, frame_id="laser", angle_min=lidar.angle_min,
-            angle_max=lidar.angle_min + lidar.angle_increment * (lidar.beams - 1),
-            angle_increment=lidar.angle_increment, time_increment=lidar.time_increment,
-            scan_time=1.0 / lidar.rate_hz, range_min=lidar.range_min, range_max=lidar.range_max,
-            ranges=ranges.tolist())
-
-    def publish_due_scans(self) -> None:
-        """Scans reach the bus `latency` after they were taken, stamped when they were taken."""
-        while self.scan_due():
-            # A command is late if the previous scan, once out, got none by the time this one is out.
-            if self.awaiting is not None and not self.answered:
-                self.late_commands += 1
-            _, stamp, ranges = self.pending_scans.popleft()
-            if ranges is None:  # a sweep: its beams as the head took them, the car moving meanwhile
-                ranges = self.sim.lidar.measure(self.sim.swept_ranges(stamp))
-            self.awaiting, self.answered = stamp, False
-            self.scan_pub.put(self.laser_scan(stamp, ranges))
-
-    def publish_state(self, hashed: bool = False) -> None:
-        """The ground truth now; `hashed`: a state of the run itself (each scan's, and the last),
-        counted into its trajectory hash; not one sent on a query (pause, reset), whose wall time
-        is anyone's."""
-        t = self.sim.truth
-        left, right = self.sim.wall_distances(self.config.sim.truth_fan_beams)
-        mit_left, mit_right = self._mit
-        self.states += 1
-        if hashed:
-            self.trajectory.update(struct.pack("<7d?", self.sim.time, t.pose.x, t.pose.y, t.pose.yaw, t.speed,
-                                               t.steering, t.distance, t.collided))
-        self.state_pub.put(VehicleState(
-            stamp=self.sim.time, x=t.pose.x, y=t.pose.y, yaw=t.pose.yaw, speed=t.speed, steering_angle=t.steering,
-            collided=t.collided, collision_point=t.collision_point, distance_driven=t.distance,
-            wall_distance_left=left, wall_distance_right=right, obstacle_clearance=self.sim.take_min_clearance(),
-            mit_mean_abs_y_left=mit_left, mit_mean_abs_y_right=mit_right, paused=self.paused,
-            watchdog=self.sim.watchdog.engaged, slip_angle=t.slip_angle, yaw_rate=t.yaw_rate,
-            lateral_acceleration=t.lateral_acceleration, sliding=t.sliding))
+    def publish_states(self, hashed: bool = False) -> None:
+        for port in self.ports:
+            port.publish_state(self.paused, hashed)
 
     def publish_status(self) -> None:
         now = time.monotonic()
         if now < self.next_status:
             return
         self.next_status = now + STATUS_PERIOD_S
-        rest = self.sim.truth.came_to_rest
-        self.status_pub.put(SimStatus(
-            stamp=self.sim.time, map=self.config.map_name, paused=self.paused,
-            time_scale=self.time_scale, clock=self.config.sim.clock, states=self.states,
-            trajectory_hash=self.trajectory.hexdigest(), lockstep_error=self.lockstep_error,
-            end_reason=self.end_reason,
-            realtime_factor=(self.run_sim_s / self.run_wall_s) if self.run_wall_s > 0 else None,
-            scans=self.scans, late_commands=self.late_commands, overruns=self.node.counters["overruns"],
-            watchdog_stops=self.sim.watchdog.trips, watchdog_engaged=self.sim.watchdog.engaged,
-            watchdog_tripped_at=self.sim.watchdog.tripped_at,
-            came_to_rest_at=rest[0] if rest else None, distance_at_rest=rest[1] if rest else None,
-            recent_rests=list(self.sim.truth.rests),
-            obstacles=[PlacedObstacle(id=i, x=x, y=y, radius=r) for i, x, y, r in self.sim.world.obstacle_items()]))
+        shared = dict(map=self.config.map_name, paused=self.paused, time_scale=self.time_scale,
+                      clock=self.config.sim.clock, lockstep_error=self.lockstep_error, end_reason=self.end_reason,
+                      realtime_factor=(self.run_sim_s / self.run_wall_s) if self.run_wall_s > 0 else None,
+                      overruns=self.node.counters["overruns"])
+        for port in self.ports:
+            port.publish_status(shared)
+        fleet = self.config.fleet
+        if fleet is not None:
+            self.fleet_pub.put(FleetStatus(
+                stamp=self.sim.time, cars=sorted(fleet.cars),
+                closest=[CarPair(cars=pair, gap=gap) for pair, gap in sorted(fleet.closest.items())],
+                contacts=[CarContact(stamp=c.time, cars=c.cars, x=c.point[0], y=c.point[1]) for c in fleet.contacts]))
 
 
 def run(node: Node, config: SimConfig) -> None:

@@ -11,8 +11,11 @@ from pydantic import ValidationError
 import schemas
 from schemas import (
     MESSAGE_TYPES,
+    CarContact,
+    CarPair,
     Clock,
     DriveCommand,
+    FleetStatus,
     FollowerParamsUpdate,
     FollowerStatus,
     LaserScan,
@@ -83,6 +86,10 @@ SAMPLES = {
                          scans=320, late_commands=1, overruns=0, clock="lockstep", states=321,
                          trajectory_hash="9a" * 32, end_reason="time limit",
                          obstacles=[PlacedObstacle(id=0, x=3.0, y=1.0, radius=0.15)]),
+    CarPair: CarPair(cars=("car1", "car2"), gap=0.84),
+    CarContact: CarContact(stamp=12.5, cars=("car1", "car2"), x=6.1, y=1.2),
+    FleetStatus: FleetStatus(stamp=12.5, cars=["car1", "car2"], closest=[CarPair(cars=("car1", "car2"), gap=0.0)],
+                             contacts=[CarContact(stamp=12.5, cars=("car1", "car2"), x=6.1, y=1.2)]),
     LoopAck: LoopAck(service="perception", incarnation="5f1c0a9e3b2d4c6a", sent={"perception/wall": 40},
                      consumed={"scan": 40, "odom": 41}),
     OccupancyMap: OccupancyMap(name="builtin:loop", resolution=0.05, origin=Pose2D(x=-1.0, y=-1.0), width=2,

@@ -1,0 +1,150 @@
+"""Run a fleet scenario (racecar/fleet_scenario.py) through the whole multi-process stack: one router,
+one sim holding every car in its world, and for each car its own perception, wall follower, safety
+and mux under its namespace, so one car's mux never hears another's commands. Each car is measured
+on its own ground truth as `racecar scenario` measures one car; the inter-car events (each pair's
+closest approach, contacts) come from the sim."""
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from racecar.fleet_scenario import LoadedFleet, fleet_world
+from racecar.launch import ALIVE_TIMEOUT_S, Stack, StackSpec, flags
+from racecar.metrics import scenario_metrics
+from racecar.monitor import Monitor
+from racecar.runner import (
+    REALTIME,
+    STATUS_TIMEOUT_S,
+    Clocking,
+    RunFailed,
+    heard_everything,
+    interrupted,
+    safety_stops,
+)
+from racecar.scenario import _beside
+from runtime import keys
+from runtime.host_tuning import LOCKSTEP_PROFILE
+from schemas import NodeHealth
+
+CAR_SERVICES = ("perception", "wall_follower", "safety", "mux")  # each car's own; the sim is the fleet's
+
+
+@dataclass
+class FleetRecord:
+    metrics: dict  # {"cars": {name: metrics}, "closest_approach_m": {...}, "contacts": [...], ...}
+    health: dict[str, dict[str, NodeHealth]] = field(default_factory=dict)  # per car, its services' last reports
+
+
+def sim_args(loaded: LoadedFleet, clocking: Clocking, car_files: dict[str, Path]) -> list[str]:
+    s = loaded.scenario
+    args = ["--paused", *flags(map=_beside(loaded.path, s.map), seed=s.seed,
+                               lidar_params=_beside(loaded.path, s.lidar), end_time=s.time_limit)]
+    for c in loaded.cars:
+        args += flags(fleet_car=f"{c.name}:{c.start.x},{c.start.y},{c.start.yaw}:{car_files[c.name]}")
+    if s.obstacles is not None:
+        args.append("--no-course-obstacles")
+        for o in s.obstacles:
+            args += flags(obstacle=f"{o.x},{o.y},{o.radius}")
+    # Two cars that touch stop there, as a car on a wall: the run is over for the race.
+    return args + ["--end-on-collision", *clocking.sim_flags()]
+
+
+def car_stack(loaded: LoadedFleet, name: str, port: int, log_dir: Path, car_file: Path, lockstep: bool) -> StackSpec:
+    car = next(c for c in loaded.cars if c.name == name)
+    follower_file = log_dir / "wall_follower.yaml"
+    follower_file.write_text(yaml.safe_dump(car.follower.model_dump()))
+    common = flags(car_params=car_file)
+    return StackSpec(port=port, namespace=name, start_router=False, services=CAR_SERVICES, log_dir=log_dir,
+                     args={"perception": common, "wall_follower": common + flags(params=follower_file),
+                           "safety": common, "mux": common},
+                     host_params=LOCKSTEP_PROFILE if lockstep else None)
+
+
+def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Path | None = None) -> FleetRecord:
+    """Start the fleet's stacks, wait for its end (time limit or a collision), stop everything, return
+    each car's metrics and the inter-car events."""
+    s = loaded.scenario
+    clocking = clocking or Clocking(lockstep=True)
+    log_dir = log_dir or Path(tempfile.mkdtemp(prefix="racecar-fleet-"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    fleet_world(loaded)  # a start on a wall or on another car: refused before any process
+    car_files = {}
+    for c in loaded.cars:
+        (log_dir / c.name).mkdir(exist_ok=True)
+        car_files[c.name] = log_dir / c.name / "car.yaml"
+        car_files[c.name].write_text(yaml.safe_dump(c.car.model_dump()))
+    shared = StackSpec(log_dir=log_dir, services=("sim",), args={"sim": sim_args(loaded, clocking, car_files)},
+                       host_params=LOCKSTEP_PROFILE if clocking.lockstep else None)
+    stacks = [Stack(shared)] + [Stack(car_stack(loaded, c.name, shared.port, log_dir / c.name, car_files[c.name],
+                                                clocking.lockstep)) for c in loaded.cars]
+    monitors: dict[str, Monitor] = {}
+    started: list[Stack] = []
+    try:
+        for stack in stacks:
+            started.append(stack.start())
+        world = Monitor(shared.bus(), name="fleet_runner")
+        monitors[""] = world
+        world.wait_alive(("sim",), ALIVE_TIMEOUT_S, check=lambda: [st.check_running() for st in started])
+        for c, stack in zip(loaded.cars, stacks[1:]):
+            monitors[c.name] = Monitor(stack.spec.bus(), name="fleet_runner")
+            monitors[c.name].wait_alive(CAR_SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
+        world.sim_control(keys.SIM_RESUME)
+
+        def dead() -> dict[str, int]:
+            return {f"{st.spec.namespace or 'fleet'}/{n}": code for st in stacks for n, code in st.dead().items()}
+
+        def finished() -> bool:
+            if interrupted.requested:
+                raise RunFailed(f"interrupted ({interrupted.signal_name}); logs in {log_dir}")
+            if dead():
+                failure = world.sim_status.lockstep_error if world.sim_status else None
+                raise RunFailed(f"processes exited during the run: {dead()}"
+                                + (f": {failure}" if failure else "") + f" (logs in {log_dir})")
+            return all(m.sim_status is not None and m.sim_status.end_reason is not None
+                       for name, m in monitors.items() if name)
+
+        world.wait_for(finished, clocking.wall_budget(s.time_limit), f"the end of {loaded.path.name}")
+        ended_at = time.time()
+        end_stamp = max(m.sim_status.stamp for name, m in monitors.items() if name)
+        for name, m in monitors.items():
+            if name:
+                heard_everything(m, end_stamp, ended_at, strict=clocking.lockstep)
+        status = {name: m.sim_status for name, m in monitors.items() if name}
+        closing = world.wait_for(lambda: next((f for f in reversed(world.fleet) if f.stamp >= end_stamp), None),
+                                 STATUS_TIMEOUT_S, "the fleet's closing status")
+        cars = {}
+        for c in loaded.cars:
+            m, st = monitors[c.name], status[c.name]
+            states = [x for x in m.states if x.stamp <= s.time_limit + 1e-9]
+            f = c.follower
+            metrics = scenario_metrics(states, f.side, f.desired_distance, None, st.realtime_factor,
+                                       st.late_commands)
+            metrics["safety_stops"] = safety_stops(m.safety)
+            metrics |= {"scans": st.scans, "trajectory_hash": st.trajectory_hash}
+            cars[c.name] = metrics
+        health = {c.name: dict(monitors[c.name].health) for c in loaded.cars}
+    except RunFailed:
+        raise
+    except (TimeoutError, RuntimeError) as exc:
+        raise RunFailed(f"{exc} (logs in {log_dir})") from None
+    finally:
+        for m in monitors.values():
+            m.close()
+        codes = {}
+        for stack in reversed(started):  # each car's services, then the sim and the router
+            codes |= {f"{stack.spec.namespace or 'fleet'}/{n}": c for n, c in stack.stop().items()}
+    unclean = {n: c for n, c in codes.items() if c != 0}
+    if unclean:
+        raise RunFailed(f"processes did not exit cleanly: {unclean} (logs in {log_dir})")
+    return FleetRecord({
+        "cars": cars,
+        "closest_approach_m": {"/".join(p.cars): round(p.gap, 4) for p in closing.closest},
+        "contacts": [{"time_s": c.stamp, "cars": list(c.cars), "x": round(c.x, 3), "y": round(c.y, 3)}
+                     for c in closing.contacts],
+        "end_reason": status[loaded.cars[0].name].end_reason,
+        "clock": REALTIME if not clocking.lockstep else "lockstep",
+    }, health)

@@ -1,0 +1,37 @@
+"""A fleet through real processes: one router, one sim with both cars in its world, and each car's
+own perception, wall follower, safety and mux under its namespace. Judged on the sim's ground truth:
+the faster car catches up with the slower one on the same wall and never touches it, each car's mux
+hears only its own follower, and the run is the same to the bit every time."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from racecar.fleet_runner import run_fleet
+from racecar.fleet_scenario import load_fleet
+from runtime import keys
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_two_cars_share_a_wall_and_the_faster_one_never_touches_the_slower(tmp_path):
+    loaded = load_fleet(ROOT / "scenarios" / "fleet_loop_catch_up.yaml")
+    record = run_fleet(loaded, log_dir=tmp_path / "logs")
+    m = record.metrics
+    print(f"\n{m}")
+    car1, car2 = m["cars"]["car1"], m["cars"]["car2"]
+    assert m["contacts"] == [] and not car1["collided"] and not car2["collided"]
+    assert m["end_reason"] == "time limit" and m["clock"] == "lockstep"
+    # car1 caught up: closer than where they started (4 m between rear axles, 3.45 m between bumpers) ...
+    assert 0.0 < m["closest_approach_m"]["car1/car2"] < 2.0
+    # ... and was held off by its own safety controller, not by driving slower than it was told.
+    assert car1["safety_stops"] >= 1 and car2["safety_stops"] == 0
+    assert car1["distance_m"] > 25.0 and car2["distance_m"] > 25.0  # both went round, neither stuck
+    assert car1["mean_abs_error_m"] < 0.05 and car2["mean_abs_error_m"] < 0.05
+    assert car1["trajectory_hash"] != car2["trajectory_hash"]
+    for name in ("car1", "car2"):
+        assert record.metrics["cars"][name]["late_commands"] == 0
+        health = record.health[name]
+        sent = health["wall_follower"].counters[f"{keys.DRIVE_NAV}.sent"]
+        consumed = sum(health["mux"].counters.get(f"{keys.DRIVE_NAV}.{fate}", 0)
+                       for fate in ("handled", "invalid", "dropped"))
+        assert sent > 0 and consumed == sent, (name, sent, consumed)  # its own follower's, not the other car's
