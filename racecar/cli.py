@@ -22,7 +22,7 @@ from pathlib import Path
 
 import yaml
 
-from racecar import credentials, dashboard, echo, graph, param, record, replay, runner, teleop
+from racecar import credentials, dashboard, echo, fleet_up, graph, param, record, replay, runner, teleop
 from racecar.compile_kernels import ensure_compiled
 from racecar.fleet_runner import run_fleet
 from racecar.fleet_scenario import is_fleet_file, load_fleet
@@ -89,6 +89,13 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
     up.add_argument("--ros2", choices=("bridge", "rmw_zenoh"),
                     help="drive the real ROS 2 car instead of the sim, its topics reaching this router through "
                          "zenoh-bridge-ros2dds (bridge) or rmw_zenoh: the ros2_bridge service in the sim's place")
+    fleet = up.add_mutually_exclusive_group()
+    fleet.add_argument("--fleet", type=Path, metavar="FILE",
+                       help="several cars in one world: a fleet file (README, \"A fleet\"), each car's stack under "
+                            "its name")
+    fleet.add_argument("--cars", type=int, metavar="N",
+                       help="N cars one behind the other on the demo course, car1 ... carN (--side, --velocity, "
+                            "--desired-distance for each)")
     up.add_argument("--view", action="store_true",
                     help="also run the live view (racecar view): a Foxglove WebSocket server and a web page")
     add_view_arguments(up, load(ViewParams))
@@ -191,6 +198,8 @@ def cmd_up(args: argparse.Namespace) -> int:
         print("racecar: --sim-duration counts the sim's seconds; on a real car (--ros2) stop with Ctrl-C",
               file=sys.stderr)
         return 2
+    if args.fleet is not None or args.cars is not None:
+        return cmd_up_fleet(args)
     shutdown = Shutdown().install()
     try:
         spec, follower = spec_from_args(args)
@@ -245,6 +254,26 @@ def cmd_up(args: argparse.Namespace) -> int:
         unclean = {name: code for name, code in stack.stop().items() if code != 0}
         if unclean:
             print(f"racecar: processes that did not exit cleanly: {unclean}", file=sys.stderr)
+
+
+def cmd_up_fleet(args: argparse.Namespace) -> int:
+    """`racecar up --fleet FILE | --cars N`: one car's flags that a fleet does not take are refused by name."""
+    one_car = {"--namespace": args.namespace, "--map": args.map, "--start": args.start, "--obstacle": args.obstacle,
+               "--threshold": args.threshold, "--car": args.car, "--ros2": args.ros2, "--view": args.view,
+               "--listen": args.listen, "--credentials": args.credentials}
+    given = [name for name, value in one_car.items() if value]
+    if given:
+        print(f"racecar: {', '.join(given)}: one car's; a fleet's cars take theirs from the fleet file",
+              file=sys.stderr)
+        return 2
+    try:
+        follower = load(WallFollowerParams, overrides={"side": args.side, "velocity": args.velocity,
+                                                       "desired_distance": args.desired_distance})
+    except ValueError as exc:
+        print(f"racecar: {exc}", file=sys.stderr)
+        return 2
+    ensure_compiled("racecar")
+    return fleet_up.up_fleet(args, follower)
 
 
 def add_clock_arguments(parser: argparse.ArgumentParser) -> None:

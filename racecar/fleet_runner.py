@@ -39,10 +39,10 @@ class FleetRecord:
     health: dict[str, dict[str, NodeHealth]] = field(default_factory=dict)  # per car, its services' last reports
 
 
-def sim_args(loaded: LoadedFleet, clocking: Clocking, car_files: dict[str, Path]) -> list[str]:
+def sim_args(loaded: LoadedFleet, clocking: Clocking, car_files: dict[str, Path], end: bool = True) -> list[str]:
     s = loaded.scenario
     args = ["--paused", *flags(map=_beside(loaded.path, s.map), seed=s.seed,
-                               lidar_params=_beside(loaded.path, s.lidar), end_time=s.time_limit)]
+                               lidar_params=_beside(loaded.path, s.lidar), end_time=s.time_limit if end else None)]
     for c in loaded.cars:
         args += flags(fleet_car=f"{c.name}:{c.start.x},{c.start.y},{c.start.yaw}:{car_files[c.name]}")
     if s.obstacles is not None:
@@ -64,12 +64,10 @@ def car_stack(loaded: LoadedFleet, name: str, port: int, log_dir: Path, car_file
                      host_params=LOCKSTEP_PROFILE if lockstep else None)
 
 
-def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Path | None = None) -> FleetRecord:
-    """Start the fleet's stacks, wait for its end (time limit or a collision), stop everything, return
-    each car's metrics and the inter-car events."""
-    s = loaded.scenario
-    clocking = clocking or Clocking(lockstep=True)
-    log_dir = log_dir or Path(tempfile.mkdtemp(prefix="racecar-fleet-"))
+def fleet_stacks(loaded: LoadedFleet, clocking: Clocking, log_dir: Path, port: int | None = None,
+                 end: bool = True) -> list[Stack]:
+    """The fleet's stacks, not started: the router and the sim first, then each car's four services under
+    its name. `end`: the sim ends the run at the file's time limit (a scenario), or drives on (racecar up)."""
     log_dir.mkdir(parents=True, exist_ok=True)
     fleet_world(loaded)  # a start on a wall or on another car: refused before any process
     car_files = {}
@@ -77,10 +75,20 @@ def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Pa
         (log_dir / c.name).mkdir(exist_ok=True)
         car_files[c.name] = log_dir / c.name / "car.yaml"
         car_files[c.name].write_text(yaml.safe_dump(c.car.model_dump()))
-    shared = StackSpec(log_dir=log_dir, services=("sim",), args={"sim": sim_args(loaded, clocking, car_files)},
-                       host_params=LOCKSTEP_PROFILE if clocking.lockstep else None)
-    stacks = [Stack(shared)] + [Stack(car_stack(loaded, c.name, shared.port, log_dir / c.name, car_files[c.name],
-                                                clocking.lockstep)) for c in loaded.cars]
+    shared = StackSpec(log_dir=log_dir, services=("sim",), args={"sim": sim_args(loaded, clocking, car_files, end)},
+                       host_params=LOCKSTEP_PROFILE if clocking.lockstep else None, **({"port": port} if port else {}))
+    return [Stack(shared)] + [Stack(car_stack(loaded, c.name, shared.port, log_dir / c.name, car_files[c.name],
+                                              clocking.lockstep)) for c in loaded.cars]
+
+
+def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Path | None = None) -> FleetRecord:
+    """Start the fleet's stacks, wait for its end (time limit or a collision), stop everything, return
+    each car's metrics and the inter-car events."""
+    s = loaded.scenario
+    clocking = clocking or Clocking(lockstep=True)
+    log_dir = log_dir or Path(tempfile.mkdtemp(prefix="racecar-fleet-"))
+    stacks = fleet_stacks(loaded, clocking, log_dir)
+    shared = stacks[0].spec
     monitors: dict[str, Monitor] = {}
     started: list[Stack] = []
     try:

@@ -4,13 +4,18 @@ the faster car catches up with the slower one on the same wall and never touches
 hears only its own follower, and the run is the same to the bit every time."""
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 from racecar.fleet_runner import run_fleet
 from racecar.fleet_scenario import load_fleet
+from racecar.launch import free_port
 from runtime import keys
 
 ROOT = Path(__file__).resolve().parents[2]
+UP_TIMEOUT_S = 120.0
 
 
 def test_two_cars_share_a_wall_and_the_faster_one_never_touches_the_slower(tmp_path):
@@ -35,3 +40,25 @@ def test_two_cars_share_a_wall_and_the_faster_one_never_touches_the_slower(tmp_p
         consumed = sum(health["mux"].counters.get(f"{keys.DRIVE_NAV}.{fate}", 0)
                        for fate in ("handled", "invalid", "dropped"))
         assert sent > 0 and consumed == sent, (name, sent, consumed)  # its own follower's, not the other car's
+
+
+def test_racecar_up_cars_drives_them_one_behind_the_other_and_stops_them_all(tmp_path):
+    """`racecar up --cars 2` in real time (the wall clock: its figures are the machine's), headless."""
+    result = subprocess.run([sys.executable, "-m", "racecar.cli", "up", "--cars", "2", "--sim-duration", "4",
+                             "--port", str(free_port()), "--log-dir", str(tmp_path / "logs")],
+                            capture_output=True, text=True, timeout=UP_TIMEOUT_S, cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    print(f"\n{summary}")
+    assert sorted(summary["cars"]) == ["car1", "car2"] and summary["contacts"] == 0
+    for car in summary["cars"].values():
+        assert car["sim_time_s"] >= 4.0 and car["distance_m"] > 2.0 and not car["collided"]
+    assert summary["closest_approach_m"]["car1/car2"] > 2.0  # the same speed: they keep their distance
+    for log in ("router.log", "sim.log", "car1/mux.log", "car2/perception.log"):  # one sim, each car its stack
+        assert (tmp_path / "logs" / log).stat().st_size > 0, log
+
+
+def test_racecar_up_refuses_one_cars_flags_with_a_fleet():
+    result = subprocess.run([sys.executable, "-m", "racecar.cli", "up", "--cars", "2", "--map", "builtin:loop"],
+                            capture_output=True, text=True, timeout=UP_TIMEOUT_S, cwd=ROOT)
+    assert result.returncode == 2 and "--map: one car's" in result.stderr
