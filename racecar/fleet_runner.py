@@ -81,29 +81,58 @@ def fleet_stacks(loaded: LoadedFleet, clocking: Clocking, log_dir: Path, port: i
                                               clocking.lockstep)) for c in loaded.cars]
 
 
+class RunningFleet:
+    """A fleet's stacks (fleet_stacks) once started: the world's monitor and each car's, until stop()."""
+
+    def __init__(self, loaded: LoadedFleet, stacks: list[Stack], name: str) -> None:
+        self.loaded, self.stacks, self.name = loaded, stacks, name
+        self.started: list[Stack] = []
+        self.monitors: dict[str, Monitor] = {}  # "" the world's (sim/fleet), else each car's under its name
+
+    def start(self) -> "RunningFleet":
+        """Start every process, wait for them all, and set the sim running."""
+        for stack in self.stacks:
+            self.started.append(stack.start())
+        world = self.monitors[""] = Monitor(self.stacks[0].spec.bus(), name=self.name)
+        world.wait_alive(("sim",), ALIVE_TIMEOUT_S, check=lambda: [st.check_running() for st in self.started])
+        for c, stack in zip(self.loaded.cars, self.stacks[1:]):
+            self.monitors[c.name] = Monitor(stack.spec.bus(), name=self.name)
+            self.monitors[c.name].wait_alive(CAR_SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
+        world.sim_control(keys.SIM_RESUME)
+        return self
+
+    @property
+    def world(self) -> Monitor:
+        return self.monitors[""]
+
+    @property
+    def cars(self) -> dict[str, Monitor]:
+        return {c.name: self.monitors[c.name] for c in self.loaded.cars}
+
+    def dead(self) -> dict[str, int]:
+        """Processes that exited on their own, `car1/mux` or `fleet/sim`."""
+        return {f"{st.spec.namespace or 'fleet'}/{n}": code for st in self.started for n, code in st.dead().items()}
+
+    def stop(self) -> dict[str, int | None]:
+        """Close the monitors, stop each car's services, then the sim and the router; the unclean exits."""
+        for m in self.monitors.values():
+            m.close()
+        codes: dict[str, int | None] = {}
+        for stack in reversed(self.started):
+            codes |= {f"{stack.spec.namespace or 'fleet'}/{n}": c for n, c in stack.stop().items()}
+        return {n: c for n, c in codes.items() if c != 0}
+
+
 def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Path | None = None) -> FleetRecord:
     """Start the fleet's stacks, wait for its end (time limit or a collision), stop everything, return
     each car's metrics and the inter-car events."""
     s = loaded.scenario
     clocking = clocking or Clocking(lockstep=True)
     log_dir = log_dir or Path(tempfile.mkdtemp(prefix="racecar-fleet-"))
-    stacks = fleet_stacks(loaded, clocking, log_dir)
-    shared = stacks[0].spec
-    monitors: dict[str, Monitor] = {}
-    started: list[Stack] = []
+    fleet = RunningFleet(loaded, fleet_stacks(loaded, clocking, log_dir), "fleet_runner")
     try:
-        for stack in stacks:
-            started.append(stack.start())
-        world = Monitor(shared.bus(), name="fleet_runner")
-        monitors[""] = world
-        world.wait_alive(("sim",), ALIVE_TIMEOUT_S, check=lambda: [st.check_running() for st in started])
-        for c, stack in zip(loaded.cars, stacks[1:]):
-            monitors[c.name] = Monitor(stack.spec.bus(), name="fleet_runner")
-            monitors[c.name].wait_alive(CAR_SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
-        world.sim_control(keys.SIM_RESUME)
-
-        def dead() -> dict[str, int]:
-            return {f"{st.spec.namespace or 'fleet'}/{n}": code for st in stacks for n, code in st.dead().items()}
+        fleet.start()
+        world, dead = fleet.world, fleet.dead
 
         def finished() -> bool:
             if interrupted.requested:
@@ -113,20 +142,19 @@ def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Pa
                 raise RunFailed(f"processes exited during the run: {dead()}"
                                 + (f": {failure}" if failure else "") + f" (logs in {log_dir})")
             return all(m.sim_status is not None and m.sim_status.end_reason is not None
-                       for name, m in monitors.items() if name)
+                       for m in fleet.cars.values())
 
         world.wait_for(finished, clocking.wall_budget(s.time_limit), f"the end of {loaded.path.name}")
         ended_at = time.time()
-        end_stamp = max(m.sim_status.stamp for name, m in monitors.items() if name)
-        for name, m in monitors.items():
-            if name:
-                heard_everything(m, end_stamp, ended_at, strict=clocking.lockstep)
-        status = {name: m.sim_status for name, m in monitors.items() if name}
+        end_stamp = max(m.sim_status.stamp for m in fleet.cars.values())
+        for m in fleet.cars.values():
+            heard_everything(m, end_stamp, ended_at, strict=clocking.lockstep)
+        status = {name: m.sim_status for name, m in fleet.cars.items()}
         closing = world.wait_for(lambda: next((f for f in reversed(world.fleet) if f.stamp >= end_stamp), None),
                                  STATUS_TIMEOUT_S, "the fleet's closing status")
         cars = {}
         for c in loaded.cars:
-            m, st = monitors[c.name], status[c.name]
+            m, st = fleet.cars[c.name], status[c.name]
             states = [x for x in m.states if x.stamp <= s.time_limit + 1e-9]
             f = c.follower
             metrics = scenario_metrics(states, f.side, f.desired_distance, None, st.realtime_factor,
@@ -134,18 +162,13 @@ def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Pa
             metrics["safety_stops"] = safety_stops(m.safety)
             metrics |= {"scans": st.scans, "trajectory_hash": st.trajectory_hash}
             cars[c.name] = metrics
-        health = {c.name: dict(monitors[c.name].health) for c in loaded.cars}
+        health = {name: dict(m.health) for name, m in fleet.cars.items()}
     except RunFailed:
         raise
     except (TimeoutError, RuntimeError) as exc:
         raise RunFailed(f"{exc} (logs in {log_dir})") from None
     finally:
-        for m in monitors.values():
-            m.close()
-        codes = {}
-        for stack in reversed(started):  # each car's services, then the sim and the router
-            codes |= {f"{stack.spec.namespace or 'fleet'}/{n}": c for n, c in stack.stop().items()}
-    unclean = {n: c for n, c in codes.items() if c != 0}
+        unclean = fleet.stop()
     if unclean:
         raise RunFailed(f"processes did not exit cleanly: {unclean} (logs in {log_dir})")
     return FleetRecord({

@@ -13,14 +13,12 @@ from pathlib import Path
 
 import yaml
 
-from racecar.fleet_runner import CAR_SERVICES, fleet_stacks
+from racecar.fleet_runner import RunningFleet, fleet_stacks
 from racecar.fleet_scenario import MAX_CARS, LoadedFleet, load_fleet
-from racecar.launch import ALIVE_TIMEOUT_S, Stack
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
 from racecar.runner import Clocking
 from racecar.screen import LiveLine
-from runtime import keys
 from runtime.bus import Shutdown
 from runtime.params import SimParams, WallFollowerParams, load
 from services.sim.maps import load_map
@@ -70,22 +68,13 @@ def up_fleet(args: argparse.Namespace, follower: WallFollowerParams) -> int:
     shutdown = Shutdown().install()
     print(f"racecar: fleet of {', '.join(c.name for c in loaded.cars)}; router listening on "
           f"{stacks[0].spec.router_listen}, logs in {log_dir}", file=sys.stderr)
-    started: list[Stack] = []
-    monitors: dict[str, Monitor] = {}
+    fleet = RunningFleet(loaded, stacks, "racecar_up")
     try:
-        for stack in stacks:
-            started.append(stack.start())
-        world = Monitor(stacks[0].spec.bus(), name="racecar_up")
-        monitors[""] = world
-        world.wait_alive(("sim",), ALIVE_TIMEOUT_S, check=lambda: [st.check_running() for st in started])
-        for c, stack in zip(loaded.cars, stacks[1:]):
-            monitors[c.name] = Monitor(stack.spec.bus(), name="racecar_up")
-            monitors[c.name].wait_alive(CAR_SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
-        world.sim_control(keys.SIM_RESUME)
-        cars = {c.name: monitors[c.name] for c in loaded.cars}
+        fleet.start()
+        world, cars = fleet.world, fleet.cars
         live = LiveLine(sys.stdout)
         while not shutdown.requested:
-            dead = {f"{st.spec.namespace or 'fleet'}/{n}": code for st in stacks for n, code in st.dead().items()}
+            dead = fleet.dead()
             if dead:
                 print(f"\nracecar: exited unexpectedly: {dead}", file=sys.stderr)
                 return 1
@@ -113,10 +102,6 @@ def up_fleet(args: argparse.Namespace, follower: WallFollowerParams) -> int:
         print(f"racecar: {exc} (see logs in {log_dir})", file=sys.stderr)
         return 1
     finally:
-        for m in monitors.values():
-            m.close()
-        unclean = {}
-        for stack in reversed(started):
-            unclean |= {f"{stack.spec.namespace or 'fleet'}/{n}": c for n, c in stack.stop().items() if c != 0}
+        unclean = fleet.stop()
         if unclean:
             print(f"racecar: processes that did not exit cleanly: {unclean}", file=sys.stderr)
