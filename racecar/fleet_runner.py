@@ -28,7 +28,7 @@ from racecar.runner import (
 from racecar.scenario import _beside
 from runtime import keys
 from runtime.host_tuning import LOCKSTEP_PROFILE
-from schemas import NodeHealth
+from schemas import NodeHealth, VehicleState
 
 CAR_SERVICES = ("perception", "wall_follower", "safety", "mux")  # each car's own; the sim is the fleet's
 
@@ -37,6 +37,7 @@ CAR_SERVICES = ("perception", "wall_follower", "safety", "mux")  # each car's ow
 class FleetRecord:
     metrics: dict  # {"cars": {name: metrics}, "closest_approach_m": {...}, "contacts": [...], ...}
     health: dict[str, dict[str, NodeHealth]] = field(default_factory=dict)  # per car, its services' last reports
+    states: dict[str, list[VehicleState]] = field(default_factory=dict)  # per car, its ground truth of the run
 
 
 def sim_args(loaded: LoadedFleet, clocking: Clocking, car_files: dict[str, Path], end: bool = True) -> list[str]:
@@ -163,6 +164,7 @@ def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Pa
             metrics |= {"scans": st.scans, "trajectory_hash": st.trajectory_hash}
             cars[c.name] = metrics
         health = {name: dict(m.health) for name, m in fleet.cars.items()}
+        truth = {name: [x for x in m.states if x.stamp <= s.time_limit + 1e-9] for name, m in fleet.cars.items()}
     except RunFailed:
         raise
     except (TimeoutError, RuntimeError) as exc:
@@ -178,4 +180,4 @@ def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Pa
                      for c in closing.contacts],
         "end_reason": status[loaded.cars[0].name].end_reason,
         "clock": REALTIME if not clocking.lockstep else "lockstep",
-    }, health)
+    }, health, truth)

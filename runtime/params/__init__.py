@@ -291,6 +291,15 @@ class SafetyParams(Params):
     min_hold: NonNegative
     stale_timeout: Positive
     max_check_distance: Positive
+    track_moving: bool
+    moving_baseline: Positive
+    moving_min_speed: Positive
+    moving_max_speed: Positive
+    moving_cluster_gap: Positive
+    moving_max_extent: Positive
+    moving_line_thickness: Positive
+    moving_extent_change: NonNegative
+    moving_sample_step: Positive
 
 
 class MuxInputParams(Params):

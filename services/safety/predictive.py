@@ -37,6 +37,7 @@ from runtime.params import CarParams, SafetyParams
 from runtime.scan_geometry import BeamFan, deskew
 from services.safety.assessment import Assessment, Motion
 from services.safety.beams import PerBeams
+from services.safety.moving import MovingReturns
 
 FOOTPRINT_PAD_M = 0.0  # the footprint is the car's own: the margin is in d_stop
 # Slack on the footprint's reach when points are pruned by the path's bounding box: far above the
@@ -109,6 +110,7 @@ class PredictiveSafety:
         self.scan_period = scan_period
         self.engaged_since: float | None = None
         self._trig = PerBeams(BeamFan)
+        self.moving = MovingReturns(params, car, scan_period) if params.track_moving else None
 
     @property
     def engaged(self) -> bool:
@@ -128,6 +130,8 @@ class PredictiveSafety:
         if time_increment > 0.0 and speed != 0.0:  # a sweep: every point in the frame of the stamp
             x, y = deskew(x, y, np.flatnonzero(valid) * time_increment, speed, curvature)
         points = np.column_stack([x, y])
+        if self.moving is not None:  # another car: where it can be until it has stopped, not where it is
+            points = self.moving.reach(points, self.moving.velocities(stamp, points, speed, curvature))
         v = max(speed, 0.0)  # forward motion; reversing is teleop's business
         # Speed when a stop issued now takes effect: it may still be rising toward the request.
         v_effect = v + max(0.0, min(requested_speed - v, car.max_acceleration * (car.command_delay + p.latency)))

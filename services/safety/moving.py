@@ -1,0 +1,168 @@
+"""Returns that move (another car), for the predictive stop (services/safety/predictive.py), which
+otherwise takes the world as static: which LiDAR returns belong to something moving, how fast, and
+where it can be until it has stopped.
+
+A scan's points (in the car's frame at its stamp, de-skewed) fall into clusters, broken where two
+neighbouring returns are more than `moving_cluster_gap` apart; a cluster no larger than a car
+(`moving_max_extent`) is an object, a larger one is a wall, and walls do not move. Each object is
+matched to the nearest object of the scan `moving_baseline` earlier, carried into this frame by the
+car's own motion: dead reckoning from the odometry (speed and steering), then a rotation fitted to
+the whole scan (trimmed least squares; most of what a LiDAR sees is walls), which takes up the yaw
+rate a slipping car's steering does not tell. Its velocity is its centroid's displacement over that
+time, if its size is the same (an object half revealed from behind a corner grows: that is not
+motion), and only across it if it is a line of returns (observable); it moves if that speed is above
+`moving_min_speed`.
+
+Where it can be: another car reacts as ours does, so it comes to rest within the stopping distance
+ours would need at its speed. Our stop must keep our car off every place the other can be until
+then: the segment from where it is to where it would come to rest; for something drawing away along
+our heading, only where it would come to rest, so a car that drives away does not stop ours (as the
+longitudinal rule of responsibility-sensitive safety: each car keeps its own stop short of the
+other's)."""
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from runtime.frames import arc_pose, to_frame
+from runtime.params import CarParams, SafetyParams
+
+TRIM_PASSES = 2  # alignment fits: on every match, then on the matches the first fit explains
+MIN_OBJECT_POINTS = 3  # fewer returns than this are a speck (a mixed pixel), not an object
+TIME_SLACK_S = 1e-6  # stamps are sim seconds to the nanosecond: a scan a baseline ago is one, not two
+MIN_ALIGNMENT_PAIRS = 20  # fewer matched points than this: no alignment (too little to fit three unknowns)
+
+
+def _align(previous: np.ndarray, current: np.ndarray, tolerance: float) -> float:
+    """The small rotation about the car (theta) that best carries `previous` onto `current` (pairs,
+    least squares), fitted on the pairs it explains to within `tolerance`. Only the rotation: what a
+    slipping car's odometry gets wrong is its yaw rate; its speed it knows, and a translation fitted
+    here would be fitted to the other car in a corridor, whose walls say nothing along it."""
+    keep = np.ones(len(previous), dtype=bool)
+    theta = 0.0
+    for _ in range(TRIM_PASSES):
+        if keep.sum() < MIN_ALIGNMENT_PAIRS:
+            break
+        p, q = previous[keep], current[keep]
+        # Linearised about theta = 0: q - p = theta * (-p_y, p_x).
+        lever = np.column_stack([-p[:, 1], p[:, 0]]).reshape(-1)
+        theta = float(lever @ (q - p).reshape(-1) / (lever @ lever))
+        moved = previous + theta * np.column_stack([-previous[:, 1], previous[:, 0]])
+        keep = np.hypot(*(current - moved).T) <= tolerance
+    return theta
+
+
+def objects(points: np.ndarray, gap: float, max_extent: float) -> list[np.ndarray]:
+    """The indices of each cluster of `points` (scan order) no larger than `max_extent` across:
+    a cluster breaks where two neighbouring returns are more than `gap` apart."""
+    if len(points) == 0:
+        return []
+    breaks = np.flatnonzero(np.hypot(*np.diff(points, axis=0).T) > gap) + 1
+    found = []
+    for idx in np.split(np.arange(len(points)), breaks):
+        extent = np.ptp(points[idx], axis=0)
+        if len(idx) >= MIN_OBJECT_POINTS and math.hypot(*extent) <= max_extent:
+            found.append(idx)
+    return found
+
+
+def observable(cluster: np.ndarray, shift: np.ndarray, thickness: float) -> np.ndarray:
+    """The part of an object's `shift` its returns can show: all of it for an object with breadth (a
+    car's corner, two faces); for a line of returns (one face, or a fragment of a wall at a grazing
+    angle, its beams thinned by dropouts) only the part across the line, for a line's returns slide
+    along it as the beams sweep over it, moving or not (the aperture problem)."""
+    centred = cluster - cluster.mean(axis=0)
+    values, vectors = np.linalg.eigh(centred.T @ centred / len(cluster))  # ascending
+    if math.sqrt(max(values[0], 0.0)) >= thickness:
+        return shift
+    across = vectors[:, 0]
+    return across * float(across @ shift)
+
+
+class MovingReturns:
+    def __init__(self, params: SafetyParams, car: CarParams, scan_period: float) -> None:
+        self.params, self.car, self.scan_period = params, car, scan_period
+        # The recent scans' points, each carried into the frame of the latest scan, with their stamps.
+        self.history: deque[tuple[float, np.ndarray]] = deque()
+        self.last: tuple[float, float, float] | None = None  # (stamp, speed, curvature) of the latest scan
+
+    def reset(self) -> None:
+        self.history.clear()
+        self.last = None
+
+    def _carry(self, stamp: float) -> None:
+        """Carry the history into the frame of `stamp` by the car's own motion since the latest scan
+        (dead reckoning at that scan's speed and curvature); forget what is older than the baseline."""
+        last_stamp, speed, curvature = self.last
+        ox, oy, oyaw = arc_pose(curvature, speed * (stamp - last_stamp))  # this frame's pose in the last one
+        self.history = deque((t, np.column_stack(to_frame(q[:, 0], q[:, 1], ox, oy, oyaw)))
+                             for t, q in self.history if stamp - t <= self.params.moving_baseline + TIME_SLACK_S)
+
+    def velocities(self, stamp: float, points: np.ndarray, speed: float, curvature: float) -> np.ndarray:
+        """(N, 2): each point's ground velocity in the car's frame at `stamp`, from its displacement
+        since the scan `moving_baseline` ago (zero where unknown: too little history, after a gap, a
+        point with no earlier point near enough)."""
+        p = self.params
+        finite = np.isfinite(points).all(axis=1)  # a ROS scan's inf (no return) is nowhere
+        velocity = np.zeros_like(points)
+        if not finite.all():
+            velocity[finite] = self.velocities(stamp, points[finite], speed, curvature)
+            return velocity
+        if self.last is not None and not 0.0 < stamp - self.last[0] <= p.stale_timeout:
+            self.reset()  # a gap (or time going back: a replay restarted): the car's motion is unknown
+        if self.last is not None:
+            self._carry(stamp)
+        self.last = (stamp, speed, curvature)
+        then = self.history[0] if self.history else None
+        self.history.append((stamp, points))
+        if then is None or len(points) == 0 or len(then[1]) == 0:
+            return velocity
+        age = stamp - then[0]
+        if age < p.moving_baseline - TIME_SLACK_S:
+            return velocity  # not yet a baseline's worth of history: the noise would be the velocity
+        carried = then[1]
+        gate = p.moving_max_speed * age
+        dist, idx = cKDTree(carried).query(points, distance_upper_bound=gate)
+        matched = np.isfinite(dist)
+        if matched.sum() >= MIN_ALIGNMENT_PAIRS:
+            theta = _align(carried[idx[matched]], points[matched], p.moving_min_speed * age)
+            if abs(theta) <= p.moving_max_speed * age / self.car.wheelbase:  # a correction, not a jump
+                carried = carried + theta * np.column_stack([-carried[:, 1], carried[:, 0]])
+        earlier = objects(carried, p.moving_cluster_gap, p.moving_max_extent)
+        if not earlier:
+            return velocity
+        then_c = np.array([carried[i].mean(axis=0) for i in earlier])
+        then_e = np.array([math.hypot(*np.ptp(carried[i], axis=0)) for i in earlier])
+        for idx in objects(points, p.moving_cluster_gap, p.moving_max_extent):
+            centroid, extent = points[idx].mean(axis=0), math.hypot(*np.ptp(points[idx], axis=0))
+            k = int(np.argmin(np.hypot(*(then_c - centroid).T)))
+            shift = centroid - then_c[k]
+            if math.hypot(*shift) <= gate and abs(extent - then_e[k]) <= p.moving_extent_change:
+                velocity[idx] = observable(points[idx], shift, p.moving_line_thickness) / age
+        return velocity
+
+    def reach(self, points: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """The static points, and for each moving one the places it can be until it has stopped (see
+        the module's docstring), on a grid of `moving_sample_step`: the points the swept footprint
+        must not touch."""
+        p, car = self.params, self.car
+        speed = np.hypot(velocity[:, 0], velocity[:, 1])
+        moving = speed > p.moving_min_speed
+        if not moving.any():
+            return points
+        mp, mv, ms = points[moving], velocity[moving], speed[moving]
+        # As ours would: its delay, and a scan's travel, for it is seen a scan at a time too.
+        rest = np.array([car.braking_distance(u, car.command_delay + p.latency + self.scan_period) for u in ms])
+        direction = mv / ms[:, None]
+        steps = np.ceil(rest / p.moving_sample_step).astype(int)
+        k = np.arange(int(steps.max()) + 1)
+        fraction = np.minimum(k[None, :] / np.maximum(steps, 1)[:, None], 1.0)  # (moving, samples) in [0, 1]
+        receding = mv[:, 0] > 0.0  # along our heading: only where it would come to rest
+        fraction[receding] = 1.0
+        sx = mp[:, 0:1] + direction[:, 0:1] * rest[:, None] * fraction
+        sy = mp[:, 1:2] + direction[:, 1:2] * rest[:, None] * fraction
+        grid = np.unique(np.round(np.column_stack([sx.ravel(), sy.ravel()]) / p.moving_sample_step), axis=0)
+        return np.concatenate([points[~moving], grid * p.moving_sample_step])
