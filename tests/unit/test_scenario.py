@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from racecar.fleet_scenario import fleet_world, is_fleet_file, load_fleet
 from racecar.metrics import STOPPED_SPEED, reached, scenario_metrics
 from racecar.scenario import LoadedScenario, ScenarioError, load_scenario
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
@@ -119,7 +120,17 @@ def test_absolute_map_path(tmp_path):
     assert Path(loaded.map_spec) == map_path.resolve()
 
 
-@pytest.mark.parametrize("path", sorted(SCENARIO_DIR.glob("*.yaml")), ids=lambda p: p.name)
+ONE_CAR = [p for p in sorted(SCENARIO_DIR.glob("*.yaml")) if not is_fleet_file(p)]
+FLEETS = [p for p in sorted(SCENARIO_DIR.glob("*.yaml")) if is_fleet_file(p)]
+
+
+@pytest.mark.parametrize("path", FLEETS, ids=lambda p: p.name)
+def test_committed_fleet_scenarios_load_with_every_car_clear(path):
+    fleet = fleet_world(load_fleet(path))  # starts clear of the walls and of each other, or ScenarioError
+    assert len(fleet.cars) >= 2 and all(gap > 0.0 for gap in fleet.closest.values())
+
+
+@pytest.mark.parametrize("path", ONE_CAR, ids=lambda p: p.name)
 def test_committed_example_scenarios_load(path):
     loaded = load_scenario(path)
     assert loaded.scenario.time_limit > 0
