@@ -1,7 +1,7 @@
 """Same scenario, same answer: a scenario file run several times through the whole multi-process
 stack, on an idle machine and with busy-loop processes pinned to every core, printing each run's
-trajectory hash (SHA-256 over every state of the run, sim/status), its metrics, its late commands
-and its real-time factor.
+trajectory hash (SHA-256 over every state of the run, sim/status; for a fleet, over every car's),
+its metrics, its late commands and its real-time factor.
 
     python -m benchmarks.determinism [FILE ...] [--runs 5] [--loaded-runs 5] [--realtime]
 
@@ -11,6 +11,7 @@ same runs (the hashes differ; late commands and safety stops are counted).
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import subprocess
@@ -21,6 +22,8 @@ from pathlib import Path
 
 from benchmarks import cli
 from racecar import runner
+from racecar.fleet_runner import run_fleet
+from racecar.fleet_scenario import is_fleet_file, load_fleet
 from racecar.runner import Clocking, RunFailed, run_scenario
 from racecar.scenario import load_scenario
 
@@ -69,15 +72,36 @@ class BusyLoops:
             process.wait()
 
 
+def fleet_metrics(fleet: dict) -> dict:
+    """A fleet run's metrics in a one-car run's shape, for the same report: one hash over every car's,
+    the worst error, the sums of what is counted; every car's own metrics (less the machine's real-time
+    factor) and the inter-car events kept beside them to be judged too."""
+    cars = fleet["cars"].values()
+    digest = hashlib.sha256("".join(c["trajectory_hash"] for c in cars).encode()).hexdigest()
+    return {"trajectory_hash": digest, "mean_abs_error_m": max(c["mean_abs_error_m"] for c in cars),
+            "max_abs_error_m": max(c["max_abs_error_m"] for c in cars), "time_s": max(c["time_s"] for c in cars),
+            "late_commands": sum(c["late_commands"] or 0 for c in cars),
+            "safety_stops": sum(c["safety_stops"] for c in cars), "scans": sum(c["scans"] for c in cars),
+            "realtime_factor": min(c["realtime_factor"] for c in cars),
+            "cars": {name: {k: v for k, v in c.items() if k not in WALL_CLOCK_METRICS}
+                     for name, c in fleet["cars"].items()},
+            "closest_approach_m": fleet["closest_approach_m"], "contacts": fleet["contacts"]}
+
+
+def run_once(path: Path, clocking: Clocking) -> dict:
+    if is_fleet_file(path):
+        return fleet_metrics(run_fleet(load_fleet(path), clocking).metrics)
+    return run_scenario(load_scenario(path), clocking).metrics
+
+
 def run_file(path: Path, clocking: Clocking, loaded: bool) -> Run:
-    scenario = load_scenario(path)
     started = time.monotonic()
     if loaded:
         with BusyLoops():
-            record = run_scenario(scenario, clocking)
+            metrics = run_once(path, clocking)
     else:
-        record = run_scenario(scenario, clocking)
-    return Run(loaded, record.metrics, time.monotonic() - started)
+        metrics = run_once(path, clocking)
+    return Run(loaded, metrics, time.monotonic() - started)
 
 
 def runs_of(path: Path, clocking: Clocking, idle: int, loaded: int) -> list[Run]:

@@ -259,8 +259,7 @@ def cmd_up(args: argparse.Namespace) -> int:
 def cmd_up_fleet(args: argparse.Namespace) -> int:
     """`racecar up --fleet FILE | --cars N`: one car's flags that a fleet does not take are refused by name."""
     one_car = {"--namespace": args.namespace, "--map": args.map, "--start": args.start, "--obstacle": args.obstacle,
-               "--threshold": args.threshold, "--car": args.car, "--ros2": args.ros2, "--view": args.view,
-               "--listen": args.listen, "--credentials": args.credentials}
+               "--threshold": args.threshold, "--car": args.car, "--ros2": args.ros2, "--view": args.view}
     given = [name for name, value in one_car.items() if value]
     if given:
         print(f"racecar: {', '.join(given)}: one car's; a fleet's cars take theirs from the fleet file",

@@ -8,12 +8,25 @@ import argparse
 import base64
 import json
 import os
+import re
 import secrets
 import sys
 from pathlib import Path
 
 from racecar import certificates
-from runtime.access import DICTIONARY_FILE, ROLES, ROUTER_USER, role_file, router_acl
+from runtime.access import (
+    CAR_ROLES,
+    DICTIONARY_FILE,
+    FLEET_FILE,
+    FLEET_ROLES,
+    ROLES,
+    ROUTER_USER,
+    fleet_acl,
+    fleet_user,
+    role_file,
+    router_acl,
+)
+from schemas.messages import CAR_NAME_PATTERN
 
 PASSWORD_BYTES = 24  # 192 bits from the OS's CSPRNG, URL-safe text
 PRIVATE_FILE = 0o600
@@ -33,7 +46,7 @@ CONTAINER_DIR = "/run/secrets"  # where docker-compose.yml mounts the router's c
 COMPOSE_LISTEN = "tcp/0.0.0.0:7447"
 
 
-def zenohd_config(password: str, tls: bool, namespace: str = "") -> dict:
+def zenohd_config(password: str, tls: bool, namespace: str = "", cars: tuple[str, ...] = ()) -> dict:
     """A zenohd configuration for the compose router (the eclipse/zenoh image): the same
     authentication and roles as `python -m racecar.router --credentials`, its files at CONTAINER_DIR."""
     config: dict = {
@@ -42,17 +55,19 @@ def zenohd_config(password: str, tls: bool, namespace: str = "") -> dict:
         "scouting": {"multicast": {"enabled": False}},
         "transport": {"auth": {"usrpwd": {"user": ROUTER_USER, "password": password,
                                           "dictionary_file": f"{CONTAINER_DIR}/{DICTIONARY_FILE}"}}},
-        "access_control": router_acl(namespace),
+        "access_control": fleet_acl(cars) if cars else router_acl(namespace),
     }
     if tls:
         config["transport"]["link"] = {"tls": certificates.listen_files(CONTAINER_DIR)}
     return config
 
 
-def init(directory: Path, force: bool = False, tls_hosts: tuple[str, ...] = (), namespace: str = "") -> list[Path]:
+def init(directory: Path, force: bool = False, tls_hosts: tuple[str, ...] = (), namespace: str = "",
+         cars: tuple[str, ...] = ()) -> list[Path]:
     """Write fresh credentials into `directory`; refuses to replace existing ones unless `force`.
     With `tls_hosts`, also a CA and the router's certificate for those names (and loopback), and
-    every role file carries the CA."""
+    every role file carries the CA. With `cars`, a fleet's: the sim's, the fleet operator's and monitor's
+    files in `directory`, each car's roles' in `directory/CAR` (runtime/access.py fleet_acl)."""
     dictionary = directory / DICTIONARY_FILE
     if dictionary.exists() and not force:
         raise FileExistsError(f"{dictionary} exists: credentials are already there (--force replaces them, "
@@ -69,15 +84,25 @@ def init(directory: Path, force: bool = False, tls_hosts: tuple[str, ...] = (), 
             written.append(directory / name)
         link = {"link": {"tls": {"root_ca_certificate_base64":
                                  base64.b64encode(pems[certificates.CA_FILE]).decode()}}}
-    for role in ROLES:
-        path = role_file(str(directory), role)
-        body = {"transport": {"auth": {"usrpwd": {"user": role, "password": passwords[role]}}, **link}}
+    users = [(role, role_file(str(directory), role)) for role in ROLES]
+    if cars:  # a fleet: its sim, operator and monitor here; each car's roles in its own directory
+        users = [(role, role_file(str(directory), role)) for role in FLEET_ROLES]
+        for car in cars:
+            (directory / car).mkdir(exist_ok=True)
+            os.chmod(directory / car, PRIVATE_DIR)
+            users += [(fleet_user(car, role), role_file(str(directory / car), role)) for role in CAR_ROLES]
+        passwords |= {user: secrets.token_urlsafe(PASSWORD_BYTES) for user, _ in users}
+        _write_private(directory / FLEET_FILE, json.dumps({"cars": list(cars)}) + "\n")
+        written.append(directory / FLEET_FILE)
+    for user, path in users:
+        body = {"transport": {"auth": {"usrpwd": {"user": user, "password": passwords[user]}}, **link}}
         _write_private(path, json.dumps(body, indent=2) + "\n")
         written.append(path)
+    passwords = {user: passwords[user] for user in (ROUTER_USER, *(u for u, _ in users))}
     _write_private(dictionary, "".join(f"{user}:{password}\n" for user, password in passwords.items()))
     written.append(dictionary)
     zenohd = directory / ZENOHD_FILE
-    config = zenohd_config(passwords[ROUTER_USER], bool(tls_hosts), namespace)
+    config = zenohd_config(passwords[ROUTER_USER], bool(tls_hosts), namespace, cars)
     _write_private(zenohd, json.dumps(config, indent=2) + "\n")
     written.append(zenohd)
     return written
@@ -93,12 +118,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     make.add_argument("--tls", nargs="+", default=(), metavar="HOST",
                       help="also a CA and a router certificate for these names or addresses, for tls/ endpoints")
     make.add_argument("--namespace", default="", help="the car's key prefix, for the compose router's roles")
+    make.add_argument("--fleet", metavar="CAR,CAR", help="a fleet's credentials: each car's roles in DIR/CAR, "
+                                                         "acting under its name only")
     make.set_defaults(func=_cmd_init)
 
 
 def _cmd_init(args: argparse.Namespace) -> int:
     try:
-        init(args.directory, args.force, tuple(args.tls), args.namespace.strip("/"))
+        cars = tuple(c for c in (args.fleet or "").split(",") if c)
+        bad = [c for c in cars if not re.fullmatch(CAR_NAME_PATTERN, c)]
+        if bad or len(set(cars)) != len(cars):
+            print(f"racecar: --fleet {args.fleet}: distinct names of 1-32 letters, digits, _ or -", file=sys.stderr)
+            return 2
+        init(args.directory, args.force, tuple(args.tls), args.namespace.strip("/"), cars)
     except (FileExistsError, OSError) as exc:
         print(f"racecar: {exc}", file=sys.stderr)
         return 1

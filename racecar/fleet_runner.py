@@ -27,6 +27,7 @@ from racecar.runner import (
 )
 from racecar.scenario import _beside
 from runtime import keys
+from runtime.access import CredentialsError, fleet_cars
 from runtime.host_tuning import LOCKSTEP_PROFILE
 from schemas import NodeHealth, VehicleState
 
@@ -54,32 +55,45 @@ def sim_args(loaded: LoadedFleet, clocking: Clocking, car_files: dict[str, Path]
     return args + ["--end-on-collision", *clocking.sim_flags()]
 
 
-def car_stack(loaded: LoadedFleet, name: str, port: int, log_dir: Path, car_file: Path, lockstep: bool) -> StackSpec:
+def car_stack(loaded: LoadedFleet, name: str, port: int, log_dir: Path, car_file: Path, lockstep: bool,
+              credentials: str | None = None) -> StackSpec:
     car = next(c for c in loaded.cars if c.name == name)
     follower_file = log_dir / "wall_follower.yaml"
     follower_file.write_text(yaml.safe_dump(car.follower.model_dump()))
     common = flags(car_params=car_file)
     return StackSpec(port=port, namespace=name, start_router=False, services=CAR_SERVICES, log_dir=log_dir,
+                     credentials=credentials,
                      args={"perception": common, "wall_follower": common + flags(params=follower_file),
                            "safety": common, "mux": common},
                      host_params=LOCKSTEP_PROFILE if lockstep else None)
 
 
 def fleet_stacks(loaded: LoadedFleet, clocking: Clocking, log_dir: Path, port: int | None = None,
-                 end: bool = True) -> list[Stack]:
+                 end: bool = True, credentials: str | None = None, listen: str | None = None) -> list[Stack]:
     """The fleet's stacks, not started: the router and the sim first, then each car's four services under
-    its name. `end`: the sim ends the run at the file's time limit (a scenario), or drives on (racecar up)."""
+    its name. `end`: the sim ends the run at the file's time limit (a scenario), or drives on (racecar up).
+    `credentials`: a fleet's (`racecar credentials init DIR --fleet CARS`): the sim signs in from DIR, each
+    car's services from DIR/CAR, so each may act under its own name only."""
     log_dir.mkdir(parents=True, exist_ok=True)
     fleet_world(loaded)  # a start on a wall or on another car: refused before any process
+    names = [c.name for c in loaded.cars]
+    if credentials is not None:
+        cars = fleet_cars(credentials)
+        missing = [n for n in names if cars is None or n not in cars]
+        if missing:
+            raise CredentialsError(f"{credentials} has no credentials for {', '.join(missing)}: make a fleet's with "
+                                   f"`racecar credentials init DIR --fleet {','.join(names)}`")
     car_files = {}
     for c in loaded.cars:
         (log_dir / c.name).mkdir(exist_ok=True)
         car_files[c.name] = log_dir / c.name / "car.yaml"
         car_files[c.name].write_text(yaml.safe_dump(c.car.model_dump()))
     shared = StackSpec(log_dir=log_dir, services=("sim",), args={"sim": sim_args(loaded, clocking, car_files, end)},
-                       host_params=LOCKSTEP_PROFILE if clocking.lockstep else None, **({"port": port} if port else {}))
+                       host_params=LOCKSTEP_PROFILE if clocking.lockstep else None, credentials=credentials,
+                       listen=listen, **({"port": port} if port else {}))
     return [Stack(shared)] + [Stack(car_stack(loaded, c.name, shared.port, log_dir / c.name, car_files[c.name],
-                                              clocking.lockstep)) for c in loaded.cars]
+                                              clocking.lockstep, credentials and str(Path(credentials) / c.name)))
+                              for c in loaded.cars]
 
 
 class RunningFleet:
@@ -124,13 +138,14 @@ class RunningFleet:
         return {n: c for n, c in codes.items() if c != 0}
 
 
-def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Path | None = None) -> FleetRecord:
+def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Path | None = None,
+              credentials: str | None = None) -> FleetRecord:
     """Start the fleet's stacks, wait for its end (time limit or a collision), stop everything, return
     each car's metrics and the inter-car events."""
     s = loaded.scenario
     clocking = clocking or Clocking(lockstep=True)
     log_dir = log_dir or Path(tempfile.mkdtemp(prefix="racecar-fleet-"))
-    fleet = RunningFleet(loaded, fleet_stacks(loaded, clocking, log_dir), "fleet_runner")
+    fleet = RunningFleet(loaded, fleet_stacks(loaded, clocking, log_dir, credentials=credentials), "fleet_runner")
     try:
         fleet.start()
         world, dead = fleet.world, fleet.dead

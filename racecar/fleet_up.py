@@ -61,7 +61,7 @@ def up_fleet(args: argparse.Namespace, follower: WallFollowerParams) -> int:
     try:
         loaded: LoadedFleet = load_fleet(args.fleet if args.fleet else cars_fleet(args.cars, follower, log_dir))
         stacks = fleet_stacks(loaded, Clocking(lockstep=args.lockstep, time_scale=args.time_scale), log_dir,
-                              port=args.port, end=False)
+                              port=args.port, end=False, credentials=args.credentials, listen=args.listen)
     except ValueError as exc:  # ScenarioError too
         print(f"racecar: {exc}", file=sys.stderr)
         return 2

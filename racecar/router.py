@@ -21,7 +21,7 @@ import zenoh
 
 from racecar.certificates import router_tls
 from runtime import host_tuning
-from runtime.access import CredentialsError, check_exposure, router_acl, router_auth
+from runtime.access import CredentialsError, check_exposure, fleet_acl, fleet_cars, router_acl, router_auth
 from runtime.bus import DEFAULT_ENDPOINT, Shutdown, add_host_arguments, setup_logging, zenoh_config
 from runtime.params import HostParams, ParamError, load
 from runtime.session import zenoh_reason
@@ -58,8 +58,10 @@ def main(argv: list[str] | None = None) -> int:
         log.error("a tls/ endpoint needs the router's certificate: racecar credentials init DIR --tls HOST")
         return BAD_USAGE
     config = zenoh_config("router", listen=listen, base_file=args.zenoh_config, auth=auth, tls=tls)
-    if auth is not None:
-        config.insert_json5("access_control", json.dumps(router_acl(args.namespace.strip("/"))))
+    if auth is not None:  # a fleet's credentials scope each car's roles to its name, one car's to --namespace
+        cars = fleet_cars(args.credentials)
+        acl = fleet_acl(cars) if cars is not None else router_acl(args.namespace.strip("/"))
+        config.insert_json5("access_control", json.dumps(acl))
     shutdown = Shutdown().install()
     tuning = host_tuning.tune("router", host, log)  # before the session: its threads inherit the scheduling
     try:

@@ -85,51 +85,77 @@ def _rule(rule_id: str, messages: list[str], flows: list[str], key_exprs: list[s
     return {"id": rule_id, "permission": "allow", "messages": messages, "flows": flows, "key_exprs": key_exprs}
 
 
-def router_acl(namespace: str = "", mux: MuxParams | None = None) -> dict:
-    """The router's `access_control` section: deny by default, allow each role its grants.
+def _subject_rules(subject: str, role: str, g: Grants, namespaces: tuple[str, ...]) -> list[dict]:
+    """The rules of one subject (a username) of `role`, its grants under each of `namespaces`.
     Flows are the router's: ingress is what a client sends it, egress what it forwards to one."""
+    def scoped(templates) -> list[str]:
+        return [_scoped(ns, k) for ns in namespaces for k in templates]
+
+    own_keys = (keys.HEALTH, keys.LOOP_ACK) if role in NODES else ()  # its health report and loop account
+    publishes = scoped(g.publishes) + scoped(k.format(service=role) for k in own_keys)
+    subscribes, answers, queries = scoped(g.subscribes), scoped(g.answers), scoped(g.queries)
+    alive_all = scoped([keys.ALIVE.format(service="*")])
     rules: list[dict] = []
-    subjects: list[dict] = []
-    policies: list[dict] = []
-    alive_all = _scoped(namespace, keys.ALIVE.format(service="*"))
-    for role, g in grants(mux).items():
-        own_keys = (keys.HEALTH, keys.LOOP_ACK) if role in NODES else ()  # its health report and loop account
-        own = [_scoped(namespace, k.format(service=role)) for k in own_keys]
-        publishes = [_scoped(namespace, k) for k in g.publishes] + own
-        subscribes = [_scoped(namespace, k) for k in g.subscribes]
-        answers = [_scoped(namespace, k) for k in g.answers]
-        queries = [_scoped(namespace, k) for k in g.queries]
-        ids = []
 
-        def add(suffix: str, messages: list[str], flows: list[str], key_exprs: list[str]) -> None:
-            if key_exprs:
-                ids.append(f"{role} {suffix}")
-                rules.append(_rule(ids[-1], messages, flows, key_exprs))
+    def add(suffix: str, messages: list[str], flows: list[str], key_exprs: list[str]) -> None:
+        if key_exprs:
+            rules.append(_rule(f"{subject} {suffix}", messages, flows, key_exprs))
 
-        # A publisher sends only where it has been told of a subscriber, a querier only where of a
-        # queryable: each needs the other side's declarations forwarded to it, wildcards included
-        # (a `health/*` subscriber is not within `health/sim`), so all of them. A declaration
-        # carries no data; what flows is still only what the rules above and below allow.
-        everything = [_scoped(namespace, EVERYTHING)]
-        add("publishes", ["put", "delete"], ["ingress"], publishes)
-        add("learns of subscribers", ["declare_subscriber"], ["egress"], everything if publishes else [])
-        add("subscribes", ["declare_subscriber"], ["ingress"], subscribes)
-        add("receives", ["put", "delete"], ["egress"], subscribes)
-        add("answers", ["declare_queryable", "reply"], ["ingress"], answers)
-        add("is asked", ["query"], ["egress"], answers)
-        add("queries", ["query"], ["ingress"], queries)
-        add("learns of queryables", ["declare_queryable"], ["egress"], everything if queries else [])
-        add("gets replies", ["reply"], ["egress"], queries)
-        if role in NODES:
-            tokens = [keys.ALIVE.format(service=role)] + ([keys.LOCKSTEP_ACTIVE] if role == "sim" else [])
-            add("is alive", ["liveliness_token"], ["ingress"], [_scoped(namespace, k) for k in tokens])
-        # Everyone may see who is alive: the launcher waits on it, the monitor shows it.
-        add("sees liveliness", ["declare_liveliness_subscriber", "liveliness_query"], ["ingress"], [alive_all])
-        add("is told liveliness", ["liveliness_token", "reply"], ["egress"], [alive_all])
-        subjects.append({"id": role, "usernames": [role]})
-        policies.append({"id": role, "rules": ids, "subjects": [role]})
-    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
-            "policies": policies}
+    # A publisher sends only where it has been told of a subscriber, a querier only where of a
+    # queryable: each needs the other side's declarations forwarded to it, wildcards included
+    # (a `health/*` subscriber is not within `health/sim`), so all of them. A declaration
+    # carries no data; what flows is still only what the rules above and below allow.
+    everything = scoped([EVERYTHING])
+    add("publishes", ["put", "delete"], ["ingress"], publishes)
+    add("learns of subscribers", ["declare_subscriber"], ["egress"], everything if publishes else [])
+    add("subscribes", ["declare_subscriber"], ["ingress"], subscribes)
+    add("receives", ["put", "delete"], ["egress"], subscribes)
+    add("answers", ["declare_queryable", "reply"], ["ingress"], answers)
+    add("is asked", ["query"], ["egress"], answers)
+    add("queries", ["query"], ["ingress"], queries)
+    add("learns of queryables", ["declare_queryable"], ["egress"], everything if queries else [])
+    add("gets replies", ["reply"], ["egress"], queries)
+    if role in NODES:
+        tokens = [keys.ALIVE.format(service=role)] + ([keys.LOCKSTEP_ACTIVE] if role == "sim" else [])
+        add("is alive", ["liveliness_token"], ["ingress"], scoped(tokens))
+    # Everyone may see who is alive: the launcher waits on it, the monitor shows it.
+    add("sees liveliness", ["declare_liveliness_subscriber", "liveliness_query"], ["ingress"], alive_all)
+    add("is told liveliness", ["liveliness_token", "reply"], ["egress"], alive_all)
+    return rules
+
+
+def _acl(subjects: list[tuple[str, str, tuple[str, ...]]], mux: MuxParams | None) -> dict:
+    """Deny by default; each (username, role, namespaces) allowed its role's grants under those."""
+    table = grants(mux)
+    rules, ids, policies = [], [], []
+    for subject, role, namespaces in subjects:
+        own = _subject_rules(subject, role, table[role], namespaces)
+        rules += own
+        ids.append({"id": subject, "usernames": [subject]})
+        policies.append({"id": subject, "rules": [r["id"] for r in own], "subjects": [subject]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": ids, "policies": policies}
+
+
+def router_acl(namespace: str = "", mux: MuxParams | None = None) -> dict:
+    """The router's `access_control` section for one car: deny by default, allow each role its grants."""
+    return _acl([(role, role, (namespace,)) for role in grants(mux)], mux)
+
+
+FLEET_ROLES = ("sim", OPERATOR, MONITOR)  # a fleet's own: its one sim, and who may drive or watch every car
+CAR_ROLES = tuple(r for r in ROLES if r not in ("sim",))  # each car's: its services, and its own operator ...
+
+
+def fleet_user(car: str, role: str) -> str:
+    """A car's role's username in a fleet (`car1.perception`): its credential lets it act under car1/ only."""
+    return f"{car}.{role}"
+
+
+def fleet_acl(cars: tuple[str, ...], mux: MuxParams | None = None) -> dict:
+    """The router's `access_control` for a fleet: each car's services and its own operator and monitor
+    under its name only; the sim (it is every car's) and the fleet's operator and monitor under all."""
+    every = ("", *cars)
+    return _acl([(role, role, every) for role in FLEET_ROLES]
+                + [(fleet_user(car, role), role, (car,)) for car in cars for role in CAR_ROLES], mux)
 
 
 # ------------------------------------------------------------ credentials
@@ -138,6 +164,22 @@ def router_acl(namespace: str = "", mux: MuxParams | None = None) -> dict:
 # machine needs only its role's file.
 DICTIONARY_FILE = "users.txt"
 ROUTER_USER = "router"
+FLEET_FILE = "fleet.json"  # a fleet's credentials (`init --fleet`): the cars, each a directory of its roles' files
+
+
+def fleet_cars(credentials: str | None) -> tuple[str, ...] | None:
+    """The cars a credentials directory was made for (`racecar credentials init DIR --fleet ...`); None for
+    one car's. CredentialsError if the file is unreadable."""
+    if not credentials or not Path(credentials).is_dir() or not (Path(credentials) / FLEET_FILE).exists():
+        return None
+    path = Path(credentials) / FLEET_FILE
+    try:
+        cars = json.loads(path.read_text())["cars"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise CredentialsError(f"{path} is not a fleet's credentials file: {exc}") from None
+    if not isinstance(cars, list) or not all(isinstance(c, str) and c for c in cars):
+        raise CredentialsError(f"{path}: cars must be a list of names")
+    return tuple(cars)
 
 
 class CredentialsError(ValueError):

@@ -9,13 +9,24 @@ import subprocess
 import sys
 from pathlib import Path
 
-from racecar.fleet_runner import run_fleet
+import pytest
+
+from racecar.credentials import init
+from racecar.fleet_runner import RunningFleet, fleet_stacks, run_fleet
 from racecar.fleet_scenario import load_fleet
 from racecar.launch import free_port
+from racecar.monitor import Monitor
+from racecar.runner import Clocking
 from runtime import keys
+from runtime.access import OPERATOR, CredentialsError
+from runtime.bus import BusConfig
+from schemas import ParamsReply
 
 ROOT = Path(__file__).resolve().parents[2]
 UP_TIMEOUT_S = 120.0
+OPEN_TIMEOUT_S = 10.0
+QUERY_TIMEOUT_S = 3.0  # a refused query gets no reply: this is how long refusal takes to show
+GET = keys.PARAMS_GET.format(service="wall_follower")
 
 
 def test_two_cars_share_a_wall_and_the_faster_one_never_touches_the_slower(tmp_path):
@@ -74,3 +85,39 @@ def test_racecar_up_refuses_one_cars_flags_with_a_fleet():
     result = subprocess.run([sys.executable, "-m", "racecar.cli", "up", "--cars", "2", "--map", "builtin:loop"],
                             capture_output=True, text=True, timeout=UP_TIMEOUT_S, cwd=ROOT)
     assert result.returncode == 2 and "--map: one car's" in result.stderr
+
+
+def test_with_a_fleets_credentials_each_cars_roles_act_under_its_name_only(tmp_path):
+    """`racecar credentials init DIR --fleet car1,car2`: the fleet drives with every process signed in, and
+    car1's operator may set car1's parameters but is refused car2's; the fleet's operator may set both."""
+    credentials = tmp_path / "credentials"
+    init(credentials, cars=("car1", "car2"))
+    loaded = load_fleet(ROOT / "scenarios" / "fleet_loop_head_on.yaml")
+    stacks = fleet_stacks(loaded, Clocking(lockstep=False), tmp_path / "logs", end=False,
+                          credentials=str(credentials))
+    fleet = RunningFleet(loaded, stacks, "test")
+    try:
+        fleet.start()
+        car2 = fleet.cars["car2"]
+        car2.wait_for(lambda: car2.states and car2.states[-1].speed > 0.5, UP_TIMEOUT_S, "car2 driving")
+        endpoint = stacks[0].spec.endpoint
+
+        def asks(own: Path, namespace: str) -> bool:
+            with Monitor(BusConfig(connect=(endpoint,), namespace=namespace, credentials=str(own), role=OPERATOR,
+                                   open_timeout_s=OPEN_TIMEOUT_S), name="test_operator") as mon:
+                try:
+                    return mon.query(GET, None, ParamsReply, QUERY_TIMEOUT_S).ok
+                except TimeoutError:
+                    return False
+
+        assert asks(credentials / "car1", "car1") and not asks(credentials / "car1", "car2")
+        assert asks(credentials, "car1") and asks(credentials, "car2")  # the fleet's operator: every car
+    finally:
+        assert fleet.stop() == {}
+
+
+def test_a_fleet_is_refused_credentials_without_its_cars(tmp_path):
+    init(tmp_path / "one_car")
+    with pytest.raises(CredentialsError, match="no credentials for car1, car2"):
+        fleet_stacks(load_fleet(ROOT / "scenarios" / "fleet_loop_head_on.yaml"), Clocking(), tmp_path / "logs",
+                     credentials=str(tmp_path / "one_car"))

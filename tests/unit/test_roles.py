@@ -21,6 +21,8 @@ from runtime.access import (
     CredentialsError,
     check_exposure,
     client_credentials,
+    fleet_acl,
+    fleet_user,
     grants,
     is_loopback,
     router_acl,
@@ -137,3 +139,18 @@ def test_the_compose_routers_config_is_a_valid_zenoh_config_with_the_roles(tmp_p
     assert config["transport"]["auth"]["usrpwd"]["dictionary_file"] == f"{CONTAINER_DIR}/{DICTIONARY_FILE}"
     assert config["access_control"] == router_acl("car1")
     assert config["transport"]["auth"]["usrpwd"]["password"] == router_auth(str(tmp_path))["password"]
+
+
+def test_a_fleets_acl_scopes_each_cars_roles_to_its_name_and_the_sim_to_every_car():
+    acl = fleet_acl(("car1", "car2"))
+    by_id = {r["id"]: r for r in acl["rules"]}
+    assert {s["id"] for s in acl["subjects"]} == {"sim", OPERATOR, MONITOR} | {
+        fleet_user(car, role) for car in ("car1", "car2") for role in ROLES if role != "sim"}
+    sim = by_id["sim publishes"]["key_exprs"]
+    assert {"car1/scan", "car2/scan", "sim/fleet", "car1/sim/status"} <= set(sim)
+    own = by_id["car1.perception publishes"]["key_exprs"]
+    assert "car1/perception/wall" in own and all(k.startswith("car1/") for k in own)
+    asks = by_id["car1.operator queries"]["key_exprs"]
+    assert asks and all(k.startswith("car1/") for k in asks)
+    assert {"car1/drive/teleop", "car2/drive/teleop"} <= set(by_id["operator publishes"]["key_exprs"])
+    assert acl["default_permission"] == "deny"
