@@ -15,6 +15,7 @@ from pathlib import Path
 
 from racecar import certificates
 from runtime.access import (
+    CAR_FILE,
     CAR_ROLES,
     DICTIONARY_FILE,
     FLEET_FILE,
@@ -92,13 +93,20 @@ def init(directory: Path, force: bool = False, tls_hosts: tuple[str, ...] = (), 
             os.chmod(directory / car, PRIVATE_DIR)
             users += [(fleet_user(car, role), role_file(str(directory / car), role)) for role in CAR_ROLES]
         passwords |= {user: secrets.token_urlsafe(PASSWORD_BYTES) for user, _ in users}
+        passwords |= {fleet_user(car, ROUTER_USER): secrets.token_urlsafe(PASSWORD_BYTES) for car in cars}
         _write_private(directory / FLEET_FILE, json.dumps({"cars": list(cars)}) + "\n")
         written.append(directory / FLEET_FILE)
+        for car in cars:  # what a car on a host of its own needs: its router's dictionary, which car it is
+            mine = [ROUTER_USER, fleet_user(car, ROUTER_USER), *(fleet_user(car, role) for role in CAR_ROLES)]
+            _write_private(directory / car / DICTIONARY_FILE, "".join(f"{u}:{passwords[u]}\n" for u in mine))
+            _write_private(directory / car / CAR_FILE, json.dumps({"car": car}) + "\n")
+            written += [directory / car / DICTIONARY_FILE, directory / car / CAR_FILE]
     for user, path in users:
         body = {"transport": {"auth": {"usrpwd": {"user": user, "password": passwords[user]}}, **link}}
         _write_private(path, json.dumps(body, indent=2) + "\n")
         written.append(path)
-    passwords = {user: passwords[user] for user in (ROUTER_USER, *(u for u, _ in users))}
+    passwords = {user: passwords[user] for user in (ROUTER_USER, *(u for u, _ in users),
+                                                     *(fleet_user(car, ROUTER_USER) for car in cars))}
     _write_private(dictionary, "".join(f"{user}:{password}\n" for user, password in passwords.items()))
     written.append(dictionary)
     zenohd = directory / ZENOHD_FILE

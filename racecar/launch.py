@@ -120,6 +120,10 @@ class StackSpec:
     view: list[str] | None = None  # `racecar view` flags (--view-host, ports): run the live view too; None: no view
     # host.yaml (or a profile of it) for every process, unless RACECAR_HOST_PARAMS names one; None: the packaged
     host_params: str | None = None
+    uplink: str | None = None  # the router links to this one (a fleet car's router to the base station's)
+    # Every process run through this command first, e.g. `ip netns exec car1`: a stack on a host of its own
+    # (then each process its own interpreter: a fork server's children share its network namespace).
+    prefix: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.listen is not None:
@@ -164,10 +168,11 @@ class Stack:
         return self
 
     def start_router(self) -> None:
-        self.spec.check_ports_free()
+        if not self.spec.prefix:  # another host's ports are its own: its router says if one is taken
+            self.spec.check_ports_free()
         router = self._spawn("router", [sys.executable, "-m", "racecar.router",
                                         *flags(listen=self.spec.router_listen, credentials=self.spec.credentials,
-                                               namespace=self.spec.namespace or None)])
+                                               namespace=self.spec.namespace or None, uplink=self.spec.uplink)])
         try:
             wait_for_port(self.spec.endpoint, ROUTER_START_TIMEOUT_S, router)
         except RuntimeError as exc:  # it exited: its own last words say why
@@ -201,6 +206,8 @@ class Stack:
         if self.spec.host_params is not None:
             env.setdefault(HOST_PARAMS_ENV, self.spec.host_params)
         process: Process
+        if self.spec.prefix:
+            command = [*self.spec.prefix, *command]
         if forkserver.enabled() and command[:2] == [sys.executable, "-m"]:
             process = forkserver.shared().spawn(command[2], command[3:], env, log_path and str(log_path))
         else:

@@ -150,12 +150,30 @@ def fleet_user(car: str, role: str) -> str:
     return f"{car}.{role}"
 
 
+ROUTER_MESSAGES = ["put", "delete", "declare_subscriber", "declare_queryable", "query", "reply", "liveliness_token",
+                   "declare_liveliness_subscriber", "liveliness_query"]
+
+
+def _with_link(acl: dict, user: str, car: str) -> dict:
+    """`acl` with one more subject: the router at the other end of a car's link (its car's router at the
+    base station, the base's at the car), which carries that car's traffic and nothing else."""
+    rule = _rule(f"{user} carries {car}", ROUTER_MESSAGES, ["ingress", "egress"], [_scoped(car, EVERYTHING)])
+    acl["rules"].append(rule)
+    acl["subjects"].append({"id": user, "usernames": [user]})
+    acl["policies"].append({"id": user, "rules": [rule["id"]], "subjects": [user]})
+    return acl
+
+
 def fleet_acl(cars: tuple[str, ...], mux: MuxParams | None = None) -> dict:
     """The router's `access_control` for a fleet: each car's services and its own operator and monitor
-    under its name only; the sim (it is every car's) and the fleet's operator and monitor under all."""
+    under its name only; the sim (it is every car's) and the fleet's operator and monitor under all; a
+    car's own router, where the car runs on a host of its own, carries its car's keys only."""
     every = ("", *cars)
-    return _acl([(role, role, every) for role in FLEET_ROLES]
-                + [(fleet_user(car, role), role, (car,)) for car in cars for role in CAR_ROLES], mux)
+    acl = _acl([(role, role, every) for role in FLEET_ROLES]
+               + [(fleet_user(car, role), role, (car,)) for car in cars for role in CAR_ROLES], mux)
+    for car in cars:
+        _with_link(acl, fleet_user(car, ROUTER_USER), car)
+    return acl
 
 
 # ------------------------------------------------------------ credentials
@@ -165,6 +183,23 @@ def fleet_acl(cars: tuple[str, ...], mux: MuxParams | None = None) -> dict:
 DICTIONARY_FILE = "users.txt"
 ROUTER_USER = "router"
 FLEET_FILE = "fleet.json"  # a fleet's credentials (`init --fleet`): the cars, each a directory of its roles' files
+
+
+CAR_FILE = "car.json"  # in a fleet car's directory: which car it is, for its own router on the car's host
+
+
+def fleet_car(credentials: str | None) -> str | None:
+    """The car a fleet car's credentials directory (DIR/CAR) is for; None otherwise."""
+    path = Path(credentials) / CAR_FILE if credentials and Path(credentials).is_dir() else None
+    if path is None or not path.exists():
+        return None
+    try:
+        car = json.loads(path.read_text())["car"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise CredentialsError(f"{path} is not a fleet car's credentials file: {exc}") from None
+    if not isinstance(car, str) or not car:
+        raise CredentialsError(f"{path}: car must be a name")
+    return car
 
 
 def fleet_cars(credentials: str | None) -> tuple[str, ...] | None:
@@ -217,17 +252,20 @@ def client_credentials(credentials: str, role: str) -> tuple[dict, dict[str, str
 
 
 def router_auth(credentials: str) -> dict:
-    """The router's `transport/auth/usrpwd` section: the dictionary it checks clients against."""
+    """The router's `transport/auth/usrpwd` section: the dictionary it checks clients against, and who it
+    is to the routers it links to (a fleet car's router is `car1.router`)."""
     directory = Path(credentials)
     dictionary = directory / DICTIONARY_FILE
     if not dictionary.is_file():
         raise CredentialsError(f"{dictionary} does not exist: the router needs the credentials directory "
                                "made by `racecar credentials init DIR`")
+    car = fleet_car(credentials)
+    user = fleet_user(car, ROUTER_USER) if car else ROUTER_USER
     password = next((line.split(":", 1)[1] for line in dictionary.read_text().splitlines()
-                     if line.startswith(f"{ROUTER_USER}:")), None)
+                     if line.startswith(f"{user}:")), None)
     if not password:
-        raise CredentialsError(f"{dictionary} has no {ROUTER_USER!r} entry")
-    return {"user": ROUTER_USER, "password": password, "dictionary_file": str(dictionary.resolve())}
+        raise CredentialsError(f"{dictionary} has no {user!r} entry")
+    return {"user": user, "password": password, "dictionary_file": str(dictionary.resolve())}
 
 
 # ------------------------------------------------------------- exposure

@@ -39,11 +39,12 @@ class Host:
 
 
 @contextlib.contextmanager
-def second_host():
-    """A namespace with a veth pair to this one (10.213.N.1 here, .2 there), removed on exit."""
-    n = os.getpid() % 250 + 1
-    name, here, there = f"rc-op-{os.getpid()}", f"rcv{os.getpid()}a"[-15:], f"rcv{os.getpid()}b"[-15:]
-    host = Host(name, f"10.213.{n}.1", f"10.213.{n}.2")
+def second_host(index: int = 0):
+    """A namespace with a veth pair to this one (10.21X.N.1 here, .2 there), removed on exit; `index`
+    tells several apart (one per car of a fleet)."""
+    n, pid = os.getpid() % 250 + 1, os.getpid()
+    name, here, there = f"rc-op{index}-{pid}", f"rv{index}{pid}a"[-15:], f"rv{index}{pid}b"[-15:]
+    host = Host(name, f"10.{213 + index}.{n}.1", f"10.{213 + index}.{n}.2")
 
     def ip(*argv: str) -> None:
         subprocess.run(["ip", *argv], check=True, capture_output=True)

@@ -145,7 +145,7 @@ def test_a_fleets_acl_scopes_each_cars_roles_to_its_name_and_the_sim_to_every_ca
     acl = fleet_acl(("car1", "car2"))
     by_id = {r["id"]: r for r in acl["rules"]}
     assert {s["id"] for s in acl["subjects"]} == {"sim", OPERATOR, MONITOR} | {
-        fleet_user(car, role) for car in ("car1", "car2") for role in ROLES if role != "sim"}
+        fleet_user(car, role) for car in ("car1", "car2") for role in (*ROLES, "router") if role != "sim"}
     sim = by_id["sim publishes"]["key_exprs"]
     assert {"car1/scan", "car2/scan", "sim/fleet", "car1/sim/status"} <= set(sim)
     own = by_id["car1.perception publishes"]["key_exprs"]
@@ -154,3 +154,4 @@ def test_a_fleets_acl_scopes_each_cars_roles_to_its_name_and_the_sim_to_every_ca
     assert asks and all(k.startswith("car1/") for k in asks)
     assert {"car1/drive/teleop", "car2/drive/teleop"} <= set(by_id["operator publishes"]["key_exprs"])
     assert acl["default_permission"] == "deny"
+    assert by_id["car1.router carries car1"]["key_exprs"] == ["car1/**"]  # a car's own router: its keys only
