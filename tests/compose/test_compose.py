@@ -136,8 +136,9 @@ def image(docker):
 class Deployment:
     """One compose project on free host ports, its credentials in a temp dir."""
 
-    def __init__(self, credentials: Path) -> None:
-        self.project = f"racecar-ci-{os.getpid()}"
+    def __init__(self, credentials: Path, files: tuple[str, ...] = COMPOSE_FILES, name: str = "") -> None:
+        self.files = files
+        self.project = f"racecar-ci-{os.getpid()}{name}"
         self.port = free_port()
         self.env = {"RACECAR_CREDENTIALS_DIR": str(credentials), "RACECAR_PORT": str(self.port),
                     "RACECAR_REST_PORT": str(free_port()), "RACECAR_FOXGLOVE_PORT": str(free_port()),
@@ -146,9 +147,9 @@ class Deployment:
         self.timings: dict[str, float] = {}
         self.started = time.monotonic()
 
-    def compose(self, *args: str, files: tuple[str, ...] = COMPOSE_FILES, timeout: float = 300.0,
+    def compose(self, *args: str, files: tuple[str, ...] | None = None, timeout: float = 300.0,
                 check: bool = True) -> subprocess.CompletedProcess:
-        flags = [a for f in files for a in ("-f", f)]
+        flags = [a for f in (files or self.files) for a in ("-f", f)]
         return run("docker-compose", "-p", self.project, *flags, *args, timeout=timeout, check=check, env=self.env)
 
     def container(self, service: str) -> str:
@@ -268,3 +269,42 @@ def test_down_stops_every_container_cleanly_and_leaves_nothing(deployment):
                timeout=30).stdout.split()
     networks = run("docker", "network", "ls", "-q", "--filter", f"name={deployment.project}", timeout=30).stdout.split()
     assert left == [] and networks == [], f"left behind: containers {left}, networks {networks}"
+
+
+FLEET_FILES = ("docker-compose.fleet.yml", "docker-compose.offline.yml")
+FLEET_CARS = ("car1", "car2")
+FLEET_SERVICES = ("sim", *(f"{car}_{s}" for car in FLEET_CARS for s in SERVICES if s != "sim"))
+
+
+@pytest.mark.usefixtures("image")
+def test_a_fleet_of_two_cars_drives_each_car_signed_in_with_only_its_own_credentials(tmp_path):
+    """docker-compose.fleet.yml: the shared sim and each car's four services under its name, every
+    container with only its own credential (a car's lets it act under its name only, runtime/access.py)."""
+    credentials = tmp_path / "credentials-fleet"
+    run(sys.executable, "-m", "racecar.cli", "credentials", "init", str(credentials), "--fleet", ",".join(FLEET_CARS),
+        timeout=60)
+    fleet = Deployment(credentials, FLEET_FILES, "-fleet")
+    fleet.env["RACECAR_FLEET_CREDENTIALS_DIR"] = str(credentials)
+    watching: list[Monitor] = []
+    try:
+        fleet.compose("up", "-d", "--no-build")
+        for service in FLEET_SERVICES:
+            wait_until(lambda s=service: fleet.health(s) == "healthy", HEALTHY_S, f"{service} healthy", DOCKER_POLL_S)
+        for service in FLEET_SERVICES[1:]:
+            car, role = service.split("_", 1)
+            mounts = {m["Source"] for m in fleet.inspect(service)["Mounts"]}
+            assert mounts == {str(credentials / car / f"{role}.json5")}, (service, mounts)  # its own, no other
+        wait_for_port(f"tcp/127.0.0.1:{fleet.port}", HEALTHY_S)
+        for car in FLEET_CARS:  # the fleet's monitor, from the host: it reads every car
+            mon = Monitor(BusConfig(connect=(f"tcp/127.0.0.1:{fleet.port}",), namespace=car,
+                                    credentials=str(credentials), role=MONITOR), name="compose_test")
+            watching.append(mon)
+            drives_on(mon, DRIVE_ON_M, MOTION_S, f"{car} driving")
+    finally:
+        for mon in watching:
+            mon.close()
+        down = fleet.compose("down", "--remove-orphans", "--timeout", "10", check=False)
+    assert down.returncode == 0, down.stderr
+    left = run("docker", "ps", "-a", "-q", "--filter", f"label=com.docker.compose.project={fleet.project}",
+               timeout=30).stdout.split()
+    assert left == [], f"left behind: {left}"
