@@ -123,6 +123,9 @@ def test_handlers_never_overlap_under_a_burst(bus):
 
     spinning = threading.Thread(target=spin_until_stopped)
     spinning.start()
+    # Sent reliably (congestion control BLOCK, as in lockstep): in real time a burst on a loaded machine may
+    # lose its last message to the sender's full queue, and the wait below would wait for it in vain.
+    sender.lockstep = True
     try:
         for k in range(BURST):
             pub.put(command(float(k)))
