@@ -67,7 +67,9 @@ def test_when_scans_stop_the_car_is_stopped_after_the_stale_timeout(tmp_path):
             assert stale.stamp - last_scan <= SAFETY.stale_timeout + 0.05
             mon.wait_for(lambda: mon.mux and mon.mux[-1].active == "safety", TIMEOUT_S, "safety to win the mux")
             assert mon.mux[-1].output.speed == 0.0
-            assert stops and all(c.speed == 0.0 for c in stops)
+            # Heard on its own key, in no order with the mux's status: waited for, not assumed there.
+            mon.wait_for(lambda: stops, TIMEOUT_S, "safety's stop on drive/safety")
+            assert all(c.speed == 0.0 for c in stops)
     finally:
         codes = stack.stop()
     assert all(code == 0 for code in codes.values()), codes
