@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-from racecar.fleet_scenario import LoadedFleet, fleet_world
+from racecar.fleet_scenario import LoadedCar, LoadedFleet, fleet_world
 from racecar.launch import ALIVE_TIMEOUT_S, Stack, StackSpec, flags
 from racecar.metrics import scenario_metrics
 from racecar.monitor import Monitor
@@ -29,7 +29,7 @@ from racecar.scenario import _beside
 from runtime import keys
 from runtime.access import CredentialsError, fleet_cars
 from runtime.host_tuning import LOCKSTEP_PROFILE
-from schemas import NodeHealth, VehicleState
+from schemas import FleetStatus, NodeHealth, VehicleState
 
 CAR_SERVICES = ("perception", "wall_follower", "safety", "mux")  # each car's own; the sim is the fleet's
 
@@ -55,13 +55,12 @@ def sim_args(loaded: LoadedFleet, clocking: Clocking, car_files: dict[str, Path]
     return args + ["--end-on-collision", *clocking.sim_flags()]
 
 
-def car_stack(loaded: LoadedFleet, name: str, port: int, log_dir: Path, car_file: Path, lockstep: bool,
+def car_stack(car: LoadedCar, port: int, log_dir: Path, car_file: Path, lockstep: bool,
               credentials: str | None = None) -> StackSpec:
-    car = next(c for c in loaded.cars if c.name == name)
     follower_file = log_dir / "wall_follower.yaml"
     follower_file.write_text(yaml.safe_dump(car.follower.model_dump()))
     common = flags(car_params=car_file)
-    return StackSpec(port=port, namespace=name, start_router=False, services=CAR_SERVICES, log_dir=log_dir,
+    return StackSpec(port=port, namespace=car.name, start_router=False, services=CAR_SERVICES, log_dir=log_dir,
                      credentials=credentials,
                      args={"perception": common, "wall_follower": common + flags(params=follower_file),
                            "safety": common, "mux": common},
@@ -91,9 +90,14 @@ def fleet_stacks(loaded: LoadedFleet, clocking: Clocking, log_dir: Path, port: i
     shared = StackSpec(log_dir=log_dir, services=("sim",), args={"sim": sim_args(loaded, clocking, car_files, end)},
                        host_params=LOCKSTEP_PROFILE if clocking.lockstep else None, credentials=credentials,
                        listen=listen, **({"port": port} if port else {}))
-    return [Stack(shared)] + [Stack(car_stack(loaded, c.name, shared.port, log_dir / c.name, car_files[c.name],
-                                              clocking.lockstep, credentials and str(Path(credentials) / c.name)))
+    return [Stack(shared)] + [Stack(car_stack(c, shared.port, log_dir / c.name, car_files[c.name], clocking.lockstep,
+                                              credentials and str(Path(credentials) / c.name)))
                               for c in loaded.cars]
+
+
+def closest_approaches(status: FleetStatus | None) -> dict[str, float]:
+    """Each pair's closest approach so far, by `car1/car2`, as the fleet's metrics report it."""
+    return {"/".join(p.cars): round(p.gap, 4) for p in status.closest} if status is not None else {}
 
 
 class RunningFleet:
@@ -124,9 +128,14 @@ class RunningFleet:
     def cars(self) -> dict[str, Monitor]:
         return {c.name: self.monitors[c.name] for c in self.loaded.cars}
 
+    @staticmethod
+    def _named(stack: Stack, codes: dict) -> dict:
+        """Exit codes by `car1/mux` or, for the router and the sim, `fleet/sim`."""
+        return {f"{stack.spec.namespace or 'fleet'}/{n}": c for n, c in codes.items()}
+
     def dead(self) -> dict[str, int]:
-        """Processes that exited on their own, `car1/mux` or `fleet/sim`."""
-        return {f"{st.spec.namespace or 'fleet'}/{n}": code for st in self.started for n, code in st.dead().items()}
+        """Processes that exited on their own."""
+        return {k: c for st in self.started for k, c in self._named(st, st.dead()).items()}
 
     def stop(self) -> dict[str, int | None]:
         """Close the monitors, stop each car's services, then the sim and the router; the unclean exits."""
@@ -134,7 +143,7 @@ class RunningFleet:
             m.close()
         codes: dict[str, int | None] = {}
         for stack in reversed(self.started):
-            codes |= {f"{stack.spec.namespace or 'fleet'}/{n}": c for n, c in stack.stop().items()}
+            codes |= self._named(stack, stack.stop())
         return {n: c for n, c in codes.items() if c != 0}
 
 
@@ -168,18 +177,17 @@ def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Pa
         status = {name: m.sim_status for name, m in fleet.cars.items()}
         closing = world.wait_for(lambda: next((f for f in reversed(world.fleet) if f.stamp >= end_stamp), None),
                                  STATUS_TIMEOUT_S, "the fleet's closing status")
+        truth = {name: [x for x in m.states if x.stamp <= s.time_limit + 1e-9] for name, m in fleet.cars.items()}
         cars = {}
         for c in loaded.cars:
             m, st = fleet.cars[c.name], status[c.name]
-            states = [x for x in m.states if x.stamp <= s.time_limit + 1e-9]
             f = c.follower
-            metrics = scenario_metrics(states, f.side, f.desired_distance, None, st.realtime_factor,
+            metrics = scenario_metrics(truth[c.name], f.side, f.desired_distance, None, st.realtime_factor,
                                        st.late_commands)
             metrics["safety_stops"] = safety_stops(m.safety)
             metrics |= {"scans": st.scans, "trajectory_hash": st.trajectory_hash}
             cars[c.name] = metrics
         health = {name: dict(m.health) for name, m in fleet.cars.items()}
-        truth = {name: [x for x in m.states if x.stamp <= s.time_limit + 1e-9] for name, m in fleet.cars.items()}
     except RunFailed:
         raise
     except (TimeoutError, RuntimeError) as exc:
@@ -190,7 +198,7 @@ def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Pa
         raise RunFailed(f"processes did not exit cleanly: {unclean} (logs in {log_dir})")
     return FleetRecord({
         "cars": cars,
-        "closest_approach_m": {"/".join(p.cars): round(p.gap, 4) for p in closing.closest},
+        "closest_approach_m": closest_approaches(closing),
         "contacts": [{"time_s": c.stamp, "cars": list(c.cars), "x": round(c.x, 3), "y": round(c.y, 3)}
                      for c in closing.contacts],
         "end_reason": status[loaded.cars[0].name].end_reason,

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import yaml
 
-from racecar.fleet_runner import RunningFleet, fleet_stacks
+from racecar.fleet_runner import RunningFleet, closest_approaches, fleet_stacks
 from racecar.fleet_scenario import MAX_CARS, LoadedFleet, load_fleet
 from racecar.metrics import summarize
 from racecar.monitor import Monitor
@@ -91,9 +91,7 @@ def up_fleet(args: argparse.Namespace, follower: WallFollowerParams) -> int:
             summary = {c.name: summarize(list(cars[c.name].states), c.follower.side,
                                          c.follower.desired_distance).as_dict() for c in loaded.cars}
             last = world.fleet[-1] if world.fleet else None
-            print(json.dumps({"cars": summary,
-                              "closest_approach_m": {"/".join(p.cars): round(p.gap, 4) for p in last.closest}
-                              if last else {},
+            print(json.dumps({"cars": summary, "closest_approach_m": closest_approaches(last),
                               "contacts": len(last.contacts) if last else 0}))
         else:
             live.done()

@@ -33,7 +33,7 @@ from runtime.params import CarParams, SafetyParams
 TRIM_PASSES = 2  # alignment fits: on every match, then on the matches the first fit explains
 MIN_OBJECT_POINTS = 3  # fewer returns than this are a speck (a mixed pixel), not an object
 TIME_SLACK_S = 1e-6  # stamps are sim seconds to the nanosecond: a scan a baseline ago is one, not two
-MIN_ALIGNMENT_PAIRS = 20  # fewer matched points than this: no alignment (too little to fit three unknowns)
+MIN_ALIGNMENT_PAIRS = 20  # fewer matched points than this: no alignment (too few to fit the rotation on)
 
 
 def _align(previous: np.ndarray, current: np.ndarray, tolerance: float) -> float:
@@ -55,17 +55,17 @@ def _align(previous: np.ndarray, current: np.ndarray, tolerance: float) -> float
     return theta
 
 
-def objects(points: np.ndarray, gap: float, max_extent: float) -> list[np.ndarray]:
-    """The indices of each cluster of `points` (scan order) no larger than `max_extent` across:
+def objects(points: np.ndarray, gap: float, max_extent: float) -> list[tuple[np.ndarray, float]]:
+    """(indices, extent across) of each cluster of `points` (scan order) no larger than `max_extent`:
     a cluster breaks where two neighbouring returns are more than `gap` apart."""
     if len(points) == 0:
         return []
     breaks = np.flatnonzero(np.hypot(*np.diff(points, axis=0).T) > gap) + 1
     found = []
     for idx in np.split(np.arange(len(points)), breaks):
-        extent = np.ptp(points[idx], axis=0)
-        if len(idx) >= MIN_OBJECT_POINTS and math.hypot(*extent) <= max_extent:
-            found.append(idx)
+        extent = math.hypot(*np.ptp(points[idx], axis=0))
+        if len(idx) >= MIN_OBJECT_POINTS and extent <= max_extent:
+            found.append((idx, extent))
     return found
 
 
@@ -134,10 +134,10 @@ class MovingReturns:
         earlier = objects(carried, p.moving_cluster_gap, p.moving_max_extent)
         if not earlier:
             return velocity
-        then_c = np.array([carried[i].mean(axis=0) for i in earlier])
-        then_e = np.array([math.hypot(*np.ptp(carried[i], axis=0)) for i in earlier])
-        for idx in objects(points, p.moving_cluster_gap, p.moving_max_extent):
-            centroid, extent = points[idx].mean(axis=0), math.hypot(*np.ptp(points[idx], axis=0))
+        then_c = np.array([carried[i].mean(axis=0) for i, _ in earlier])
+        then_e = np.array([extent for _, extent in earlier])
+        for idx, extent in objects(points, p.moving_cluster_gap, p.moving_max_extent):
+            centroid = points[idx].mean(axis=0)
             k = int(np.argmin(np.hypot(*(then_c - centroid).T)))
             shift = centroid - then_c[k]
             if math.hypot(*shift) <= gate and abs(extent - then_e[k]) <= p.moving_extent_change:

@@ -162,6 +162,7 @@ class SimService:
         self.lockstep_error: str | None = None
         self.awaiting_loop = False  # in a barrier: wake the loop once the control loop is quiet
         self.appearing = list(config.appearing)  # cones still to step in
+        self.car_end = replace(config.end, time_limit=None)  # a fleet car's own ends; the time limit is the world's
         node.stop_loop_acks()  # the sim reads the loop's accounts; it owes none
         node.lockstep = self.lockstep  # then nothing it sends may be lost to a full queue
         lockstep = config.lockstep if self.lockstep else None
@@ -338,7 +339,7 @@ class SimService:
         if end.time_limit is not None and self.sim.time >= end.time_limit - TIME_EPS:
             return "time limit"
         for port in self.ports:
-            reason = replace(end, time_limit=None).reason(port.sim.time, port.sim.truth)
+            reason = self.car_end.reason(port.sim.time, port.sim.truth)
             if reason is not None:
                 return f"{port.prefix.rstrip('/')}: {reason}"
         return None
