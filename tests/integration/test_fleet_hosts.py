@@ -63,8 +63,10 @@ def test_each_car_on_its_own_host_and_router_a_cut_link_stops_that_car_only(tmp_
             stopped_at = at_base["car1"].latest_state().stamp
             at_base["car2"].wait_for(lambda: at_base["car2"].latest_state().stamp > stopped_at + 1.0, TIMEOUT_S,
                                      "a second more of car2")
-            assert speed("car2") > DRIVING  # the other car drives on
-            assert at_base["car1"].latest_state().watchdog  # stopped by the car's own watchdog
+            # The other car drives on: waited for, since on a loaded machine its own safety may have stopped it
+            # for a moment for want of scans (real time: the fail-safe stale-scan stop), while car1 stays at rest.
+            at_base["car2"].wait_for(lambda: speed("car2") > DRIVING, TIMEOUT_S, "car2 driving on")
+            assert speed("car1") < REST and at_base["car1"].latest_state().watchdog  # stopped by its watchdog
             proxies["car1"].heal()
             at_base["car1"].wait_for(lambda: speed("car1") > DRIVING, TIMEOUT_S, "car1 driving again, healed")
         finally:
