@@ -62,6 +62,11 @@ class LoadedFleet:
     def __init__(self, path: Path, scenario: FleetScenario, cars: list[LoadedCar]) -> None:
         self.path, self.scenario, self.cars = path, scenario, cars
 
+    def first(self, n: int, time_limit: float | None = None) -> "LoadedFleet":
+        """This fleet's first `n` cars (a smaller fleet in the same world), for `time_limit` if given."""
+        update = {"cars": self.scenario.cars[:n]} | ({"time_limit": time_limit} if time_limit is not None else {})
+        return LoadedFleet(self.path, self.scenario.model_copy(update=update), self.cars[:n])
+
 
 def is_fleet_file(path: str | Path) -> bool:
     """Whether the scenario file at `path` is a fleet's (it lists `cars`); ScenarioError if unreadable."""

@@ -300,6 +300,7 @@ class SafetyParams(Params):
     moving_line_thickness: Positive
     moving_extent_change: NonNegative
     moving_sample_step: Positive
+    moving_may_hold_speed: bool
 
 
 class MuxInputParams(Params):

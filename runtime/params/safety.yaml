@@ -17,8 +17,10 @@ track_moving: true       # predict where a moving return can be until it has sto
 moving_baseline: 0.1     # s, a return's velocity is its displacement over this: 4 scans at 40 Hz, over which
                          #   a car at 2 m/s moves 0.2 m, seven times the 2.8 cm noise of the gap between two
                          #   returns of lidar_realistic.yaml's 2 cm noise
-moving_min_speed: 0.6    # m/s, an object moves above this: a centroid of n returns of 2 cm noise shifts by
-                         #   2.8 cm / sqrt(n) between two scans, 0.28 m/s / sqrt(n) over the baseline
+moving_min_speed: 0.35   # m/s, an object moves above this: a centroid of n returns of 2 cm noise shifts by
+                         #   2.8 cm / sqrt(n) between two scans, 0.28 m/s / sqrt(n) over the baseline, at
+                         #   most 0.16 m/s (n >= 3): twice that; and below the 0.5 m/s a follower creeps at
+                         #   (wall_follower.yaml min_speed), for a creeping car still closes on ours
 moving_max_speed: 6.0    # m/s, fastest return tracked: above the F1TENTH car's 5 m/s top speed (f1tenth.yaml)
 moving_cluster_gap: 0.15 # m, two neighbouring returns farther apart than this are of two things: four beam
                          #   spacings at the LiDAR's 10 m (0.25 deg), above its 2 cm noise (lidar_realistic.yaml)
@@ -29,3 +31,5 @@ moving_line_thickness: 0.03 # m, an object thinner than this (its returns' sprea
 moving_extent_change: 0.1 # m, an object whose size changed more than this over the baseline is being revealed
                          #   or hidden (by a corner, a doorway), not moving: its motion is unknown
 moving_sample_step: 0.05 # m, spacing of the places a moving return can be: a sixth of the car's 0.30 m width
+moving_may_hold_speed: true # the other car may not have seen ours yet (pulling out of a side corridor): for as
+                         #   long as our stop takes it may hold its speed; false: it brakes as ours would (RSS)

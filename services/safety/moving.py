@@ -10,13 +10,17 @@ car's own motion: dead reckoning from the odometry (speed and steering), then a 
 the whole scan (trimmed least squares; most of what a LiDAR sees is walls), which takes up the yaw
 rate a slipping car's steering does not tell. Its velocity is its centroid's displacement over that
 time, if its size is the same (an object half revealed from behind a corner grows: that is not
-motion), and only across it if it is a line of returns (observable); it moves if that speed is above
+motion), and only across it if it is a line of returns (observable) unless both its ends are its
+own (free_ends: a car seen side-on, whose motion is along its side; less what its ends' beams
+explain, along_line); it moves if that speed is above
 `moving_min_speed`.
 
 Where it can be: another car reacts as ours does, so it comes to rest within the stopping distance
-ours would need at its speed. Our stop must keep our car off every place the other can be until
-then: the segment from where it is to where it would come to rest; for something drawing away along
-our heading, only where it would come to rest, so a car that drives away does not stop ours (as the
+ours would need at its speed; but it may not have seen ours yet (a car pulling out of a side corridor
+sees the car in the main one late), so for as long as our own stop takes it may also hold its speed
+(`moving_may_hold_speed`). Our stop must keep our car off every place the other can be until then:
+the segment from where it is to the farther of the two; for something drawing away along our
+heading, only where it would come to rest, so a car that drives away does not stop ours (as the
 longitudinal rule of responsibility-sensitive safety: each car keeps its own stop short of the
 other's)."""
 from __future__ import annotations
@@ -82,6 +86,27 @@ def observable(cluster: np.ndarray, shift: np.ndarray, thickness: float) -> np.n
     return across * float(across @ shift)
 
 
+def free_ends(idx: np.ndarray, ranges: np.ndarray, gap: float) -> bool:
+    """Whether the object of returns `idx` (consecutive, in scan order) ends where it ends: the next
+    return past each end (past any beams lost on the way: a background wall at a grazing angle) is
+    farther by more than `gap`, the background beside the object. A line of returns whose ends are not
+    cut by a nearer thing or the scan's edge shows its motion along it too; a wall's fragment ends
+    where the wall goes on, nearer at one of its ends."""
+    for end, beside in ((idx[0], idx[0] - 1), (idx[-1], idx[-1] + 1)):
+        if not 0 <= beside < len(ranges) or ranges[beside] <= ranges[end] + gap:
+            return False
+    return True
+
+
+def along_line(line: np.ndarray, along: np.ndarray) -> np.ndarray:
+    """The part of a free-ended line's shift `along` it that is motion, not where its ends fell
+    between beams: its ends are known to a beam's spacing on it (the median step between its
+    returns), so its centroid's shift along it is less that."""
+    quantum = float(np.median(np.hypot(*np.diff(line, axis=0).T)))
+    length = math.hypot(*along)
+    return along * (max(0.0, length - quantum) / length) if length > 0.0 else along
+
+
 class MovingReturns:
     def __init__(self, params: SafetyParams, car: CarParams, scan_period: float) -> None:
         self.params, self.car, self.scan_period = params, car, scan_period
@@ -136,18 +161,24 @@ class MovingReturns:
             return velocity
         then_c = np.array([carried[i].mean(axis=0) for i, _ in earlier])
         then_e = np.array([extent for _, extent in earlier])
+        ranges = np.hypot(points[:, 0] - self.car.lidar_x, points[:, 1])
         for idx, extent in objects(points, p.moving_cluster_gap, p.moving_max_extent):
             centroid = points[idx].mean(axis=0)
             k = int(np.argmin(np.hypot(*(then_c - centroid).T)))
             shift = centroid - then_c[k]
             if math.hypot(*shift) <= gate and abs(extent - then_e[k]) <= p.moving_extent_change:
-                velocity[idx] = observable(points[idx], shift, p.moving_line_thickness) / age
+                across = observable(points[idx], shift, p.moving_line_thickness)
+                if free_ends(idx, ranges, p.moving_cluster_gap):
+                    shift = across + along_line(points[idx], shift - across)
+                else:
+                    shift = across
+                velocity[idx] = shift / age
         return velocity
 
-    def reach(self, points: np.ndarray, velocity: np.ndarray) -> np.ndarray:
-        """The static points, and for each moving one the places it can be until it has stopped (see
-        the module's docstring), on a grid of `moving_sample_step`: the points the swept footprint
-        must not touch."""
+    def reach(self, points: np.ndarray, velocity: np.ndarray, our_stop_time: float = 0.0) -> np.ndarray:
+        """The static points, and for each moving one the places it can be until it has stopped, or
+        for `our_stop_time` (s, ours to come to rest) at its speed (see the module's docstring), on a
+        grid of `moving_sample_step`: the points the swept footprint must not touch."""
         p, car = self.params, self.car
         speed = np.hypot(velocity[:, 0], velocity[:, 1])
         moving = speed > p.moving_min_speed
@@ -156,11 +187,13 @@ class MovingReturns:
         mp, mv, ms = points[moving], velocity[moving], speed[moving]
         # As ours would: its delay, and a scan's travel, for it is seen a scan at a time too.
         rest = np.array([car.braking_distance(u, car.command_delay + p.latency + self.scan_period) for u in ms])
+        receding = mv[:, 0] > 0.0  # along our heading: only where it would come to rest
+        if p.moving_may_hold_speed:
+            rest = np.where(receding, rest, np.maximum(rest, ms * our_stop_time))
         direction = mv / ms[:, None]
         steps = np.ceil(rest / p.moving_sample_step).astype(int)
         k = np.arange(int(steps.max()) + 1)
         fraction = np.minimum(k[None, :] / np.maximum(steps, 1)[:, None], 1.0)  # (moving, samples) in [0, 1]
-        receding = mv[:, 0] > 0.0  # along our heading: only where it would come to rest
         fraction[receding] = 1.0
         sx = mp[:, 0:1] + direction[:, 0:1] * rest[:, None] * fraction
         sy = mp[:, 1:2] + direction[:, 1:2] * rest[:, None] * fraction

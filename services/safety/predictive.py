@@ -130,11 +130,13 @@ class PredictiveSafety:
         if time_increment > 0.0 and speed != 0.0:  # a sweep: every point in the frame of the stamp
             x, y = deskew(x, y, np.flatnonzero(valid) * time_increment, speed, curvature)
         points = np.column_stack([x, y])
-        if self.moving is not None:  # another car: where it can be until it has stopped, not where it is
-            points = self.moving.reach(points, self.moving.velocities(stamp, points, speed, curvature))
         v = max(speed, 0.0)  # forward motion; reversing is teleop's business
         # Speed when a stop issued now takes effect: it may still be rising toward the request.
         v_effect = v + max(0.0, min(requested_speed - v, car.max_acceleration * (car.command_delay + p.latency)))
+        if self.moving is not None:  # another car: where it can be until it has stopped, not where it is
+            our_stop_time = car.command_delay + p.latency + self.scan_period + car.braking_time(v_effect)
+            velocity = self.moving.velocities(stamp, points, speed, curvature)
+            points = self.moving.reach(points, velocity, our_stop_time)
         needed = stopping_distance(v_effect, car, p) + v_effect * self.scan_period
         release_needed = stopping_distance(max(requested_speed, v_effect), car, p) + p.release_margin
         horizon = max(needed, release_needed) + p.sweep_step

@@ -141,8 +141,21 @@ def building(width: float = 35.0, height: float = 32.0) -> Course:
                   f"{width:g} m x {height:g} m floor plan: ring corridor, offices, doorways")
 
 
+def junction(length: float = 30.0, width: float = 2.5, side_x: float = 12.0, side_length: float = 10.0) -> Course:
+    """A corridor `width` wide, closed at both ends, with a side corridor as wide joining it from the
+    left (north) at `side_x`, closed `side_length` up: where a car pulls out of a side corridor into
+    the path of one driving down the main one. `right` follows the main corridor's right (south)
+    wall eastwards, past the junction on its left; `side` drives down the side corridor southwards on
+    its left (east) wall, which turns left round the corner into the main corridor, eastwards."""
+    w, x0, x1, top = width, side_x, side_x + width, width + side_length
+    walls = (_polyline((0, 0), (length, 0), (length, w), (x1, w), (x1, top), (x0, top), (x0, w), (0, w), (0, 0)))
+    return Course("junction", np.array(walls, dtype=float),
+                  {"right": Pose(2.0, 1.0, 0.0), "side": Pose(x1 - 1.0, top - 2.0, -np.pi / 2)},
+                  f"{length:g} m corridor, {w:g} m wide, a side corridor joining it from the left at {x0:g} m")
+
+
 COURSES = {"u_course": u_course, "straight_wall": straight_wall, "corridor": corridor, "loop": loop,
-           "dead_end": dead_end, "open_room": open_room, "building": building}
+           "dead_end": dead_end, "open_room": open_room, "building": building, "junction": junction}
 
 
 def get_course(name: str) -> Course:

@@ -11,7 +11,7 @@ import pytest
 
 from runtime.params import CarParams, LidarParams, SafetyParams, load
 from services.safety.assessment import Motion
-from services.safety.moving import MovingReturns, observable
+from services.safety.moving import MovingReturns, along_line, free_ends, observable
 from services.safety.predictive import PredictiveSafety, stopping_distance
 from services.sim.courses import COURSES
 from services.sim.fleet import CarSpec, Fleet
@@ -82,6 +82,14 @@ def test_the_reach_of_an_oncoming_return_runs_to_where_it_would_rest_and_a_reced
     ahead = going[np.abs(going[:, 1]) < 1.0]
     assert ahead[:, 0].min() == pytest.approx(5.0 + rest, abs=SAFETY.moving_sample_step)
     assert np.array_equal(tracker.reach(points, np.zeros((2, 2))), points)
+    # It may not have seen ours: for as long as our stop takes (1 s here) it may hold its 2 m/s.
+    held = tracker.reach(points, np.array([[-2.0, 0.0], [0.0, 0.0]]), our_stop_time=1.0)
+    assert held[:, 0].min() == pytest.approx(5.0 - max(rest, 2.0), abs=SAFETY.moving_sample_step)
+    going_held = tracker.reach(points, np.array([[2.0, 0.0], [0.0, 0.0]]), our_stop_time=1.0)
+    assert np.array_equal(going_held, going)  # driving away: only where it would come to rest
+    brakes = SAFETY.model_copy(update={"moving_may_hold_speed": False})
+    assert np.array_equal(MovingReturns(brakes, CAR, SCAN).reach(points, np.array([[-2.0, 0.0], [0.0, 0.0]]), 1.0),
+                          coming)
 
 
 def test_a_line_of_returns_shows_only_its_motion_across_it():
@@ -89,6 +97,45 @@ def test_a_line_of_returns_shows_only_its_motion_across_it():
     assert observable(line, np.array([0.3, 0.05]), SAFETY.moving_line_thickness) == pytest.approx([0.0, 0.05])
     corner = np.concatenate([line, np.column_stack([np.zeros(10), np.linspace(0.0, 0.3, 10)])])
     assert observable(corner, np.array([0.3, 0.05]), SAFETY.moving_line_thickness) == pytest.approx([0.3, 0.05])
+
+
+def test_a_line_with_ends_of_its_own_shows_its_motion_along_it_less_a_beams_spacing():
+    line = np.column_stack([np.full(10, 3.0), np.linspace(-0.25, 0.25, 10)])  # a car's side, 3 m ahead
+    ranges = np.concatenate([[5.0], np.hypot(*line.T), [5.0]])  # the background beside it: farther
+    idx = np.arange(1, 11)
+    assert free_ends(idx, ranges, SAFETY.moving_cluster_gap)
+    assert not free_ends(idx, np.concatenate([[2.0], ranges[1:]]), SAFETY.moving_cluster_gap)  # cut by a nearer thing
+    assert not free_ends(np.arange(10), ranges[1:], SAFETY.moving_cluster_gap)  # at the scan's edge
+    spacing = 0.5 / 9
+    assert along_line(line, np.array([0.0, 0.1])) == pytest.approx([0.0, 0.1 - spacing])
+    assert along_line(line, np.array([0.0, spacing / 2])) == pytest.approx([0.0, 0.0])  # where its ends fell
+
+
+def test_a_car_pulling_out_side_on_is_measured_at_its_speed_as_it_turns():
+    """builtin:junction: the other car comes down the side corridor at 1 m/s and turns left into the
+    main one, ahead of ours, showing ours its side: its motion is along that side."""
+    world = COURSES["junction"]().world()
+    fleet = Fleet(world, [CarSpec("ego", CAR, LIDAR, Pose(2.0, 1.0, 0.0)),
+                          CarSpec("other", CAR, LIDAR, Pose(13.5, 7.0, -math.pi / 2))])
+    ego, other = fleet.cars["ego"], fleet.cars["other"]
+    tracker = MovingReturns(SAFETY, CAR, SCAN)
+    measured = []
+    for step in range(1, round(5.5 / DT) + 1):
+        ego.set_command(2.0, 0.0)
+        other.set_command(1.0, 0.35 if other.truth.pose.y < 3.0 else 0.0)  # the left turn, from y = 3 m
+        fleet.step(DT)
+        if step % STEPS_PER_SCAN or ego.time < 4.5:  # from when it turns, seen whole (from 3.6 s)
+            continue
+        r = ego.lidar.measure(ego.lidar.true_ranges(ego.world, ego.truth.pose))
+        ok = np.isfinite(r)
+        angles = ego.lidar.beam_angles[ok]
+        points = np.column_stack([r[ok] * np.cos(angles) + CAR.lidar_x, r[ok] * np.sin(angles)])
+        v = tracker.velocities(ego.time, points, ego.truth.speed, 0.0)
+        e, o = ego.truth.pose, other.truth.pose
+        on_car = np.hypot(points[:, 0] - (o.x - e.x), points[:, 1] - (o.y - e.y)) < 0.6  # ego's yaw is 0
+        measured.append(float(np.median(np.hypot(*v[on_car].T))))
+    print(f"\nmeasured speeds while it turns: {[round(m, 2) for m in measured]}")
+    assert sum(0.6 < m < 1.4 for m in measured) >= 0.8 * len(measured)
 
 
 def test_a_gap_in_the_scans_or_returns_at_infinity_forget_or_skip_safely():

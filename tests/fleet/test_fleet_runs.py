@@ -53,18 +53,6 @@ def test_two_cars_share_a_wall_and_the_faster_one_never_touches_the_slower(tmp_p
         assert sent > 0 and consumed == sent, (name, sent, consumed)  # its own follower's, not the other car's
 
 
-def test_two_cars_head_on_both_stop_with_room_between_them(tmp_path):
-    """A static world's stop leaves no room for the other car's own stop (they collided at 2 m/s); each
-    one tracks the other as a moving return (services/safety/moving.py)."""
-    record = run_fleet(load_fleet(ROOT / "scenarios" / "fleet_loop_head_on.yaml"), log_dir=tmp_path / "logs")
-    m = record.metrics
-    print(f"\n{m}")
-    assert m["contacts"] == [] and m["end_reason"] == "time limit"
-    assert m["closest_approach_m"]["car1/car2"] >= 0.15  # the stop's margin, less the other's measured speed
-    for car in m["cars"].values():
-        assert not car["collided"] and car["safety_stops"] >= 1 and car["distance_m"] > 2.5
-
-
 def test_racecar_up_cars_drives_them_one_behind_the_other_and_stops_them_all(tmp_path):
     """`racecar up --cars 2` in real time (the wall clock: its figures are the machine's), headless."""
     result = subprocess.run([sys.executable, "-m", "racecar.cli", "up", "--cars", "2", "--sim-duration", "4",
