@@ -12,12 +12,14 @@ services under its name):
     time. A car needs its LiDAR's 40 scans per sim second: below a real-time factor of 1 the fleet
     could not drive on this machine's clock.
   - latency, real time: the sim on the wall clock, as on a car; a probe on the router (this process,
-    as a base station's monitor would be) notes each car's `CAR/scan` and `CAR/drive/out` as they
+    scheduled as the router is, as benchmarks.pipeline's) notes each car's `CAR/scan` and `CAR/drive/out` as they
     arrive. A drive command carries the stamp of the scan it answers (perception stamps its estimate
     with the scan's, the follower its command with the estimate's, the mux forwards it), so a scan's
     latency is the first `drive/out` with its stamp less the scan's arrival. Per car: the scans per
     second the probe heard (the LiDAR's rate, if the fleet keeps up), the share answered, and the
-    latency's percentiles; one car first, then four, in the same run.
+    latency's percentiles; beside them the mean time a scan's answer spends inside the chain's nodes
+    (their own timing counters: decode, inbox wait, compute, encode, put), which does not depend on
+    when the probe is let onto a core. One car first, then four, in the same run.
 
 Real time is the machine's: its figures vary from run to run (the lockstep throughput is the sim
 rate of a deterministic run, but its wall time is the machine's too).
@@ -25,6 +27,7 @@ rate of a deterministic run, but its wall time is the machine's too).
 from __future__ import annotations
 
 import json
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -37,7 +40,9 @@ from racecar.fleet_scenario import LoadedFleet, load_fleet
 from racecar.runner import Clocking
 from runtime import keys
 from runtime.bus import Node
-from schemas import decode
+from runtime.host_tuning import set_scheduling
+from runtime.params import HostParams, load
+from schemas import NodeHealth, decode
 
 ROOT = Path(__file__).resolve().parents[1]
 FLEET_FILE = ROOT / "scenarios" / "fleet_loop_four.yaml"
@@ -94,6 +99,28 @@ def per_car(arrivals: list[tuple[str, str, int, bytes]], seconds: float) -> dict
     return out
 
 
+# The chain a scan takes to drive/out, as (service, the key it receives, the key it sends on).
+CHAIN = (("perception", keys.SCAN, keys.WALL), ("wall_follower", keys.WALL, keys.DRIVE_NAV),
+         ("mux", keys.DRIVE_NAV, keys.DRIVE_OUT))
+
+
+def in_node_ms(health: dict[str, NodeHealth]) -> float:
+    """Mean ms a scan's answer spends inside the chain's nodes (decode, inbox wait, compute, encode and
+    put at each hop; from their own timing counters, runtime/bus.py): what the transport adds is not in it."""
+    total = 0.0
+    for service, received, sent in CHAIN:
+        c = health[service].counters
+
+        def per(name: str, count: str) -> float:
+            return c.get(name, 0) / c[count] if c.get(count) else 0.0
+
+        total += (per(f"{received}.decode_ns", f"{received}.received")
+                  + per(f"{received}.queue_ns", f"{received}.handled")
+                  + per(f"{received}->{sent}.compute_ns", f"{received}->{sent}.computed")
+                  + per(f"{sent}.encode_ns", f"{sent}.sent") + per(f"{sent}.put_ns", f"{sent}.sent"))
+    return round(total / 1e6, 2)
+
+
 def latency(loaded: LoadedFleet, n: int, seconds: float) -> dict:
     fleet_file = loaded.first(n, seconds)
     log_dir = Path(tempfile.mkdtemp(prefix="racecar-fleet-cost-"))
@@ -102,6 +129,13 @@ def latency(loaded: LoadedFleet, n: int, seconds: float) -> dict:
     node = probe = None
     try:
         fleet.start()
+        # The probe's arrival times are the measure: its Zenoh threads are scheduled as the router's, or
+        # the services' SCHED_FIFO threads would hold them off a busy core until the chain had answered
+        # (a scan heard only with its own drive command). Set after the fleet started (its processes
+        # would inherit it) and before the probe's session starts its threads; undone for the next run.
+        refused = set_scheduling(load(HostParams).realtime_priority.get("router"))
+        if refused is not None:
+            print(f"probe: normal scheduling ({refused}): its latencies include its wait for a core", file=sys.stderr)
         node = Node("fleet_cost_probe", fleet.stacks[0].spec.bus(), health=False)
         probe = Probe(node, [c.name for c in fleet_file.cars])
         time.sleep(WARM_UP_S)  # real time: the wall clock is the run's, not a stand-in for a condition
@@ -112,11 +146,14 @@ def latency(loaded: LoadedFleet, n: int, seconds: float) -> dict:
         if dead:
             raise RuntimeError(f"processes exited during the run: {dead} (logs in {log_dir})")
         cars = per_car(list(probe.arrivals), seconds)
+        for name, monitor in fleet.cars.items():
+            cars[name]["in_node_ms"] = in_node_ms(monitor.health)
     finally:
         if probe is not None:
             probe.close()
         if node is not None:
             node.close()
+        set_scheduling(None)
         unclean = fleet.stop()
     if unclean:
         raise RuntimeError(f"processes did not exit cleanly: {unclean} (logs in {log_dir})")
@@ -143,12 +180,13 @@ def main() -> int:
               f"{r['scans_per_s_per_car']:>8.1f} {r['scans_per_s'] / one:>8.2f} {r['contacts']:>8}")
     print(f"\nreal time, scan -> drive/out at a probe on the router, {args.latency_seconds:g} s per size "
           f"(the machine's figures)")
-    print(f"{'cars':>4} {'car':>5} {'scans/s':>8} {'answered':>8} {'p50 ms':>7} {'p90 ms':>7} {'p99 ms':>7}")
+    print(f"{'cars':>4} {'car':>5} {'scans/s':>8} {'answered':>8} {'p50 ms':>7} {'p90 ms':>7} {'p99 ms':>7} "
+          f"{'in nodes':>8}")
     for d in delays:
         for car, f in d["per_car"].items():
             print(f"{d['cars']:>4} {car:>5} {f['scans_per_s']:>8.1f} {f['answered']:>8.3f} "
                   f"{f.get('p50_ms', float('nan')):>7.1f} {f.get('p90_ms', float('nan')):>7.1f} "
-                  f"{f.get('p99_ms', float('nan')):>7.1f}")
+                  f"{f.get('p99_ms', float('nan')):>7.1f} {f['in_node_ms']:>8.2f}")
     return 0
 
 

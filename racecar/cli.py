@@ -91,8 +91,8 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
                          "zenoh-bridge-ros2dds (bridge) or rmw_zenoh: the ros2_bridge service in the sim's place")
     fleet = up.add_mutually_exclusive_group()
     fleet.add_argument("--fleet", type=Path, metavar="FILE",
-                       help="several cars in one world: a fleet file (README, \"A fleet\"), each car's stack under "
-                            "its name")
+                       help="several cars in one world: a fleet file (README, \"Several cars\"), each car's stack "
+                            "under its name")
     fleet.add_argument("--cars", type=int, metavar="N",
                        help="N cars one behind the other on the demo course, car1 ... carN (--side, --velocity, "
                             "--desired-distance for each)")

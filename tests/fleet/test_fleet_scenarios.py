@@ -56,6 +56,7 @@ def yielded(m: dict, _loaded) -> None:
 
 SCENARIOS = {
     "fleet_loop_four.yaml": laps(LOOP_ERROR_M),
+    "fleet_levine_pair.yaml": laps(LEVINE_ERROR_M),
     "fleet_levine_four.yaml": laps(LEVINE_ERROR_M),
     "fleet_loop_head_on.yaml": stopped_short,
     "fleet_loop_head_on_slow.yaml": stopped_short,

@@ -4,6 +4,7 @@ field; the cars put in their world, where no start may overlap a wall or another
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -77,3 +78,14 @@ def test_obstacles_replace_the_course_s_own_and_the_cars_share_them(tmp_path):
     ahead = second.lidar.true_ranges(second.world, second.truth.pose)[second.lidar.params.beams // 2]
     assert ahead == pytest.approx(8.0 - 0.15 - (4.5 + second.car.lidar_x), abs=1e-9)
     assert math.isfinite(ahead)
+
+
+def test_every_fleet_file_of_scenarios_loads_and_its_cars_start_clear():
+    files = sorted((Path(__file__).resolve().parents[2] / "scenarios").glob("fleet_*.yaml"))
+    assert len(files) >= 9
+    for path in files:
+        loaded = load_fleet(path)
+        fleet_world(loaded)  # no start on a wall or on another car
+        smaller = loaded.first(1, time_limit=3.0)
+        assert [c.name for c in smaller.cars] == [loaded.cars[0].name] == [c.name for c in smaller.scenario.cars]
+        assert smaller.scenario.time_limit == 3.0 and len(loaded.cars) >= 2, path.name
