@@ -8,6 +8,7 @@
     racecar experiment buildings [--json] [--out DIR]       # real buildings, realistic LiDAR
     racecar floor --seed N --out DIR                        # a generated building floor and its scenarios
     racecar faults [--json] [--case NAME]   # kill or freeze each process: does the car come to rest?
+    racecar sweep SPEC [--address ADDR]     # tune parameters over scenarios on Ray Tune
 """
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ from racecar.preflight import check_sim
 from racecar.runner import LOCKSTEP, RunFailed, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, ScenarioError, load_scenario
 from racecar.screen import LiveLine
+from racecar.sweep import command as sweep_command
 from racecar.view import command as view_command
 from racecar.view.command import add_view_arguments, view_flags, views_asked
 from runtime import keys
@@ -453,7 +455,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_experiment(sub)
     _add_faults(sub)
     _add_floor(sub)
-    for tool in (credentials, echo, graph, param, dashboard, teleop, record, replay, view_command):
+    for tool in (credentials, echo, graph, param, dashboard, teleop, record, replay, view_command, sweep_command):
         tool.register(sub)
     add_verbose(parser)
     return parser

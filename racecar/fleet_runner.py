@@ -14,7 +14,7 @@ import yaml
 
 from racecar.fleet_scenario import LoadedCar, LoadedFleet, fleet_world
 from racecar.launch import ALIVE_TIMEOUT_S, Stack, StackSpec, flags
-from racecar.metrics import scenario_metrics
+from racecar.metrics import corridor_errors, scenario_metrics
 from racecar.monitor import Monitor
 from racecar.runner import (
     REALTIME,
@@ -184,6 +184,8 @@ def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Pa
             f = c.follower
             metrics = scenario_metrics(truth[c.name], f.side, f.desired_distance, None, st.realtime_factor,
                                        st.late_commands)
+            corridor = corridor_errors(truth[c.name], f.side, f.desired_distance)  # as the buildings suite's
+            metrics["corridor_mean_abs_error_m"] = round(float(corridor.mean()), 4) if corridor.size else None
             metrics["safety_stops"] = safety_stops(m.safety)
             metrics |= {"scans": st.scans, "trajectory_hash": st.trajectory_hash}
             cars[c.name] = metrics

@@ -7,6 +7,8 @@ import numpy as np
 
 from schemas import VehicleState
 
+CORRIDOR_MAX_WIDTH_M = 3.0  # a sample is in a corridor when the true left + right distances are within this
+
 
 @dataclass(frozen=True)
 class RunSummary:
@@ -93,3 +95,17 @@ def settle_time(stamps: np.ndarray, errors: np.ndarray, band: float, hold_s: flo
         if inside[window].all():
             return round(float(stamps[i]), 3)
     return None
+
+
+def corridor_errors(states: list[VehicleState], side: int, desired: float) -> np.ndarray:
+    """|error| per corridor sample: the true distance to the followed wall minus
+    what the corridor allows (the desired distance, or half the corridor where it
+    is narrower than twice that)."""
+    errors = []
+    for s in states:
+        left, right = s.wall_distance_left, s.wall_distance_right
+        if left is None or right is None or left + right > CORRIDOR_MAX_WIDTH_M:
+            continue
+        target = min(desired, (left + right) / 2)
+        errors.append(abs((left if side > 0 else right) - target))
+    return np.array(errors)

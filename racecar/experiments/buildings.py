@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from racecar import floors
-from racecar.metrics import reached
+from racecar.metrics import CORRIDOR_MAX_WIDTH_M, corridor_errors, reached
 from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.screen import RunProgress
@@ -42,7 +42,6 @@ LIDAR = DEFAULT_LIDAR
 DESIRED_M = 1.0
 STUCK_WINDOW_S = 5.0  # the issue's bound: no progress for more than 5 s is stuck
 PROGRESS_M = 0.1  # odometry over the window that counts as progress
-CORRIDOR_MAX_WIDTH_M = 3.0  # a sample is in a corridor when the true left + right distances are within this
 # The MIT test's score is 1 / (alpha * loss + 1); its alpha is not published (the TAs chose it so their
 # solution scores in the 90s), so this one is ours: 1 per metre, a loss of 0.1 m scores 0.91.
 MIT_ALPHA_PER_M = 1.0
@@ -132,20 +131,6 @@ def stuck_time(states: list[VehicleState]) -> float:
     stuck = odometer[watched] - before < PROGRESS_M
     dt = np.diff(t, prepend=t[0])[watched]
     return round(float(dt[stuck].sum()), 3)
-
-
-def corridor_errors(states: list[VehicleState], side: int, desired: float) -> np.ndarray:
-    """|error| per corridor sample: the true distance to the followed wall minus
-    what the corridor allows (the desired distance, or half the corridor where it
-    is narrower than twice that)."""
-    errors = []
-    for s in states:
-        left, right = s.wall_distance_left, s.wall_distance_right
-        if left is None or right is None or left + right > CORRIDOR_MAX_WIDTH_M:
-            continue
-        target = min(desired, (left + right) / 2)
-        errors.append(abs((left if side > 0 else right) - target))
-    return np.array(errors)
 
 
 def row(route: Route, controller: str, velocity: float, record: RunRecord) -> Row:

@@ -2,7 +2,7 @@
 one sim with every car in its world, each car's four services under its name), in lockstep, judged on
 the sim's ground truth: in every one no car touches another or a wall, every pair keeps at least
 `REST_GAP_M` between them (where a stop was needed, the cars are at rest with that much room), and
-each car does what its scenario is about (drives its laps within its wall error, passes, yields)."""
+each car does what its scenario is about (drives its laps within one car's wall error, passes, yields)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -14,9 +14,9 @@ from racecar.fleet_scenario import load_fleet
 
 ROOT = Path(__file__).resolve().parents[2]
 REST_GAP_M = 0.2  # the issue's bound on the room left between two cars, as Table 2's for a cone
-LOOP_ERROR_M = 0.05  # mean |e| on the loop: one car's is 0.016 m (racecar up's demo course)
-# Levine's whole lap, its corners and doorways included: one car's lap (levine_lap_right.yaml) is 0.17 m
-LEVINE_ERROR_M = 0.25
+# Each car's mean |e| on corridor samples (racecar/metrics.py corridor_errors, as the buildings suite
+# measures one car): within one car's target at 1-2 m/s, from the buildings experiment's issue.
+CORRIDOR_ERROR_M = 0.08
 
 
 def drove_on(m: dict, loaded) -> None:
@@ -25,12 +25,11 @@ def drove_on(m: dict, loaded) -> None:
         assert m["cars"][c.name]["distance_m"] >= 0.5 * c.follower.velocity * loaded.scenario.time_limit, c.name
 
 
-def laps(error_m: float):
-    def judge(m: dict, loaded) -> None:
-        drove_on(m, loaded)
-        for name, car in m["cars"].items():
-            assert car["mean_abs_error_m"] < error_m, name
-    return judge
+def laps(m: dict, loaded) -> None:
+    """Laps: nobody stuck, each car within one car's corridor error."""
+    drove_on(m, loaded)
+    for name, car in m["cars"].items():
+        assert car["corridor_mean_abs_error_m"] <= CORRIDOR_ERROR_M, name
 
 
 def stopped_short(m: dict, _loaded) -> None:
@@ -55,9 +54,9 @@ def yielded(m: dict, _loaded) -> None:
 
 
 SCENARIOS = {
-    "fleet_loop_four.yaml": laps(LOOP_ERROR_M),
-    "fleet_levine_pair.yaml": laps(LEVINE_ERROR_M),
-    "fleet_levine_four.yaml": laps(LEVINE_ERROR_M),
+    "fleet_loop_four.yaml": laps,
+    "fleet_levine_pair.yaml": laps,
+    "fleet_levine_four.yaml": laps,
     "fleet_loop_head_on.yaml": stopped_short,
     "fleet_loop_head_on_slow.yaml": stopped_short,
     "fleet_loop_head_on_unequal.yaml": stopped_short,

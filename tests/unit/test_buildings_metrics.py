@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import pytest
 
-from racecar.experiments.buildings import STUCK_WINDOW_S, corridor_errors, stuck_time
+from racecar.experiments.buildings import STUCK_WINDOW_S, stuck_time
+from racecar.metrics import corridor_errors
 from schemas import VehicleState
 
 

@@ -1,0 +1,92 @@
+"""Sweep specs (racecar/sweep/spec.py) and the pure parts of a trial (racecar/sweep/trial.py): a bad spec
+is refused naming the file and the field before any trial starts, a trial's parameters land in the
+service's parameter model validated whole, and its objective adds the penalties."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from racecar.sweep.results import best, write_best
+from racecar.sweep.spec import SweepError, apply, load_spec, split
+from racecar.sweep.trial import objective, runs, trial_key
+from runtime.params import WallFollowerParams, load
+
+ROOT = Path(__file__).resolve().parents[2]
+GOOD = """
+scenarios: {files: [SCENARIO], velocities: [3.0, 4.0]}
+parameters:
+  wall_follower.pursuit.lookahead_min: {values: [0.45, 0.56]}
+  safety.margin: {values: [0.2, 0.3]}
+objective: {metric: mean_abs_error_m}
+"""
+
+
+def spec(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "spec.yaml"
+    path.write_text(text.replace("SCENARIO", str(ROOT / "scenarios" / "u_course_right.yaml")))
+    return path
+
+
+def test_the_example_specs_load():
+    for path in (ROOT / "sweeps").glob("*.yaml"):
+        assert load_spec(path).scenario_files, path.name
+
+
+def test_a_grid_is_every_combination_and_a_trial_runs_each_file_at_each_speed(tmp_path):
+    loaded = load_spec(spec(tmp_path, GOOD))
+    assert len(loaded.grid()) == 4
+    assert {"wall_follower.pursuit.lookahead_min": 0.45, "safety.margin": 0.3} in loaded.grid()
+    assert [v for _, v in runs(loaded)] == [3.0, 4.0]
+
+
+@pytest.mark.parametrize("change, message", [
+    (("wall_follower.pursuit.lookahead_min", "wall_follower.pursuit.lookahed_min"), "no such parameter"),
+    (("wall_follower.pursuit.lookahead_min", "planner.lookahead"), "wall_follower.NAME or safety.NAME"),
+    (("{values: [0.2, 0.3]}", "{values: [-1.0]}"), "safety.margin = -1.0"),
+    (("{values: [0.2, 0.3]}", "{range: [0.2, 0.3]}"), "search: grid needs values"),
+    (("{values: [0.2, 0.3]}", "{range: [0.3, 0.2]}"), "must be below high"),
+    (("mean_abs_error_m", "happiness"), "objective.metric"),
+    (("files: [SCENARIO]", "files: [nowhere.yaml]"), "scenarios.files"),
+])
+def test_a_bad_spec_is_refused_naming_the_field(tmp_path, change, message):
+    with pytest.raises(SweepError, match=message) as caught:
+        load_spec(spec(tmp_path, GOOD.replace(*change)))
+    assert "spec.yaml" in str(caught.value)
+
+
+def test_a_trials_parameters_are_set_in_the_services_model_and_validated_whole():
+    params = apply("wall_follower", load(WallFollowerParams), {"pursuit.lookahead_min": 0.7, "velocity": 3.0})
+    assert params.pursuit.lookahead_min == 0.7 and params.velocity == 3.0
+    assert split({"wall_follower.pursuit.x": 1, "safety.margin": 2}) == {"wall_follower": {"pursuit.x": 1},
+                                                                       "safety": {"margin": 2}}
+    with pytest.raises(KeyError):
+        apply("wall_follower", load(WallFollowerParams), {"pursuit": 1.0})  # a section, not a parameter
+
+
+def test_the_objective_adds_a_penalty_per_collided_or_stuck_run_and_keys_name_the_parameters(tmp_path):
+    loaded = load_spec(spec(tmp_path, GOOD))
+    clean = {"mean_abs_error_m": 0.05, "collided": False, "stuck": False}
+    assert objective(loaded, [clean, clean]) == pytest.approx(0.05)
+    assert objective(loaded, [clean, {**clean, "collided": True}]) == pytest.approx(0.05 + 0.5)
+    assert objective(loaded, [clean, {**clean, "mean_abs_error_m": None}]) == pytest.approx((0.05 + 2.0) / 2)
+    assert trial_key({"a": 1, "b": 2}) == trial_key({"b": 2, "a": 1}) != trial_key({"a": 1, "b": 3})
+
+
+def test_the_best_trial_is_written_as_a_ready_parameter_file(tmp_path):
+    loaded = load_spec(spec(tmp_path, GOOD))
+    rows = [{"trial": "b", "wall_follower.pursuit.lookahead_min": 0.45, "safety.margin": 0.3, "objective": 0.04},
+            {"trial": "a", "wall_follower.pursuit.lookahead_min": 0.56, "safety.margin": 0.2, "objective": 0.04},
+            {"trial": "c", "wall_follower.pursuit.lookahead_min": 0.45, "safety.margin": 0.2, "objective": 0.09}]
+    top = best(loaded, rows)
+    assert top["trial"] == "a"  # a tie goes to the smaller key: the same rows, the same answer
+    written = write_best(loaded, top, tmp_path / "best")
+    assert sorted(p.name for p in written) == ["safety.yaml", "wall_follower.yaml"]
+    assert load(WallFollowerParams, tmp_path / "best" / "wall_follower.yaml").pursuit.lookahead_min == 0.56
+
+
+def test_racecar_sweep_refuses_a_bad_spec_by_name_before_starting_ray(tmp_path, capsys):
+    from racecar.cli import main
+    assert main(["sweep", str(spec(tmp_path, GOOD.replace("safety.margin", "safety.marg")))]) == 2
+    assert "spec.yaml: parameters: safety.marg: no such parameter" in capsys.readouterr().err
+    assert main(["sweep", str(tmp_path / "missing.yaml")]) == 2
