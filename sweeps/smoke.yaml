@@ -1,5 +1,5 @@
 # The smallest real sweep: two values of the look-ahead's growth on one pass of the U-course at
-# 2 m/s; what tests/integration/test_sweep.py runs (twice: the same trials, the same figures).
+# 2 m/s; what tests/sweep/test_sweep.py runs (twice: the same trials, the same figures).
 scenarios:
   files: [../scenarios/u_course_right_2mps.yaml]
 parameters:

@@ -24,6 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("spec", type=Path, help="a sweep spec (README, \"Sweeps\"; sweeps/)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results directory (default %(default)s)")
     parser.add_argument("--address", help="an existing Ray cluster's address (default: an embedded Ray here)")
+    parser.add_argument("--node-ip", help="with --address: this machine's address on the cluster's network "
+                        "(default: Ray's guess, the default route's)")
     parser.add_argument("--concurrent", type=int, help="trials at a time (default: as many as the CPUs take)")
     parser.add_argument("--resume", type=Path, metavar="DIR", help="resume the interrupted sweep in Tune's DIR")
     parser.add_argument("--json", action="store_true", help="print the trials as one JSON object")
@@ -45,7 +47,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except ImportError as exc:
         print(f"racecar: sweeps need Ray Tune and Optuna: pip install -e '.[sweep]' ({exc})", file=sys.stderr)
         return 2
-    outcome = run_sweep(loaded, args.out, args.address, args.concurrent, args.resume)
+    outcome = run_sweep(loaded, args.out, args.address, args.concurrent, args.resume, args.node_ip)
     if not outcome.rows:
         print(f"racecar: no trial finished ({outcome.errors} failed; logs in {outcome.experiment_dir})",
               file=sys.stderr)

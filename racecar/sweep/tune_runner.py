@@ -76,8 +76,9 @@ def progress_callback(total: int | None, mode: str, out=sys.stderr):
 
 
 def run_sweep(loaded: LoadedSpec, storage: Path, address: str | None = None, concurrent: int | None = None,
-              resume: Path | None = None) -> SweepOutcome:
-    """Run (or resume) the sweep with Ray Tune, its experiment directory under `storage`."""
+              resume: Path | None = None, node_ip: str | None = None) -> SweepOutcome:
+    """Run (or resume) the sweep with Ray Tune, its experiment directory under `storage`. `node_ip`: this
+    machine's address on the cluster's network, where Ray's guess (the default route's) is not it."""
     import ray
     from ray import tune
 
@@ -85,7 +86,7 @@ def run_sweep(loaded: LoadedSpec, storage: Path, address: str | None = None, con
     own_ray = not ray.is_initialized()
     if own_ray:
         if address is not None:
-            ray.init(address=address, log_to_driver=False)
+            ray.init(address=address, log_to_driver=False, _node_ip_address=node_ip)
         else:  # embedded: this machine's cores, nothing left running after the sweep
             ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
     try:
@@ -102,7 +103,7 @@ def run_sweep(loaded: LoadedSpec, storage: Path, address: str | None = None, con
                 max_concurrent_trials=concurrent))
         grid = tuner.fit()
         rows = [dict(r.metrics) for r in grid if r.error is None and r.metrics]
-        keep = {"trial"} | set(spec.parameters) | {OBJECTIVE}
+        keep = {"trial", "node_ip"} | set(spec.parameters) | {OBJECTIVE}  # node_ip: Tune's, where it ran
         rows = [{k: v for k, v in row.items() if k in keep or ":" in k} for row in rows]
         return SweepOutcome(Path(grid.experiment_path), sorted(rows, key=lambda r: r["trial"]), grid.num_errors)
     finally:

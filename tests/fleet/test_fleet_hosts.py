@@ -24,7 +24,7 @@ from racecar.runner import Clocking
 from runtime import keys
 from runtime.access import OPERATOR
 from runtime.bus import BusConfig, Node
-from runtime.params import LidarParams, load
+from runtime.params import CarParams, LidarParams, load
 from schemas import decode
 from tests.integration.netfaults import FaultProxy, netns_available, second_host
 
@@ -109,9 +109,17 @@ def test_three_cars_on_hosts_of_their_own_the_base_hears_each_and_a_cut_link_sto
                 assert per_sim_s >= SCAN_FRACTION * lidar_hz and answered >= ANSWERED, car
 
             cut, others = names[0], names[1:]
+            before = at_base[cut].latest_state()
             proxies[cut].partition()
             at_base[cut].wait_for(lambda: speed(cut) < REST, TIMEOUT_S, f"{cut} at rest, its link cut")
-            stopped_at = at_base[cut].latest_state().stamp
+            stopped_at = next(st.stamp for st in at_base[cut].states if st.stamp > before.stamp and st.speed < REST)
+            # The watchdog's bound, in sim time: its timeout after the last command (up to a scan older than the
+            # cut), then braking from the speed it had, seen at the next state (one a scan).
+            car, scan = load(CarParams), 1.0 / lidar_hz
+            bound = car.command_timeout + scan + car.braking_time(before.speed) + scan
+            print(f"{cut} at rest {stopped_at - before.stamp:.3f} s (sim) after its link was cut at "
+                  f"{before.speed:.2f} m/s; the watchdog's bound {bound:.3f} s")
+            assert stopped_at - before.stamp <= bound
             for car in others:
                 at_base[car].wait_for(lambda c=car: at_base[c].latest_state().stamp > stopped_at + 1.0, TIMEOUT_S,
                                       f"a second more of {car}")
