@@ -11,9 +11,9 @@ services under its name):
     the real-time factor (sim seconds per wall second), for 1, 2 and 4 cars, each over the same sim
     time. A car needs its LiDAR's 40 scans per sim second: below a real-time factor of 1 the fleet
     could not drive on this machine's clock.
-  - latency, real time: the sim on the wall clock, as on a car; a probe on the router (this process,
-    scheduled as the router is, as benchmarks.pipeline's) notes each car's `CAR/scan` and `CAR/drive/out` as they
-    arrive. A drive command carries the stamp of the scan it answers (perception stamps its estimate
+  - latency, real time: the sim on the wall clock, as on a car; benchmarks.pipeline's probe on the
+    router (this process, scheduled as the router is), one per car under its name, notes each car's
+    keys as they arrive. A drive command carries the stamp of the scan it answers (perception stamps its estimate
     with the scan's, the follower its command with the estimate's, the mux forwards it), so a scan's
     latency is the first `drive/out` with its stamp less the scan's arrival. Per car: the scans per
     second the probe heard (the LiDAR's rate, if the fleet keeps up), the share answered, and the
@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks import cli
+from benchmarks.pipeline import NAV_CHAIN, Probe, Timeline, node_stages, percentiles, stack_stamp
 from racecar.fleet_runner import RunningFleet, fleet_stacks, run_fleet
 from racecar.fleet_scenario import LoadedFleet, load_fleet
 from racecar.runner import Clocking
@@ -42,14 +43,13 @@ from runtime import keys
 from runtime.bus import Node
 from runtime.host_tuning import set_scheduling
 from runtime.params import HostParams, load
-from schemas import NodeHealth, decode
+from schemas import NodeHealth
 
 ROOT = Path(__file__).resolve().parents[1]
 FLEET_FILE = ROOT / "scenarios" / "fleet_loop_four.yaml"
 SIZES = (1, 2, 4)
 LATENCY_SIZES = (1, 4)
 WARM_UP_S = 3.0  # real time: every car up to speed, the pursuit's state settled, before counting
-PERCENTILES = (50, 90, 99)
 
 
 def throughput(loaded: LoadedFleet, n: int, sim_s: float) -> dict:
@@ -63,62 +63,24 @@ def throughput(loaded: LoadedFleet, n: int, sim_s: float) -> dict:
             "collisions": sum(c["collided"] for c in cars), "contacts": len(record.metrics["contacts"])}
 
 
-class Probe:
-    """Arrivals (perf_counter ns) and payloads of each car's scan and drive/out; decoded afterwards, so
-    the Zenoh callbacks only note the time."""
-
-    def __init__(self, node: Node, cars: list[str]) -> None:
-        self.recording = False
-        self.arrivals: list[tuple[str, str, int, bytes]] = []
-        self._subs = [node.session.declare_subscriber(f"{car}/{key}", self._note(car, key))
-                      for car in cars for key in (keys.SCAN, keys.DRIVE_OUT)]
-
-    def _note(self, car: str, key: str):
-        def on_sample(sample) -> None:
-            if self.recording:
-                self.arrivals.append((car, key, time.perf_counter_ns(), sample.payload.to_bytes()))
-        return on_sample
-
-    def close(self) -> None:
-        for sub in self._subs:
-            sub.undeclare()
-
-
-def per_car(arrivals: list[tuple[str, str, int, bytes]], seconds: float) -> dict[str, dict]:
-    first: dict[tuple[str, str], dict[float, int]] = {}
-    for car, key, t, payload in arrivals:
-        stamp = decode(keys.message_type(key), payload).stamp
-        first.setdefault((car, key), {}).setdefault(stamp, t)
+def per_car(timelines: dict[str, Timeline], seconds: float) -> dict[str, dict]:
+    """Per car: the scans per second the probe heard, the share answered on drive/out, the latency's
+    percentiles."""
     out = {}
-    for car in sorted({car for car, *_ in arrivals}):
-        scans, drives = first.get((car, keys.SCAN), {}), first.get((car, keys.DRIVE_OUT), {})
-        ms = np.array([(drives[s] - t) / 1e6 for s, t in scans.items() if s in drives and drives[s] >= t])
-        out[car] = {"scans_per_s": round(len(scans) / seconds, 1),
-                    "answered": round(len(ms) / len(scans), 3) if scans else 0.0,
-                    **({f"p{p}_ms": round(float(np.percentile(ms, p)), 2) for p in PERCENTILES} if len(ms) else {})}
+    for car, timeline in timelines.items():
+        answered, scans = timeline.answered(keys.SCAN, keys.DRIVE_OUT)
+        out[car] = {"scans_per_s": round(scans / seconds, 1), "answered": round(answered / scans, 3) if scans else 0.0,
+                    **percentiles(timeline.latencies_ms(keys.SCAN, keys.DRIVE_OUT))}
     return out
-
-
-# The chain a scan takes to drive/out, as (service, the key it receives, the key it sends on).
-CHAIN = (("perception", keys.SCAN, keys.WALL), ("wall_follower", keys.WALL, keys.DRIVE_NAV),
-         ("mux", keys.DRIVE_NAV, keys.DRIVE_OUT))
 
 
 def in_node_ms(health: dict[str, NodeHealth]) -> float:
     """Mean ms a scan's answer spends inside the chain's nodes (decode, inbox wait, compute, encode and
-    put at each hop; from their own timing counters, runtime/bus.py): what the transport adds is not in it."""
-    total = 0.0
-    for service, received, sent in CHAIN:
-        c = health[service].counters
-
-        def per(name: str, count: str) -> float:
-            return c.get(name, 0) / c[count] if c.get(count) else 0.0
-
-        total += (per(f"{received}.decode_ns", f"{received}.received")
-                  + per(f"{received}.queue_ns", f"{received}.handled")
-                  + per(f"{received}->{sent}.compute_ns", f"{received}->{sent}.computed")
-                  + per(f"{sent}.encode_ns", f"{sent}.sent") + per(f"{sent}.put_ns", f"{sent}.sent"))
-    return round(total / 1e6, 2)
+    put at each hop of perception, wall follower and mux; their own timing counters, runtime/bus.py):
+    what the transport adds is not in it."""
+    counters = {service: h.counters for service, h in health.items()}
+    return round(sum(v for hop in NAV_CHAIN[1:] for v in node_stages(counters, hop).values() if np.isfinite(v))
+                 / 1000.0, 2)
 
 
 def latency(loaded: LoadedFleet, n: int, seconds: float) -> dict:
@@ -126,7 +88,8 @@ def latency(loaded: LoadedFleet, n: int, seconds: float) -> dict:
     log_dir = Path(tempfile.mkdtemp(prefix="racecar-fleet-cost-"))
     fleet = RunningFleet(fleet_file, fleet_stacks(fleet_file, Clocking(lockstep=False), log_dir, end=False),
                          "fleet_cost")
-    node = probe = None
+    node = None
+    probes: dict[str, Probe] = {}
     try:
         fleet.start()
         # The probe's arrival times are the measure: its Zenoh threads are scheduled as the router's, or
@@ -137,19 +100,23 @@ def latency(loaded: LoadedFleet, n: int, seconds: float) -> dict:
         if refused is not None:
             print(f"probe: normal scheduling ({refused}): its latencies include its wait for a core", file=sys.stderr)
         node = Node("fleet_cost_probe", fleet.stacks[0].spec.bus(), health=False)
-        probe = Probe(node, [c.name for c in fleet_file.cars])
+        probes = {c.name: Probe(node, f"{c.name}/") for c in fleet_file.cars}
         time.sleep(WARM_UP_S)  # real time: the wall clock is the run's, not a stand-in for a condition
-        probe.recording = True
+        for probe in probes.values():
+            probe.recording = True
         time.sleep(seconds)
-        probe.recording = False
+        timelines = {car: Timeline() for car in probes}
+        for car, probe in probes.items():
+            probe.recording = False
+            timelines[car].add(probe.take(), stack_stamp)
         dead = fleet.dead()
         if dead:
             raise RuntimeError(f"processes exited during the run: {dead} (logs in {log_dir})")
-        cars = per_car(list(probe.arrivals), seconds)
+        cars = per_car(timelines, seconds)
         for name, monitor in fleet.cars.items():
             cars[name]["in_node_ms"] = in_node_ms(monitor.health)
     finally:
-        if probe is not None:
+        for probe in probes.values():
             probe.close()
         if node is not None:
             node.close()
@@ -185,8 +152,7 @@ def main() -> int:
     for d in delays:
         for car, f in d["per_car"].items():
             print(f"{d['cars']:>4} {car:>5} {f['scans_per_s']:>8.1f} {f['answered']:>8.3f} "
-                  f"{f.get('p50_ms', float('nan')):>7.1f} {f.get('p90_ms', float('nan')):>7.1f} "
-                  f"{f.get('p99_ms', float('nan')):>7.1f} {f['in_node_ms']:>8.2f}")
+                  f"{f['p50']:>7.1f} {f['p90']:>7.1f} {f['p99']:>7.1f} {f['in_node_ms']:>8.2f}")
     return 0
 
 

@@ -177,33 +177,43 @@ def counters_of(health: dict[str, bytes]) -> dict[str, dict[str, int]]:
     return {decode(NodeHealth, payload).service: decode(NodeHealth, payload).counters for payload in health.values()}
 
 
+def per_message_us(counters: dict[str, dict[str, int]], service: str, total: str, count: str) -> float:
+    """Mean µs per message of a node's timing counter `total` (ns) over its `count` (NaN: none counted)."""
+    d_total = counters.get(service, {}).get(total, 0)
+    d_count = counters.get(service, {}).get(count, 0)
+    return d_total / d_count / 1000.0 if d_count > 0 else float("nan")
+
+
+def node_stages(counters: dict[str, dict[str, int]], published: str) -> dict[str, float]:
+    """Mean µs per message of each stage inside the node that publishes `published` (HOP_NODES), from its
+    counters: decode, the inbox hand-off, compute, encode and put."""
+    service, received = HOP_NODES[published]
+    return {
+        "decode": per_message_us(counters, service, f"{received}.decode_ns", f"{received}.received"),
+        "inbox": per_message_us(counters, service, f"{received}.queue_ns", f"{received}.handled"),
+        "compute": per_message_us(counters, service, f"{received}->{published}.compute_ns",
+                                  f"{received}->{published}.computed"),
+        "encode": per_message_us(counters, service, f"{published}.encode_ns", f"{published}.sent"),
+        "put": per_message_us(counters, service, f"{published}.put_ns", f"{published}.sent"),
+    }
+
+
 def stage_means(timeline: Timeline, hops: tuple[str, ...]) -> dict[str, dict[str, float]]:
     """Mean µs per message of each stage of the `hops` (published keys), from the change of the nodes'
     counters over the timeline's blocks."""
     out: dict[str, dict[str, float]] = {}
     hop_ms = hop_means(timeline)
-
-    def per(service: str, total: str, count: str) -> float:
-        d_total = timeline.counters.get(service, {}).get(total, 0)
-        d_count = timeline.counters.get(service, {}).get(count, 0)
-        return d_total / d_count / 1000.0 if d_count > 0 else float("nan")
-
+    counters = timeline.counters
     for published in hops:
         service, received = HOP_NODES[published]
-        stages = {
-            "decode": per(service, f"{received}.decode_ns", f"{received}.received"),
-            "inbox": per(service, f"{received}.queue_ns", f"{received}.handled"),
-            "compute": per(service, f"{received}->{published}.compute_ns", f"{received}->{published}.computed"),
-            "encode": per(service, f"{published}.encode_ns", f"{published}.sent"),
-            "put": per(service, f"{published}.put_ns", f"{published}.sent"),
-        }
+        stages = node_stages(counters, published)
         in_node = sum(v for v in stages.values() if np.isfinite(v))
         stages["transport"] = hop_ms.get(published, float("nan")) * 1000.0 - in_node
-        stages["cpu"] = per(service, f"{received}.handle_cpu_ns", f"{received}.handled")
+        stages["cpu"] = per_message_us(counters, service, f"{received}.handle_cpu_ns", f"{received}.handled")
         out[f"{service} ({received} -> {published})"] = stages
     if keys.WALL in hops:  # the chain from the sim
-        out["sim (scan)"] = {"encode": per("sim", f"{keys.SCAN}.encode_ns", f"{keys.SCAN}.sent"),
-                             "put": per("sim", f"{keys.SCAN}.put_ns", f"{keys.SCAN}.sent")}
+        out["sim (scan)"] = {"encode": per_message_us(counters, "sim", f"{keys.SCAN}.encode_ns", f"{keys.SCAN}.sent"),
+                             "put": per_message_us(counters, "sim", f"{keys.SCAN}.put_ns", f"{keys.SCAN}.sent")}
     return out
 
 

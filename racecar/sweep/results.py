@@ -15,10 +15,15 @@ from racecar.tables import cell, markdown_table
 from runtime.params import load
 
 
-def best(loaded: LoadedSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """The best trial's row (ties: the smallest trial key, so the same rows give the same answer)."""
+def ranked(loaded: LoadedSpec, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows best first (ties: the smaller trial key, so the same rows give the same order)."""
     sign = 1.0 if loaded.spec.objective.mode == "min" else -1.0
-    return min(rows, key=lambda r: (sign * r[OBJECTIVE], r["trial"]))
+    return sorted(rows, key=lambda r: (sign * r[OBJECTIVE], r["trial"]))
+
+
+def best(loaded: LoadedSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The best trial's row."""
+    return ranked(loaded, rows)[0]
 
 
 def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
@@ -45,12 +50,11 @@ def write_best(loaded: LoadedSpec, row: dict[str, Any], out_dir: Path) -> list[P
 
 def table(loaded: LoadedSpec, rows: list[dict[str, Any]]) -> str:
     """The trials, best first, as Markdown: parameters, objective, and per run its error and events."""
-    sign = 1.0 if loaded.spec.objective.mode == "min" else -1.0
     names = list(loaded.spec.parameters)
     runs = sorted({k.split(":")[0] for r in rows for k in r if ":" in k})
     head = ["trial", *names, OBJECTIVE, *(f"{run} mean \\|e\\| / collided / stops" for run in runs)]
     body = []
-    for r in sorted(rows, key=lambda r: (sign * r[OBJECTIVE], r["trial"])):
+    for r in ranked(loaded, rows):
         per_run = [f"{cell(r.get(f'{run}:mean_abs_error_m'), 4)} / {cell(r.get(f'{run}:collided'))} / "
                    f"{cell(r.get(f'{run}:safety_stops'))}" for run in runs]
         body.append([r["trial"], *(cell(r[n], 4) for n in names), cell(r[OBJECTIVE], 4), *per_run])
