@@ -378,6 +378,12 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     bd.add_argument("--velocities", type=float, nargs="+", help="instead of 1 2 3 4")
     bd.add_argument("--car-params", type=Path, help=CAR_PARAMS_HELP)
     bd.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
+    bd.add_argument("--follower-params", type=Path, metavar="FILE",
+                    help="a wall_follower.yaml over the packaged one (e.g. a sweep's best/wall_follower.yaml)")
+    bd.add_argument("--ray", action="store_true", help="run the rows as Ray tasks on this machine's cores "
+                    "(the [sweep] extra; the same table)")
+    bd.add_argument("--address", help="run the rows on an existing Ray cluster (implies --ray)")
+    bd.add_argument("--node-ip", help="with --address: this machine's address on the cluster's network")
     bd.set_defaults(func=cmd_experiment)
 
 

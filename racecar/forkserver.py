@@ -5,7 +5,8 @@ cores). Experiments and the tests start hundreds of stacks; multiprocessing's fo
 model, with each child a separate OS process in a session of its own, as `subprocess` would make it.
 
 The server never opens a Zenoh session (a session opened before a fork is dead in the child), and
-exits when its client's socket closes, so it outlives no one. Children are the server's, so it
+exits when its client's socket closes, so it outlives no one; a client killed outright (SIGKILL, its
+Ray worker gone) leaves its children to the server, which stops them before it exits. Children are the server's, so it
 reports their exit codes; `ForkedProcess` answers the part of `subprocess.Popen` the launcher uses.
 """
 from __future__ import annotations
@@ -22,6 +23,7 @@ import socket
 import subprocess
 import sys
 import threading
+import time
 import traceback
 import types
 
@@ -30,6 +32,8 @@ import types
 PRELOAD = ("zenoh", "numpy", "pydantic", "yaml", "runtime.bus", "services.sim.node", "services.perception.node",
            "services.wall_follower.node", "services.safety.node", "services.mux.node", "racecar.router")
 DISABLE_ENV = "RACECAR_FORKSERVER"  # "0": exec a fresh interpreter per process, as before (debugging)
+ORPHAN_STOP_S = 5.0  # a service's own shutdown on SIGTERM (closing its Zenoh session) takes well under this
+ORPHAN_POLL_S = 0.05  # how often the server looks whether they have gone
 SERVER_START_TIMEOUT_S = 60.0  # the preload compiles numba's kernels on a fresh install (racecar.compile_kernels)
 
 
@@ -135,6 +139,7 @@ def _serve(sock: socket.socket) -> None:
     selector.register(sock, selectors.EVENT_READ)
     selector.register(wake_r, selectors.EVENT_READ)
     buffered = b""
+    children: set[int] = set()
 
     def send(message: dict) -> None:
         sock.sendall((json.dumps(message) + "\n").encode())
@@ -147,6 +152,7 @@ def _serve(sock: socket.socket) -> None:
                 return
             if pid == 0:
                 return
+            children.discard(pid)
             send({"exited": pid, "code": os.waitstatus_to_exitcode(status)})
 
     while True:
@@ -160,7 +166,8 @@ def _serve(sock: socket.socket) -> None:
                 reap()
                 continue
             chunk = sock.recv(65536)
-            if not chunk:  # the client is gone: so are we (its children are its to stop)
+            if not chunk:  # the client is gone: so are we, and whatever it did not stop (it was killed)
+                _stop_orphans(children)
                 return
             buffered += chunk
             while b"\n" in buffered:
@@ -169,8 +176,30 @@ def _serve(sock: socket.socket) -> None:
                 pid = os.fork()
                 if pid == 0:
                     raise _ChildExit(_child(request, [selector, sock, wake_r, wake_w]))
+                children.add(pid)
                 send({"id": request["id"], "pid": pid})
         reap()
+
+
+def _stop_orphans(children: set[int]) -> None:
+    """The children a killed client left running: SIGTERM to each one's session (it may have started
+    processes of its own), SIGKILL to what is left after ORPHAN_STOP_S; each reaped."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        for pid in list(children):
+            try:
+                os.killpg(pid, sig)
+            except (ProcessLookupError, PermissionError):
+                pass
+        deadline = time.monotonic() + ORPHAN_STOP_S
+        while children and time.monotonic() < deadline:
+            try:
+                pid, _ = os.waitpid(-1, os.WNOHANG)
+            except ChildProcessError:
+                return
+            if pid == 0:
+                time.sleep(ORPHAN_POLL_S)
+            else:
+                children.discard(pid)
 
 
 def server_main(fd: int) -> None:

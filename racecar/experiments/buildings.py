@@ -5,7 +5,11 @@ stack, judged on the sim's ground truth.
 
     racecar experiment buildings [--json] [--out DIR] [--time-scale K]
                                  [--maps levine loop dead_end floor_1 floor_2] [--velocities 1 2 3 4]
-                                 [--controllers seed pursuit]
+                                 [--controllers seed pursuit] [--follower-params wall_follower.yaml]
+                                 [--ray [--address HEAD:6379]]
+
+With --ray its rows run as Ray tasks (racecar/experiments/on_ray.py), on this machine's cores or a
+cluster's, each the same run in a process of its own: the same table.
 
 Per run: distance driven, collided, time stuck (no 0.1 m of progress in the
 last 5 s), mean and max |error| on corridor segments, the MIT wall_follower
@@ -109,14 +113,14 @@ class Row:
     clock: str = ""  # which clock made the run (lockstep, realtime)
 
 
-def scenario(route: Route, controller: str, velocity: float) -> LoadedScenario:
+def scenario(route: Route, controller: str, velocity: float, follower_params: Path | None = None) -> LoadedScenario:
     x, y, yaw = route.start
     end = {"x": route.end[0], "y": route.end[1], "radius": route.end[2]} if route.end else None
     s = Scenario(map=route.map, start={"x": x, "y": y, "yaw": yaw},
                  follower={"side": route.side, "velocity": velocity, "desired_distance": DESIRED_M}, end=end,
                  time_limit=route.length_m / velocity + TIME_MARGIN_S, seed=0, lidar=LIDAR)
     overrides = {"controller": controller, **s.follower.model_dump(exclude_none=True)}
-    follower = load(WallFollowerParams, overrides=overrides)
+    follower = load(WallFollowerParams, follower_params, overrides=overrides)
     return LoadedScenario(Path("buildings.yaml"), s, follower, load(SafetyParams))
 
 
@@ -146,19 +150,57 @@ def row(route: Route, controller: str, velocity: float, record: RunRecord) -> Ro
                any(reached(s, route.end) for s in states) if route.end else None, record.metrics["safety_stops"])
 
 
-def run(out: Path | None, clocking: Clocking, maps, velocities, controllers,
-        progress: bool = True, car_params: Path | None = None) -> tuple[list[Row], dict]:
+Trace = list[tuple[float, float, bool]]  # a run's path for the plots: x, y, collided
+
+
+def trace(record: RunRecord) -> Trace:
+    return [(s.x, s.y, s.collided) for s in record.states]
+
+
+@dataclass(frozen=True)
+class Job:
+    """One row to run: the route (by map and its index there), the controller, the speed."""
+    map: str
+    index: int
+    controller: str
+    velocity: float
+
+    def log_name(self, route: Route) -> str:
+        return f"{route.label.replace(' ', '_')}_{self.controller}_{self.velocity:g}"
+
+
+def jobs_for(table: dict[str, list[Route]], maps, velocities, controllers) -> list[Job]:
+    return [Job(m, i, c, v) for m in maps for i in range(len(table[m])) for c in controllers for v in velocities]
+
+
+def run_one(job: Job, table: dict[str, list[Route]], clocking: Clocking, log_dir: Path | None,
+            car_params: Path | None = None, follower_params: Path | None = None) -> tuple[Row, Trace]:
+    route = table[job.map][job.index]
+    record = run_scenario(scenario(route, job.controller, job.velocity, follower_params), clocking, log_dir,
+                          car_params)
+    return replace(row(route, job.controller, job.velocity, record), clock=record.metrics["clock"]), trace(record)
+
+
+def run(out: Path | None, clocking: Clocking, maps, velocities, controllers, progress: bool = True,
+        car_params: Path | None = None, follower_params: Path | None = None,
+        ray_address: str | None = None, use_ray: bool = False, node_ip: str | None = None) -> tuple[list[Row], dict]:
+    """The rows in the jobs' order, and per (route, controller, velocity) the run's trace."""
     table = routes(out / "floors" if out else None)
-    jobs = [(r, c, v) for m in maps for r in table[m] for c in controllers for v in velocities]
-    rows, records = [], {}
-    bar = RunProgress(jobs, "buildings", enabled=progress)
-    for route, controller, velocity in bar:
-        bar.set_postfix_str(f"{route.label} {controller} {velocity:g} m/s")
-        log_dir = (out / "logs" / f"{route.label.replace(' ', '_')}_{controller}_{velocity:g}") if out else None
-        record = run_scenario(scenario(route, controller, velocity), clocking, log_dir, car_params)
-        records[(route, controller, velocity)] = record
-        rows.append(replace(row(route, controller, velocity, record), clock=record.metrics["clock"]))
-    return rows, records
+    jobs = jobs_for(table, maps, velocities, controllers)
+    if use_ray:
+        from racecar.experiments import on_ray
+        results = on_ray.run_rows(jobs, clocking, out, car_params, follower_params, ray_address, progress, node_ip)
+    else:
+        results = []
+        bar = RunProgress(jobs, "buildings", enabled=progress)
+        for job in bar:
+            route = table[job.map][job.index]
+            bar.set_postfix_str(f"{route.label} {job.controller} {job.velocity:g} m/s")
+            log_dir = out / "logs" / job.log_name(route) if out else None
+            results.append(run_one(job, table, clocking, log_dir, car_params, follower_params))
+    rows = [r for r, _ in results]
+    traces = {(table[j.map][j.index], j.controller, j.velocity): t for j, (_, t) in zip(jobs, results)}
+    return rows, traces
 
 
 # ------------------------------------------------------------------ output
@@ -177,33 +219,33 @@ def markdown(rows: list[Row]) -> str:
         f"score 1 / ({MIT_ALPHA_PER_M:g}/m * loss + 1).\n") + clock_note(rows)
 
 
-def write_outputs(rows: list[Row], records: dict, out: Path) -> None:
+def write_outputs(rows: list[Row], traces: dict, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out / "buildings.csv")
     (out / "buildings.md").write_text(markdown(rows))
-    plot(records, out)
+    plot(traces, out)
 
 
-def plot(records: dict, out: Path) -> None:
+def plot(traces: dict[tuple[Route, str, float], Trace], out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    for label in sorted({route.label for route, _, _ in records}):
-        runs = {k: v for k, v in records.items() if k[0].label == label}
+    for label in sorted({route.label for route, _, _ in traces}):
+        runs = {k: v for k, v in traces.items() if k[0].label == label}
         route = next(iter(runs))[0]
         fig, ax = plt.subplots(figsize=(10, 7))
         draw_map(ax, route.map)
-        for (_, controller, velocity), record in sorted(runs.items(), key=lambda kv: (kv[0][1], kv[0][2])):
-            ax.plot([s.x for s in record.states], [s.y for s in record.states], linewidth=0.8,
+        for (_, controller, velocity), path in sorted(runs.items(), key=lambda kv: (kv[0][1], kv[0][2])):
+            ax.plot([x for x, _, _ in path], [y for _, y, _ in path], linewidth=0.8,
                     linestyle="-" if controller == "pursuit" else "--", label=f"{controller} {velocity:g} m/s")
-            crash = next((s for s in record.states if s.collided), None)
+            crash = next(((x, y) for x, y, collided in path if collided), None)
             if crash is not None:
-                ax.plot(crash.x, crash.y, "rx", markersize=8)
+                ax.plot(*crash, "rx", markersize=8)
         ax.plot(route.start[0], route.start[1], "k^", label="start")
-        xs = [s.x for r in runs.values() for s in r.states]
-        ys = [s.y for r in runs.values() for s in r.states]
+        xs = [x for path in runs.values() for x, _, _ in path]
+        ys = [y for path in runs.values() for _, y, _ in path]
         ax.set_xlim(min(xs) - PLOT_MARGIN_M, max(xs) + PLOT_MARGIN_M)  # the paths, not a map file's unknown
         ax.set_ylim(min(ys) - PLOT_MARGIN_M, max(ys) + PLOT_MARGIN_M)
         ax.set_aspect("equal")
@@ -230,10 +272,12 @@ def main(args) -> int:
     maps = tuple(args.maps) if args.maps else MAPS
     velocities = tuple(args.velocities) if args.velocities else VELOCITIES
     controllers = tuple(args.controllers) if args.controllers else CONTROLLERS
-    rows, records = run(args.out, chosen_clock(args), maps, velocities, controllers, progress=not args.json,
-                        car_params=args.car_params)
+    rows, traces = run(args.out, chosen_clock(args), maps, velocities, controllers, progress=not args.json,
+                       car_params=args.car_params, follower_params=args.follower_params,
+                       ray_address=args.address, use_ray=args.ray or args.address is not None,
+                       node_ip=args.node_ip)
     if args.out:
-        write_outputs(rows, records, args.out)
+        write_outputs(rows, traces, args.out)
     if args.json:
         print(json.dumps([asdict(x) for x in rows]))
     else:

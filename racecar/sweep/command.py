@@ -5,7 +5,9 @@
     racecar sweep SPEC --resume DIR                         # finish an interrupted sweep (Tune's directory)
 
 Prints a progress line per finished trial, then the trials' table, best first; writes DIR/trials.csv,
-the best set as DIR/best/wall_follower.yaml (and safety.yaml) and keeps Tune's experiment directory."""
+the best set as DIR/best/wall_follower.yaml (and safety.yaml), the plots (objective.png: the objective
+against each parameter; surface.png for a two-parameter grid; error_vs_speed.png: the best set's and
+today's defaults' error at each speed) and keeps Tune's experiment directory."""
 from __future__ import annotations
 
 import argparse
@@ -42,7 +44,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print("racecar: --concurrent: at least 1", file=sys.stderr)
         return 2
     try:
-        from racecar.sweep import results
+        from racecar.sweep import plots, results
         from racecar.sweep.tune_runner import run_sweep
     except ImportError as exc:
         print(f"racecar: sweeps need Ray Tune and Optuna: pip install -e '.[sweep]' ({exc})", file=sys.stderr)
@@ -56,6 +58,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     results.write_csv(outcome.rows, args.out / "trials.csv")
     top = results.best(loaded, outcome.rows)
     written = results.write_best(loaded, top, args.out / "best")
+    figures = plots.plot(loaded, outcome.rows, top, args.out)
     if args.json:
         print(json.dumps({"best": top, "trials": outcome.rows, "errors": outcome.errors,
                           "experiment_dir": str(outcome.experiment_dir)}))
@@ -63,5 +66,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(results.table(loaded, outcome.rows))
         print(f"\nbest: trial {top['trial']}, " + ", ".join(f"{n} = {top[n]}" for n in loaded.spec.parameters)
               + f", objective {top['objective']:g}; written: {', '.join(str(p) for p in written)}; "
-              f"{len(outcome.rows)} trials in {args.out / 'trials.csv'}, Tune's in {outcome.experiment_dir}")
+              f"{len(outcome.rows)} trials in {args.out / 'trials.csv'}, plots {', '.join(p.name for p in figures)}, "
+              f"Tune's in {outcome.experiment_dir}")
     return 0 if outcome.errors == 0 else 1

@@ -1,42 +1,29 @@
-"""One trial in a process of its own: `python -m racecar.sweep.one_trial SPEC CONFIG_JSON [LOG_DIR]` runs
-it (racecar/sweep/trial.py) and prints its TrialResult as one JSON line. Ray runs trials in worker
-processes it may kill outright (a trial stopped, a node lost, Ctrl-C); started with the kernel's
-parent-death signal (`die_with_parent`), this process gets SIGTERM when its worker goes, and its
-runner then stops every process of the trial's stack, leaving nothing running."""
+"""One trial in a process of its own: `python -m racecar.sweep.one_trial SPEC CONFIG_JSON LOG_DIR` runs
+it (racecar/sweep/trial.py) and prints its TrialResult as one JSON line; started by `run_in_process`
+so that it dies with the Ray worker that started it (racecar/child.py), its stack with it."""
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 import json
-import signal
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
 
 from racecar import runner
+from racecar.child import ChildFailed, run_module
 from racecar.runner import RunFailed
 from racecar.sweep.spec import load_spec
 from racecar.sweep.trial import TrialResult, evaluate
 
-PR_SET_PDEATHSIG = 1  # linux/prctl.h
-
-
-def die_with_parent() -> None:
-    """In the child, before exec: SIGTERM when the thread that started it exits (Linux)."""
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
-
 
 def run_in_process(spec_path: Path, config: dict[str, Any], log_dir: Path) -> TrialResult:
     """The trial in a child process that dies with this thread; RunFailed with its error if it fails."""
-    log_dir.mkdir(parents=True, exist_ok=True)
-    with open(log_dir / "trial.log", "ab") as log:
-        done = subprocess.run([sys.executable, "-m", "racecar.sweep.one_trial", str(spec_path), json.dumps(config),
-                               str(log_dir)], stdout=subprocess.PIPE, stderr=log, stdin=subprocess.DEVNULL,
-                              preexec_fn=die_with_parent, check=False)  # noqa: PLW1509 (one prctl call)
-    if done.returncode != 0:
-        raise RunFailed(f"trial {config} exited {done.returncode} (log: {log_dir / 'trial.log'})")
-    return TrialResult(**json.loads(done.stdout.decode().strip().splitlines()[-1]))
+    try:
+        line = run_module("racecar.sweep.one_trial", [str(spec_path), json.dumps(config), str(log_dir)],
+                          log_dir / "trial.log")
+    except ChildFailed as exc:
+        raise RunFailed(f"trial {config}: {exc}") from None
+    return TrialResult(**json.loads(line))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,8 +1,10 @@
 """Sweep specs: which scenarios, which parameters over which values, what to minimise, how to search.
 
     scenarios:
-      files: [../scenarios/u_course_right.yaml]    # relative to the spec
-      velocities: [3.0, 4.0]                       # optional: each file at each of these follower speeds
+      files: [../scenarios/u_course_right.yaml]    # scenario files, relative to the spec, and/or
+      buildings: {maps: [levine, floor_1]}         # the buildings suite's routes (all its maps if none named)
+      velocities: [3.0, 4.0]                       # each run at each of these follower speeds (buildings:
+                                                   #   needed; files: optional, else each file's own)
     parameters:                                    # any wall_follower.* or safety.* parameter, dotted
       wall_follower.pursuit.lookahead_time: {values: [0.3, 0.4, 0.5]}
       wall_follower.desired_distance: {range: [0.8, 1.2]}   # random and optuna only
@@ -22,10 +24,11 @@ from __future__ import annotations
 
 import itertools
 from pathlib import Path
-from typing import Any, Literal, Optional
+from typing import Annotated, Any, Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from racecar.experiments.buildings import CONTROLLERS, MAPS
 from racecar.scenario import ScenarioError, load_scenario
 from runtime.params import ParamError, SafetyParams, WallFollowerParams, load, read_mapping
 from schemas.validation import first_error
@@ -33,6 +36,9 @@ from schemas.validation import first_error
 SERVICES = {"wall_follower": WallFollowerParams, "safety": SafetyParams}  # whose parameters a trial may set
 METRICS = ("mean_abs_error_m", "max_abs_error_m", "mit_loss_m", "time_s", "safety_stops", "distance_m")
 MAX_TRIALS = 10_000  # a grid this large is a typo, not a sweep
+
+
+Speed = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]  # m/s, forward: a follower's cruise speed
 
 
 class SweepError(ValueError):
@@ -43,9 +49,35 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+class Buildings(_Strict):
+    """The buildings experiment's routes (racecar/experiments/buildings.py): both walls of each map."""
+    maps: Optional[list[str]] = Field(None, min_length=1)
+    controller: Literal[CONTROLLERS] = "pursuit"  # type: ignore[valid-type]
+
+    @model_validator(mode="after")
+    def known_maps(self) -> "Buildings":
+        unknown = sorted(set(self.maps or ()) - set(MAPS))
+        if unknown:
+            raise ValueError(f"maps: {', '.join(unknown)} not in the buildings suite ({', '.join(MAPS)})")
+        return self
+
+    @property
+    def chosen(self) -> tuple[str, ...]:
+        return tuple(self.maps) if self.maps else MAPS
+
+
 class Scenarios(_Strict):
-    files: list[str] = Field(min_length=1)
-    velocities: Optional[list[float]] = Field(None, min_length=1)
+    files: list[str] = Field(default_factory=list)
+    buildings: Optional[Buildings] = None
+    velocities: Optional[list[Speed]] = Field(None, min_length=1)
+
+    @model_validator(mode="after")
+    def something_to_run(self) -> "Scenarios":
+        if not self.files and self.buildings is None:
+            raise ValueError("name scenario files (files: [...]) or the buildings suite (buildings: {...})")
+        if self.buildings is not None and not self.velocities:
+            raise ValueError("buildings: needs velocities: [...] (the suite's routes have no speed of their own)")
+        return self
 
 
 class Dimension(_Strict):
@@ -152,6 +184,11 @@ def load_spec(path: str | Path) -> LoadedSpec:
         if ranged:
             raise SweepError(f"{path.name}: search: grid needs values: [...] for {', '.join(ranged)} (range: is for "
                              "random and optuna)")
+    if spec.scenarios.velocities:
+        try:
+            _check_parameter("wall_follower.velocity", Dimension(values=spec.scenarios.velocities))
+        except SweepError as exc:
+            raise SweepError(f"{path.name}: scenarios.velocities: {exc}") from None
     files = []
     for f in spec.scenarios.files:
         file = (path.parent / f).resolve()

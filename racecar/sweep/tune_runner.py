@@ -3,16 +3,17 @@ down here) or on a cluster (`address`), each trial the whole stack in a process 
 (racecar/sweep/one_trial.py), the search Tune's grid or random variant generator or Optuna's TPE."""
 from __future__ import annotations
 
-import os
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+from racecar.ray_cluster import connected
 from racecar.sweep.spec import LoadedSpec
 
 OBJECTIVE = "objective"
+TRIAL_RETRIES = 1  # a trial whose node or processes were lost runs once more; failing twice, it is an error
 
 
 @dataclass
@@ -79,21 +80,15 @@ def run_sweep(loaded: LoadedSpec, storage: Path, address: str | None = None, con
               resume: Path | None = None, node_ip: str | None = None) -> SweepOutcome:
     """Run (or resume) the sweep with Ray Tune, its experiment directory under `storage`. `node_ip`: this
     machine's address on the cluster's network, where Ray's guess (the default route's) is not it."""
-    import ray
     from ray import tune
 
     spec = loaded.spec
-    own_ray = not ray.is_initialized()
-    if own_ray:
-        if address is not None:
-            ray.init(address=address, log_to_driver=False, _node_ip_address=node_ip)
-        else:  # embedded: this machine's cores, nothing left running after the sweep
-            ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
-    try:
+    with connected(address, node_ip):
         trainable = tune.with_resources(trainable_for(loaded.path.resolve()), {"cpu": spec.cpus_per_trial})
         total = len(loaded.grid()) * spec.samples if spec.search == "grid" else spec.samples
         run_config = tune.RunConfig(name=loaded.name, storage_path=str(storage.resolve()), verbose=0,
-                                    callbacks=[progress_callback(total, spec.objective.mode)])
+                                    callbacks=[progress_callback(total, spec.objective.mode)],
+                                    failure_config=tune.FailureConfig(max_failures=TRIAL_RETRIES))
         if resume is not None:
             tuner = tune.Tuner.restore(str(resume.resolve()), trainable=trainable, resume_errored=True)
         else:
@@ -106,6 +101,3 @@ def run_sweep(loaded: LoadedSpec, storage: Path, address: str | None = None, con
         keep = {"trial", "node_ip"} | set(spec.parameters) | {OBJECTIVE}  # node_ip: Tune's, where it ran
         rows = [{k: v for k, v in row.items() if k in keep or ":" in k} for row in rows]
         return SweepOutcome(Path(grid.experiment_path), sorted(rows, key=lambda r: r["trial"]), grid.num_errors)
-    finally:
-        if own_ray:
-            ray.shutdown()

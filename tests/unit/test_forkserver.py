@@ -84,3 +84,29 @@ def test_the_server_exits_when_its_client_closes_it(tmp_path, monkeypatch):
     assert fork_server._server.poll() is not None
     with pytest.raises(ProcessLookupError):
         os.kill(pid, 0)
+
+
+CLIENT = textwrap.dedent("""
+    import os, sys
+    from racecar.forkserver import ForkServer
+    child = ForkServer().spawn("forked_child", ["sleep"], {"PATH": os.environ["PATH"]}, "child.log")
+    print(child.pid, flush=True)
+    sys.stdin.read()  # until killed
+""")
+
+
+def test_a_client_killed_outright_leaves_no_child_running(tmp_path):
+    (tmp_path / "forked_child.py").write_text(CHILD)
+    (tmp_path / "client.py").write_text(CLIENT)
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    client = subprocess.Popen([os.sys.executable, "client.py"], cwd=tmp_path, env=env, stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True)
+    child = int(client.stdout.readline())
+    os.kill(child, 0)  # running
+    client.kill()  # no chance to stop its children: the server must
+    client.wait(timeout=10)
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and Path(f"/proc/{child}").exists() and \
+            Path(f"/proc/{child}/stat").read_text().split()[2] != "Z":
+        time.sleep(0.05)
+    assert not Path(f"/proc/{child}").exists() or Path(f"/proc/{child}/stat").read_text().split()[2] == "Z"

@@ -7,10 +7,12 @@ from pathlib import Path
 
 import pytest
 
+from racecar.sweep import plots
+from racecar.sweep.plots import defaults_row, error_by_speed
 from racecar.sweep.results import best, write_best
 from racecar.sweep.spec import SweepError, apply, load_spec, split
 from racecar.sweep.trial import objective, runs, trial_key
-from runtime.params import WallFollowerParams, load
+from runtime.params import SafetyParams, WallFollowerParams, load
 
 ROOT = Path(__file__).resolve().parents[2]
 GOOD = """
@@ -28,16 +30,28 @@ def spec(tmp_path: Path, text: str) -> Path:
     return path
 
 
-def test_the_example_specs_load():
+def test_the_example_specs_load(tmp_path):
     for path in (ROOT / "sweeps").glob("*.yaml"):
-        assert load_spec(path).scenario_files, path.name
+        loaded = load_spec(path)
+        assert runs(loaded, tmp_path / path.stem), path.name
 
 
 def test_a_grid_is_every_combination_and_a_trial_runs_each_file_at_each_speed(tmp_path):
     loaded = load_spec(spec(tmp_path, GOOD))
     assert len(loaded.grid()) == 4
     assert {"wall_follower.pursuit.lookahead_min": 0.45, "safety.margin": 0.3} in loaded.grid()
-    assert [v for _, v in runs(loaded)] == [3.0, 4.0]
+    assert [(r.file.stem, r.velocity) for r in runs(loaded)] == [("u_course_right", 3.0), ("u_course_right", 4.0)]
+
+
+def test_the_buildings_suite_as_a_specs_scenarios_is_both_walls_of_each_map_at_each_speed(tmp_path):
+    text = GOOD.replace("{files: [SCENARIO], velocities: [3.0, 4.0]}",
+                        "{buildings: {maps: [levine, floor_1]}, velocities: [3.0, 4.0]}")
+    trial = runs(load_spec(spec(tmp_path, text)), tmp_path / "floors")
+    assert [r.tag for r in trial] == ["levine_left@3", "levine_left@4", "levine_right@3", "levine_right@4",
+                                      "floor_1_left@3", "floor_1_left@4", "floor_1_right@3", "floor_1_right@4"]
+    assert (tmp_path / "floors" / "floor_1.yaml").exists()  # the generated floor, written where the trial runs
+    everything = runs(load_spec(spec(tmp_path, text.replace("maps: [levine, floor_1]", ""))), tmp_path / "all")
+    assert len(everything) == 2 * 2 * 5  # all five maps, both walls, both speeds
 
 
 @pytest.mark.parametrize("change, message", [
@@ -48,6 +62,10 @@ def test_a_grid_is_every_combination_and_a_trial_runs_each_file_at_each_speed(tm
     (("{values: [0.2, 0.3]}", "{range: [0.3, 0.2]}"), "must be below high"),
     (("mean_abs_error_m", "happiness"), "objective.metric"),
     (("files: [SCENARIO]", "files: [nowhere.yaml]"), "scenarios.files"),
+    (("files: [SCENARIO]", "files: []"), "buildings suite"),
+    (("files: [SCENARIO]", "buildings: {maps: [atlantis]}"), "atlantis not in the buildings suite"),
+    (("files: [SCENARIO], velocities: [3.0, 4.0]", "buildings: {}"), "needs velocities"),
+    (("velocities: [3.0, 4.0]", "velocities: [3.0, -4.0]"), "scenarios.velocities"),
 ])
 def test_a_bad_spec_is_refused_naming_the_field(tmp_path, change, message):
     with pytest.raises(SweepError, match=message) as caught:
@@ -90,3 +108,17 @@ def test_racecar_sweep_refuses_a_bad_spec_by_name_before_starting_ray(tmp_path, 
     assert main(["sweep", str(spec(tmp_path, GOOD.replace("safety.margin", "safety.marg")))]) == 2
     assert "spec.yaml: parameters: safety.marg: no such parameter" in capsys.readouterr().err
     assert main(["sweep", str(tmp_path / "missing.yaml")]) == 2
+
+
+def test_the_plots_show_each_parameter_the_surface_and_error_against_speed_beside_the_defaults(tmp_path):
+    today = load(SafetyParams).margin
+    loaded = load_spec(spec(tmp_path, GOOD.replace("[0.2, 0.3]", f"[0.2, {today}]")))  # and lookahead_min 0.56
+    rows = [{"trial": f"t{i}", "wall_follower.pursuit.lookahead_min": a, "safety.margin": m,
+             "objective": 0.05 + i / 100,
+             "u_course_right@3:mean_abs_error_m": 0.04 + i / 100, "u_course_right@4:mean_abs_error_m": 0.06 + i / 100}
+            for i, (a, m) in enumerate([(0.45, 0.2), (0.45, today), (0.56, 0.2), (0.56, today)])]
+    assert defaults_row(loaded, rows)["trial"] == "t3"
+    assert error_by_speed(rows[0]) == {3.0: [0.04], 4.0: [0.06]}
+    written = plots.plot(loaded, rows, best(loaded, rows), tmp_path)
+    assert [p.name for p in written] == ["objective.png", "surface.png", "error_vs_speed.png"]
+    assert all(p.stat().st_size > 10_000 for p in written)
