@@ -18,6 +18,7 @@ from pathlib import Path
 from racecar.sweep.spec import SweepError, load_spec
 
 DEFAULT_OUT = Path("sweep-results")
+INTERRUPTED = 130  # a shell's code for a command stopped by Ctrl-C
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -50,10 +51,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"racecar: sweeps need Ray Tune and Optuna: pip install -e '.[sweep]' ({exc})", file=sys.stderr)
         return 2
     outcome = run_sweep(loaded, args.out, args.address, args.concurrent, args.resume, args.node_ip)
+    if outcome.unfinished:
+        print(f"racecar: the sweep stopped with {outcome.unfinished} trial(s) unfinished and {len(outcome.rows)} "
+              f"done; finish it with: racecar sweep {args.spec} --resume {outcome.experiment_dir} --out {args.out}",
+              file=sys.stderr)
     if not outcome.rows:
         print(f"racecar: no trial finished ({outcome.errors} failed; logs in {outcome.experiment_dir})",
               file=sys.stderr)
-        return 1
+        return INTERRUPTED if outcome.unfinished else 1
     args.out.mkdir(parents=True, exist_ok=True)
     results.write_csv(outcome.rows, args.out / "trials.csv")
     top = results.best(loaded, outcome.rows)
@@ -61,11 +66,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     figures = plots.plot(loaded, outcome.rows, top, args.out)
     if args.json:
         print(json.dumps({"best": top, "trials": outcome.rows, "errors": outcome.errors,
-                          "experiment_dir": str(outcome.experiment_dir)}))
+                          "unfinished": outcome.unfinished, "experiment_dir": str(outcome.experiment_dir)}))
     else:
         print(results.table(loaded, outcome.rows))
         print(f"\nbest: trial {top['trial']}, " + ", ".join(f"{n} = {top[n]}" for n in loaded.spec.parameters)
               + f", objective {top['objective']:g}; written: {', '.join(str(p) for p in written)}; "
               f"{len(outcome.rows)} trials in {args.out / 'trials.csv'}, plots {', '.join(p.name for p in figures)}, "
               f"Tune's in {outcome.experiment_dir}")
+    if outcome.unfinished:
+        return INTERRUPTED
     return 0 if outcome.errors == 0 else 1

@@ -21,6 +21,7 @@ class SweepOutcome:
     experiment_dir: Path
     rows: list[dict[str, Any]]  # one per trial: its key, parameters, objective and per-run figures
     errors: int  # trials that failed (their logs in the experiment directory)
+    unfinished: int = 0  # trials stopped before they finished (the sweep interrupted): --resume runs them
 
 
 def search_space(loaded: LoadedSpec) -> tuple[dict[str, Any], Any]:
@@ -97,7 +98,8 @@ def run_sweep(loaded: LoadedSpec, storage: Path, address: str | None = None, con
                 metric=OBJECTIVE, mode=spec.objective.mode, search_alg=search_alg, num_samples=spec.samples,
                 max_concurrent_trials=concurrent))
         grid = tuner.fit()
-        rows = [dict(r.metrics) for r in grid if r.error is None and r.metrics]
+        rows = [dict(r.metrics) for r in grid if r.error is None and "trial" in (r.metrics or {})]
         keep = {"trial", "node_ip"} | set(spec.parameters) | {OBJECTIVE}  # node_ip: Tune's, where it ran
         rows = [{k: v for k, v in row.items() if k in keep or ":" in k} for row in rows]
-        return SweepOutcome(Path(grid.experiment_path), sorted(rows, key=lambda r: r["trial"]), grid.num_errors)
+        return SweepOutcome(Path(grid.experiment_path), sorted(rows, key=lambda r: r["trial"]), grid.num_errors,
+                            unfinished=len(grid) - len(rows) - grid.num_errors)
