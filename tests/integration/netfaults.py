@@ -9,59 +9,13 @@ byte until it heals, as TCP does across an outage shorter than its timeouts."""
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import os
 import random
-import shutil
-import subprocess
 import threading
-from dataclasses import dataclass
+
+from racecar.netns import Host, netns_available, second_host  # noqa: F401 (the tests' names for them)
 
 MIN_RTO_S = 0.2  # Linux's minimum TCP retransmission timeout (TCP_RTO_MIN, 200 ms)
 CHUNK = 65536
-
-
-def netns_available() -> bool:
-    return os.geteuid() == 0 and shutil.which("ip") is not None and subprocess.run(
-        ["ip", "netns", "list"], capture_output=True).returncode == 0
-
-
-@dataclass
-class Host:
-    """The operator's machine: namespace `name`, reached at `peer_ip`; this host is `local_ip` from it."""
-
-    name: str
-    local_ip: str
-    peer_ip: str
-
-    def command(self, *argv: str) -> list[str]:
-        return ["ip", "netns", "exec", self.name, *argv]
-
-
-@contextlib.contextmanager
-def second_host(index: int = 0):
-    """A namespace with a veth pair to this one (10.21X.N.1 here, .2 there), removed on exit; `index`
-    tells several apart (one per car of a fleet)."""
-    n, pid = os.getpid() % 250 + 1, os.getpid()
-    name, here, there = f"rc-op{index}-{pid}", f"rv{index}{pid}a"[-15:], f"rv{index}{pid}b"[-15:]
-    host = Host(name, f"10.{213 + index}.{n}.1", f"10.{213 + index}.{n}.2")
-
-    def ip(*argv: str) -> None:
-        subprocess.run(["ip", *argv], check=True, capture_output=True)
-
-    ip("netns", "add", name)
-    try:
-        ip("link", "add", here, "type", "veth", "peer", "name", there)
-        ip("link", "set", there, "netns", name)
-        ip("addr", "add", f"{host.local_ip}/24", "dev", here)
-        ip("link", "set", here, "up")
-        ip("netns", "exec", name, "ip", "addr", "add", f"{host.peer_ip}/24", "dev", there)
-        ip("netns", "exec", name, "ip", "link", "set", there, "up")
-        ip("netns", "exec", name, "ip", "link", "set", "lo", "up")
-        yield host
-    finally:
-        subprocess.run(["ip", "link", "del", here], capture_output=True)  # takes its peer with it
-        subprocess.run(["ip", "netns", "del", name], capture_output=True)
 
 
 class FaultProxy:
