@@ -57,22 +57,38 @@ def trainable_for(spec_path: Path) -> Callable[[dict], None]:
 
 
 def progress_callback(total: int | None, mode: str, out=sys.stderr):
-    """A Tune callback printing one line per finished trial: done, running, best so far."""
+    """A Tune callback printing one line per trial finished (or failed): done, running, best so far."""
     from ray.tune import Callback
 
     class Progress(Callback):
         def __init__(self) -> None:
             self.best: float | None = None
+            self.finished: set[str] = set()
+            self.failed = 0
             self.started = time.monotonic()
 
         def on_trial_result(self, iteration, trials, trial, result, **info) -> None:  # noqa: ARG002 (Tune's)
             value = result.get(OBJECTIVE)
             if value is not None and (self.best is None or (value < self.best if mode == "min" else value > self.best)):
                 self.best = value
-            done = sum(t.status in ("TERMINATED", "ERROR") for t in trials) + 1
-            running = sum(t.status == "RUNNING" for t in trials) - 1
-            print(f"racecar sweep: {done}/{total or len(trials)} trials done, {max(running, 0)} running, "
-                  f"best {self.best:.4f} ({time.monotonic() - self.started:.0f} s)", file=out, flush=True)
+
+        def on_trial_complete(self, iteration, trials, trial, **info) -> None:  # noqa: ARG002 (Tune's)
+            self.finished.add(trial.trial_id)
+            self.line(trials, trial)
+
+        def on_trial_recover(self, iteration, trials, trial, **info) -> None:  # noqa: ARG002 (Tune's)
+            print(f"racecar sweep: trial {trial.trial_id} failed (its node or its processes lost?) and runs again "
+                  f"(logs: {trial.path})", file=out, flush=True)
+
+        def on_trial_error(self, iteration, trials, trial, **info) -> None:  # noqa: ARG002 (Tune's)
+            self.failed += 1
+            self.line(trials, trial)
+
+        def line(self, trials, trial) -> None:
+            running = sum(t.status == "RUNNING" and t is not trial for t in trials)
+            best = f"{self.best:.4f}" if self.best is not None else "-"
+            print(f"racecar sweep: {len(self.finished)}/{total or len(trials)} trials done, {running} running, "
+                  f"{self.failed} failed, best {best} ({time.monotonic() - self.started:.0f} s)", file=out, flush=True)
 
     return Progress()
 

@@ -139,8 +139,9 @@ def test_a_sweep_stopped_with_ctrl_c_leaves_nothing_running_and_resumes_to_the_s
 
 def test_a_trial_whose_process_is_killed_outright_runs_again_and_leaves_nothing_behind(undisturbed, tmp_path):
     _, reference = undisturbed
-    driver = subprocess.Popen(command(tmp_path, "--concurrent", "1"), stdout=subprocess.PIPE,
-                              stderr=subprocess.DEVNULL, cwd=ROOT, text=True)
+    err = open(tmp_path / "stderr", "w+")
+    driver = subprocess.Popen(command(tmp_path, "--concurrent", "1"), stdout=subprocess.PIPE, stderr=err, cwd=ROOT,
+                              text=True)
     try:
         def trial_with_its_stack():  # the trial's process, once its stack runs (a fork server and services)
             under = descendants(driver.pid)
@@ -155,6 +156,7 @@ def test_a_trial_whose_process_is_killed_outright_runs_again_and_leaves_nothing_
         driver.kill()
         driver.wait()
     assert driver.returncode == 0
+    assert "failed (its node or its processes lost?) and runs again" in (tmp_path / "stderr").read_text()
     outcome = json.loads(stdout.strip().splitlines()[-1])
     assert outcome["errors"] == 0 and figures(outcome) == figures(reference)  # the killed trial, run again
     for name in LEFTOVERS:

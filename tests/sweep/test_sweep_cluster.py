@@ -75,8 +75,8 @@ def test_a_worker_node_lost_mid_trial_leaves_a_retried_trial_a_completed_sweep_a
     from racecar.sweep.local_cluster import node_running, stop_node
 
     worker = cluster.workers[0]
-    driver = subprocess.Popen(on_cluster(cluster, tmp_path), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                              cwd=ROOT, text=True)
+    err = open(tmp_path / "stderr", "w+")
+    driver = subprocess.Popen(on_cluster(cluster, tmp_path), stdout=subprocess.PIPE, stderr=err, cwd=ROOT, text=True)
     try:
         def trial_on_the_worker():  # its trial's process, once its stack runs there
             for pid in map(int, subprocess.run(["pgrep", "-f", "racecar.sweep.one_trial"], capture_output=True,
@@ -96,6 +96,7 @@ def test_a_worker_node_lost_mid_trial_leaves_a_retried_trial_a_completed_sweep_a
         driver.wait(timeout=SWEEP_TIMEOUT_S)
         stop_node(worker)
     assert driver.returncode == 0
+    assert "runs again" in (tmp_path / "stderr").read_text()
     outcome = json.loads(stdout.strip().splitlines()[-1])
     assert outcome["errors"] == 0
     assert [t["node_ip"] for t in outcome["trials"]] == [cluster.head.ip] * 2  # the lost one, run again there
