@@ -26,3 +26,14 @@ def test_corridor_error_is_against_what_the_corridor_allows():
     room = state(0.2, 0.0, left=3.0, right=1.0)  # not a corridor
     errors = corridor_errors([wide, narrow, room], -1, 1.0)
     assert errors.tolist() == pytest.approx([0.2, 0.0])
+
+
+def test_a_follower_parameter_file_is_in_force_under_the_experiments_own_settings(tmp_path):
+    from racecar.experiments.buildings import DESIRED_M, routes, scenario
+
+    follower = tmp_path / "wall_follower.yaml"
+    follower.write_text("pursuit: {lookahead_time: 0.25}\nvelocity: 9.0\n")  # a sweep's best set, say
+    route = routes(tmp_path)["loop"][0]
+    params = scenario(route, "pursuit", 3.0, follower).follower
+    assert params.pursuit.lookahead_time == 0.25  # the file's
+    assert (params.velocity, params.side, params.desired_distance) == (3.0, route.side, DESIRED_M)  # the row's
