@@ -17,6 +17,7 @@ new session, so the app drops the old timeline. Nothing is built for a topic
 no client subscribes to."""
 from __future__ import annotations
 
+import ipaddress
 import json
 import logging
 import threading
@@ -26,11 +27,12 @@ import foxglove
 from foxglove import Channel, Context
 from foxglove.channels import FrameTransformsChannel, GridChannel, LaserScanChannel, SceneUpdateChannel
 from foxglove.messages import Grid
-from foxglove.websocket import Capability, ChannelView, Client
+from foxglove.websocket import Capability, ChannelView, Client, ServerListener
 from pydantic import BaseModel
 
 from racecar.view import scene
 from racecar.view.feed import VIEWED
+from racecar.view.subprotocols import HandshakeFront
 from runtime import keys
 from runtime.params import CarParams, PerceptionParams, load
 from runtime.sim_time import SimTime
@@ -56,7 +58,17 @@ ERRORS_TOPIC = "/view/errors"
 # Keys sent only as drawn (their topic is the well-known message's): the scan as JSON would be 1081
 # numbers again at 40 Hz, beside the LaserScan of the same numbers.
 DRAWN_ONLY = frozenset({keys.SCAN})
+SDK_HOST = "127.0.0.1"  # the sdk's own server: reached only through the front (HandshakeFront), never directly
 LATCH_JOIN_S = 2.0  # closing waits this long for the map resender (it only ever logs one message)
+
+
+def ws_url(host: str, port: int) -> str:
+    """Where clients connect: an IPv6 address in brackets, as URLs want it."""
+    try:
+        bracketed = ipaddress.ip_address(host).version == 6
+    except ValueError:
+        bracketed = False  # a name
+    return f"ws://[{host}]:{port}" if bracketed else f"ws://{host}:{port}"
 
 
 def topic(key: str) -> str:
@@ -71,8 +83,9 @@ def json_schemas() -> dict[str, dict]:
             if key not in DRAWN_ONLY}
 
 
-class _Listener:
-    """The server's callbacks (its own thread): a subscription to /map asks the resender to send it again."""
+class _Listener(ServerListener):
+    """The server's callbacks (its own thread): a subscription to /map asks the resender to send it again. The
+    others are ServerListener's no-ops (the sdk calls every one: a missing one logs an error each time)."""
 
     def __init__(self, on_map_subscribe: Callable[[], None]) -> None:
         self.on_map_subscribe = on_map_subscribe
@@ -110,13 +123,20 @@ class FoxgloveLive:
         self.json_channels = {key: Channel(topic(key), schema=schema, context=c)
                               for key, schema in json_schemas().items()}
         self.errors_channel = Channel(ERRORS_TOPIC, schema=scene.ERRORS_SCHEMA, context=c)
+        # The sdk's server on a loopback port of its own, behind the front on host:port, which lets clients
+        # offer the protocol's first name too (racecar/view/subprotocols.py).
         try:
-            self.server = foxglove.start_server(name=SERVER_NAME, host=host, port=port, context=c,
+            self.server = foxglove.start_server(name=SERVER_NAME, host=SDK_HOST, port=0, context=c,
                                                 capabilities=[Capability.Time],
                                                 server_listener=_Listener(self._map_wanted.set))
-        except RuntimeError as exc:  # the sdk's FoxgloveError: a port taken, an address not ours
+        except RuntimeError as exc:  # the sdk's FoxgloveError
+            raise OSError(f"Foxglove server on {SDK_HOST}: {exc}") from exc
+        try:
+            self.front = HandshakeFront(host, port, SDK_HOST, self.server.port)
+        except OSError as exc:  # a port taken, an address not ours
+            self.server.stop()
             raise OSError(f"Foxglove server on port {port}: {exc}") from exc
-        self.url = f"ws://{host}:{self.server.port}"
+        self.url = ws_url(host, self.front.port)
         self._latch = threading.Thread(target=self._resend_map, name="foxglove-map", daemon=True)
         self._latch.start()
 
@@ -191,4 +211,5 @@ class FoxgloveLive:
         self._stop.set()
         self._map_wanted.set()
         self._latch.join(timeout=LATCH_JOIN_S)
-        self.server.stop()
+        self.server.stop()  # first: the relays pass on its goodbyes, then end as it closes their connections
+        self.front.close()
