@@ -1,7 +1,7 @@
 """Reading recordings for `racecar replay`: our own MCAP files (`racecar record`: JSON messages on
 channels named by key) and ROS 2 MCAP bags (CDR `sensor_msgs/msg/LaserScan`, optionally
-`nav_msgs/msg/Odometry`), both as our messages, in the order they were recorded. Pure file work,
-no bus.
+`nav_msgs/msg/Odometry`; a bare .mcap or a rosbag2 directory), both as our messages, in the order
+they were recorded. Pure file work, no bus.
 
 A file is checked whole before anything is replayed (`inspect`: every record read, chunk and
 data-section CRCs checked, the footer reached), so a corrupted or truncated file is refused
@@ -14,11 +14,13 @@ import json
 import math
 from collections import Counter
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import Any, Iterator
 
+import yaml
 from pydantic import BaseModel, ValidationError
 
+from racecar.ros2_profile import OURS_METADATA, STORAGE_ID
 from runtime import keys
 from runtime.params import CarParams, load
 from schemas import Clock, LaserScan, Odometry, WireError, decode
@@ -34,6 +36,7 @@ NS_PER_S = 1_000_000_000
 SPEED_EPS = 1e-3  # m/s: below this a yaw rate says nothing about the steering angle
 # A record longer than this is corruption, not data (the default, 4 GiB, would try to read it).
 RECORD_SIZE_LIMIT = 256 * 1024 * 1024
+BAG_METADATA_FILE = "metadata.yaml"  # what makes a directory a rosbag2 bag
 
 
 class RecordingError(Exception):
@@ -84,7 +87,7 @@ class Summary:
             return None
 
 
-def _records(path: Path, validate: bool) -> Iterator[object]:
+def records(path: Path, validate: bool) -> Iterator[object]:
     """Every record of the file, inner chunk records included; RecordingError for anything the
     MCAP reader cannot parse (a parser of damaged input may raise nearly anything)."""
     from mcap.exceptions import EndOfFile, InvalidMagic
@@ -117,6 +120,25 @@ def _records(path: Path, validate: bool) -> Iterator[object]:
             yield record
         if not footer:
             raise RecordingError("truncated: no MCAP footer")
+
+
+def mcap_file(path: Path) -> Path:
+    """The MCAP file to read: `path` itself, or the one a rosbag2 directory's metadata.yaml names
+    (`ros2 bag record -s mcap`, `racecar bag convert`)."""
+    if not path.is_dir():
+        return path
+    if not (path / BAG_METADATA_FILE).is_file():
+        raise RecordingError(f"is a directory, not an MCAP file or a rosbag2 bag (no {BAG_METADATA_FILE})")
+    try:
+        information = yaml.safe_load((path / BAG_METADATA_FILE).read_text())["rosbag2_bagfile_information"]
+        storage, files = information["storage_identifier"], list(information["relative_file_paths"])
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError) as exc:
+        raise RecordingError(f"{BAG_METADATA_FILE} is not a rosbag2 bag's: {type(exc).__name__}: {exc}") from None
+    if storage != STORAGE_ID:
+        raise RecordingError(f"a rosbag2 bag in {storage!r} storage (replay reads {STORAGE_ID})")
+    if len(files) != 1:
+        raise RecordingError(f"a rosbag2 bag of {len(files)} files (replay reads a bag of one)")
+    return path / PurePath(str(files[0])).name
 
 
 def _pick(topics: dict[str, tuple[str, str]], schema_name: str, preferred: tuple[str, ...]) -> str | None:
@@ -190,14 +212,14 @@ def inspect(path: Path | str) -> Summary:
     replayed."""
     from mcap.records import Channel, Message, Metadata, Schema
 
-    path = Path(path)
+    path = mcap_file(Path(path))
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     metadata: dict[str, dict[str, Any]] = {}
     by_channel: Counter = Counter()
     first_data: dict[int, bytes] = {}  # CDR: the first message of each channel, for the time origin
     first_log = last_log = None
-    for record in _records(path, validate=True):
+    for record in records(path, validate=True):
         if isinstance(record, Schema):
             schemas[record.id] = record
         elif isinstance(record, Channel):
@@ -234,7 +256,7 @@ def inspect(path: Path | str) -> Summary:
         summary.counts[key] = by_channel[channel_of[topic]]
     if summary.counts[keys.SCAN] == 0:
         raise RecordingError(f"no messages on the scan channel {ours[keys.SCAN]!r}: nothing to replay")
-    if kind == CDR:
+    if kind == CDR and OURS_METADATA not in metadata:  # ours (racecar bag convert) are stamped as we stamp
         summary.origin_ns = _origin(summary, channels, schemas, first_data)
     return summary
 
@@ -276,7 +298,7 @@ def messages(summary: Summary, wanted: tuple[str, ...] | list[str], car: CarPara
     clock_stamp = 0.0
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    for record in _records(summary.path, validate=False):
+    for record in records(summary.path, validate=False):
         if isinstance(record, Schema):
             schemas[record.id] = record
         elif isinstance(record, Channel):

@@ -9,6 +9,7 @@
     racecar floor --seed N --out DIR                        # a generated building floor and its scenarios
     racecar faults [--json] [--case NAME]   # kill or freeze each process: does the car come to rest?
     racecar sweep SPEC [--address ADDR]     # tune parameters over scenarios on Ray Tune
+    racecar bag convert IN.mcap OUT         # a recording as a rosbag2 bag that ROS 2 tools read
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from pathlib import Path
 
 import yaml
 
-from racecar import credentials, dashboard, echo, fleet_up, graph, param, record, replay, runner, teleop
+from racecar import bag_command, credentials, dashboard, echo, fleet_up, graph, param, record, replay, runner, teleop
 from racecar.compile_kernels import ensure_compiled
 from racecar.fleet_runner import run_fleet
 from racecar.fleet_scenario import is_fleet_file, load_fleet
@@ -461,7 +462,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_experiment(sub)
     _add_faults(sub)
     _add_floor(sub)
-    for tool in (credentials, echo, graph, param, dashboard, teleop, record, replay, view_command, sweep_command):
+    for tool in (credentials, echo, graph, param, dashboard, teleop, record, replay, bag_command, view_command,
+                 sweep_command):
         tool.register(sub)
     add_verbose(parser)
     return parser

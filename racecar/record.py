@@ -9,10 +9,16 @@ first message of its channel. Read-only: the monitor role suffices.
 
     racecar record run.mcap                       # every key of the stack, until Ctrl-C
     racecar record run.mcap --duration 60 --keys scan odom 'drive/*'
+    racecar record run_ros2 --profile ros2        # a rosbag2 bag ROS 2 tools read (racecar bag convert's)
+
+--profile ros2 writes, instead, the directory OUT/ of a rosbag2 bag (metadata.yaml and OUT_0.mcap):
+the keys with a ROS 2 message as CDR on the ROS 2 bridge's topics (racecar/ros2_profile.py), the
+others skipped and counted.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
@@ -29,6 +35,8 @@ INBOX_DEPTH = 65536  # samples waiting to be written; beyond that the newest are
 PROGRESS_PERIOD_S = 1.0
 ASK_TIMEOUT_S = 2.0  # for the services' parameters and the sim's map: they answer at once
 NS_PER_S = 1_000_000_000
+JSON_PROFILE = "json"  # ours: every key as JSON with its JSON Schema
+ROS2_PROFILE = "ros2"  # racecar/ros2_profile.py: a rosbag2 bag
 
 
 def recorded_keys() -> list[str]:
@@ -40,9 +48,14 @@ def recorded_keys() -> list[str]:
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("record", help="record the bus to an MCAP file (like ros2 bag record; opens in Foxglove)",
                             description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("out", type=Path, help="the .mcap file to write")
+    parser.add_argument("out", type=Path, help="the .mcap file to write (--profile ros2: the bag's new directory)")
     parser.add_argument("--keys", nargs="+", metavar="KEY", help="only these keys (wildcards allowed)")
     parser.add_argument("--duration", type=float, help="stop after this many wall seconds (default: on Ctrl-C)")
+    parser.add_argument("--profile", choices=(JSON_PROFILE, ROS2_PROFILE), default=JSON_PROFILE,
+                        help="json: ours, every key; ros2: a rosbag2 bag of the keys ROS 2 has messages for "
+                             "(default %(default)s)")
+    parser.add_argument("--car", help="--profile ros2: a car file or packaged car, its topic names (default: the "
+                                      "packaged ros2.yaml)")
     add_client_arguments(parser, access.MONITOR)
     parser.set_defaults(func=cmd_record)
 
@@ -130,8 +143,10 @@ def cmd_record(args: argparse.Namespace) -> int:
     if isinstance(opened, int):
         return opened
     node, shutdown = opened
-    with node, open(args.out, "wb") as out:
-        recording = Recording(out)
+    with node, contextlib.ExitStack() as files:
+        recording = _open(args, files)
+        if isinstance(recording, int):
+            return recording
         tap = RawTap(node, args.keys or recorded_keys(), INBOX_DEPTH)
         _parameters(node, recording)
         if not _map(node, recording):
@@ -153,8 +168,26 @@ def cmd_record(args: argparse.Namespace) -> int:
                 recording.add(*sample)
             recording.finish()
             elapsed = max(time.monotonic() - started, 1e-9)
+            skipped = getattr(recording, "skipped", None)  # ros2: our keys without a ROS 2 message
             progress.done(f"recorded {args.out}: {recording.messages} messages in {elapsed:.1f} s "
                           f"({recording.messages / elapsed:.0f}/s, {recording.bytes / 1e6 / elapsed * 60:.1f} MB/min "
-                          f"of JSON), {tap.dropped} dropped, {recording.unknown} on unknown keys"
-                          + (f", {recording.invalid} invalid" if recording.invalid else ""))
+                          f"of {'CDR' if skipped is not None else 'JSON'}), {tap.dropped} dropped, "
+                          f"{recording.unknown} on unknown keys"
+                          + (f", {recording.invalid} invalid" if recording.invalid else "")
+                          + (f", {sum(skipped.values())} skipped (no ROS 2 message: "
+                             f"{', '.join(f'{k} {n}' for k, n in sorted(skipped.items()))})" if skipped else ""))
     return 0
+
+
+def _open(args: argparse.Namespace, files: contextlib.ExitStack):
+    """The recording `args.profile` asks for, its file open on `files`; an exit code if it cannot be."""
+    if args.profile == JSON_PROFILE:
+        return Recording(files.enter_context(open(args.out, "wb")))
+    from racecar.ros2_bag import BagError, Ros2Recording, profile_for
+    from runtime.params import ParamError
+
+    try:
+        return Ros2Recording(args.out, profile_for(args.car))
+    except (BagError, ParamError) as exc:
+        print(f"racecar record: {exc}", file=sys.stderr)
+        return 2

@@ -64,7 +64,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("replay", help="publish a recording (ours or a ROS 2 bag) back on the bus, "
                                            "or --compare it with the current perception and safety",
                             description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("file", type=Path, help="an MCAP file: `racecar record`'s or a ROS 2 bag")
+    parser.add_argument("file", type=Path, help="an MCAP file (`racecar record`'s or a ROS 2 bag) or a rosbag2 bag's "
+                                                "directory (`racecar bag convert`'s, `ros2 bag record -s mcap`'s)")
     parser.add_argument("--rate", type=positive, default=1.0,
                         help="replay speed: recorded seconds per wall second (default %(default)s)")
     parser.add_argument("--keys", nargs="+", metavar="KEY", default=list(DEFAULT_KEYS),
