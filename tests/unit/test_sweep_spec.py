@@ -9,7 +9,7 @@ import pytest
 
 from racecar.sweep import plots
 from racecar.sweep.plots import defaults_row, error_by_speed
-from racecar.sweep.results import best, write_best
+from racecar.sweep.results import best, table, write_best
 from racecar.sweep.spec import SweepError, apply, load_spec, split
 from racecar.sweep.trial import objective, runs, trial_key
 from runtime.params import SafetyParams, WallFollowerParams, load
@@ -122,3 +122,15 @@ def test_the_plots_show_each_parameter_the_surface_and_error_against_speed_besid
     written = plots.plot(loaded, rows, best(loaded, rows), tmp_path)
     assert [p.name for p in written] == ["objective.png", "surface.png", "error_vs_speed.png"]
     assert all(p.stat().st_size > 10_000 for p in written)
+
+
+def test_a_table_of_many_runs_sums_them_up_per_speed(tmp_path):
+    loaded = load_spec(spec(tmp_path, GOOD))
+    runs = [f"route_{i}@{v}" for i in range(3) for v in (3, 4)]
+    row = {"trial": "t", "wall_follower.pursuit.lookahead_min": 0.45, "safety.margin": 0.2, "objective": 0.05,
+           **{f"{r}:mean_abs_error_m": 0.01 * (i + 1) for i, r in enumerate(runs)},
+           **{f"{r}:collided": r == "route_1@4" for r in runs}, **{f"{r}:stuck": False for r in runs},
+           **{f"{r}:safety_stops": 2 for r in runs}}
+    text = table(loaded, [row])
+    assert "| lookahead_min | margin |" in text and "at 3 m/s: mean / worst" in text
+    assert "| 0.0300 / 0.0500 | 0.0400 / 0.0600 | 1 of 6 | 0 of 6 | 12 |" in text  # runs 1,3,5 at 3; 2,4,6 at 4
