@@ -43,6 +43,7 @@ def plot(loaded: LoadedSpec, rows: list[dict[str, Any]], best: dict[str, Any], o
     import matplotlib
 
     matplotlib.use("Agg")
+    import matplotlib.patches
     import matplotlib.pyplot as plt
 
     written = []
@@ -70,10 +71,20 @@ def plot(loaded: LoadedSpec, rows: list[dict[str, Any]], best: dict[str, Any], o
             grid[ys.index(r[names[1]])][xs.index(r[names[0]])] = r[OBJECTIVE]
         fig, ax = plt.subplots(figsize=(5.5, 4.5))
         image = ax.imshow(grid, origin="lower", cmap="viridis_r", aspect="auto")
+        finite = [v for row in grid for v in row if math.isfinite(v)]
+        middle = (min(finite) + max(finite)) / 2.0
+        light = (lambda v: v < middle) if loaded.spec.objective.mode == "min" else (lambda v: v > middle)
         for j, row in enumerate(grid):
             for i, value in enumerate(row):
-                if math.isfinite(value):
-                    ax.text(i, j, f"{value:.4f}", ha="center", va="center", color="white", fontsize=8)
+                if math.isfinite(value):  # dark text on the colour map's light end
+                    ax.text(i, j, f"{value:.4f}", ha="center", va="center", fontsize=8,
+                            color="black" if light(value) else "white")
+        today = defaults_row(loaded, rows)
+        if today is not None:
+            corner = (xs.index(today[names[0]]) - 0.5, ys.index(today[names[1]]) - 0.5)
+            ax.add_patch(matplotlib.patches.Rectangle(corner, 1, 1, fill=False, edgecolor="red", linewidth=2,
+                                                      label="today's defaults"))
+            ax.legend(loc="upper right", fontsize=7)
         ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
         ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
         ax.set_xlabel(names[0].split(".", 1)[1])
