@@ -3,6 +3,10 @@ channels named by key) and ROS 2 MCAP bags (CDR `sensor_msgs/msg/LaserScan`, opt
 `nav_msgs/msg/Odometry`; a bare .mcap or a rosbag2 directory), both as our messages, in the order
 they were recorded. Pure file work, no bus.
 
+Beside the keys, `racecar record` writes the live Foxglove view's topics (protobuf drawings and
+JSON copies on ROS-style topics, a leading slash: racecar/view/foxglove_topics.py); they are made
+from the keys, so replay ignores them (`is_view_channel`).
+
 A file is checked whole before anything is replayed (`inspect`: every record read, chunk and
 data-section CRCs checked, the footer reached), so a corrupted or truncated file is refused
 with one line (`RecordingError`), never half replayed. A single message that does not decode is
@@ -28,6 +32,8 @@ from schemas.validation import error_summary
 from services.ros2_bridge.convert import ros_beams
 
 JSON, CDR = "json", "cdr"  # the channels' message_encoding: ours, a ROS 2 bag's
+PROTOBUF = "protobuf"  # the Foxglove view's drawings in our recordings (Foxglove's well-known schemas)
+VIEW_TOPIC_PREFIX = "/"  # the Foxglove view's topics are ROS style; our keys never start with a slash
 ROS_SCAN = "sensor_msgs/msg/LaserScan"
 ROS_ODOM = "nav_msgs/msg/Odometry"
 ROS_SCAN_TOPICS = ("/scan",)  # preferred when a bag has several LaserScan topics
@@ -141,6 +147,11 @@ def mcap_file(path: Path) -> Path:
     return path / PurePath(str(files[0])).name
 
 
+def is_view_channel(topic: str, message_encoding: str) -> bool:
+    """One of the Foxglove view's channels `racecar record` writes beside the keys: derived, never replayed."""
+    return topic.startswith(VIEW_TOPIC_PREFIX) and message_encoding in (JSON, PROTOBUF)
+
+
 def _pick(topics: dict[str, tuple[str, str]], schema_name: str, preferred: tuple[str, ...]) -> str | None:
     """A topic carrying `schema_name`: the first of `preferred` there is, else the only one."""
     candidates = [t for t, (_, name) in topics.items() if name == schema_name]
@@ -231,6 +242,8 @@ def inspect(path: Path | str) -> Summary:
             first_data.setdefault(record.channel_id, record.data)
             first_log = record.log_time if first_log is None else min(first_log, record.log_time)
             last_log = record.log_time if last_log is None else max(last_log, record.log_time)
+    if not any(c.message_encoding == CDR for c in channels.values()):  # ours: the keys alone
+        channels = {i: c for i, c in channels.items() if not is_view_channel(c.topic, c.message_encoding)}
     encodings = {c.message_encoding for c in channels.values()}
     topics = {c.topic: (c.message_encoding, schemas[c.schema_id].name if c.schema_id in schemas else "")
               for c in channels.values()}

@@ -193,16 +193,20 @@ def convert(source: Path, bag: Path, profile: RosProfile) -> Conversion:
     done = Conversion(source, bag)
     writer = Ros2Bag(bag, profile)
     channels: dict[int, Channel] = {}
+    view_channels: set[int] = set()  # the Foxglove view's, made from the keys: nothing more to convert
     try:
         for record in bags.records(source, validate=True):
             if isinstance(record, Channel):
+                if bags.is_view_channel(record.topic, record.message_encoding):
+                    view_channels.add(record.id)
+                    continue
                 if record.message_encoding != bags.JSON:
                     raise bags.RecordingError(f"channel {record.topic}: {record.message_encoding!r} messages, not "
                                               "racecar record's JSON (a ROS 2 bag already?)")
                 channels[record.id] = record
             elif isinstance(record, Metadata) and record.name.startswith("params/"):
                 writer.metadata(record.name, dict(record.metadata))  # replay --compare's parameters, kept
-            elif isinstance(record, Message):
+            elif isinstance(record, Message) and record.channel_id not in view_channels:
                 _convert_message(record, channels.get(record.channel_id), profile, writer, done)
     except bags.RecordingError:
         writer.abandon()

@@ -1,24 +1,14 @@
 """The Foxglove live view: a Foxglove WebSocket server (foxglove-sdk) fed by the
-view's feed. The 3D panel's topics use Foxglove's well-known schemas:
-
-    /map                 Grid, frame map (resent to every client that subscribes: the sdk has no latching)
-    /scan                LaserScan, frame laser
-    /tf                  FrameTransforms map -> base_link (the sim's ground truth) -> laser
-    /car                 SceneUpdate: the footprint, the mux's active input, the follower's mode
-    /walls               SceneUpdate: the seed's and the robust wall fits, laser frame
-    /path                SceneUpdate: the pursuit's planned path, base_link
-    /safety/sweep        SceneUpdate: the safety controller's swept footprint and its verdict
-
-and every other key the feed draws goes out as it came, JSON with its JSON Schema, on
-`/<key>` (/sim/state, /odom, /wall_follower/status, ...), with /view/errors
-(the true distance error) for the plots. Log times are sim time, so the
-plots and the 3D panel line up; a sim that restarts (time jumps back) starts a
-new session, so the app drops the old timeline. Nothing is built for a topic
-no client subscribes to."""
+view's feed. What it sends is racecar/view/foxglove_topics.py's (the 3D panel's
+topics in Foxglove's well-known schemas, /view/errors, and every key the feed
+draws as it came on `/<key>`), the conversion `racecar record` writes too. The
+map is resent to every client that subscribes to /map (the sdk has no
+latching). Log times are sim time, so the plots and the 3D panel line up; a sim
+that restarts (time jumps back) starts a new session, so the app drops the old
+timeline. Nothing is built for a topic no client subscribes to."""
 from __future__ import annotations
 
 import ipaddress
-import json
 import logging
 import threading
 from typing import Callable
@@ -31,33 +21,28 @@ from foxglove.websocket import Capability, ChannelView, Client, ServerListener
 from pydantic import BaseModel
 
 from racecar.view import scene
-from racecar.view.feed import VIEWED
-from racecar.view.subprotocols import HandshakeFront
-from runtime import keys
-from runtime.params import CarParams, PerceptionParams, load
-from runtime.sim_time import SimTime
-from schemas import (
-    DriveCommand,
-    FollowerStatus,
-    LaserScan,
-    MuxStatus,
-    OccupancyMap,
-    SafetyStatus,
-    VehicleState,
-    WallEstimate,
+from racecar.view.foxglove_topics import (  # noqa: F401 (the topics' names, re-exported for the view's users)
+    CAR_TOPIC,
+    DRAWN_ONLY,
+    ERRORS_TOPIC,
+    MAP_TOPIC,
+    PATH_TOPIC,
+    SCAN_TOPIC,
+    SWEEP_TOPIC,
+    TF_TOPIC,
+    WALLS_TOPIC,
+    FoxgloveTopics,
+    json_schemas,
+    json_topic_schemas,
+    topic,
 )
-from schemas.export import rendered
-from schemas.wire import encode_json
+from racecar.view.subprotocols import HandshakeFront
+from runtime.params import CarParams, PerceptionParams, load
+from schemas import VehicleState
 
 log = logging.getLogger("racecar.view.foxglove")
 
 SERVER_NAME = "racecar"
-MAP_TOPIC, SCAN_TOPIC, TF_TOPIC = "/map", "/" + keys.SCAN, "/tf"
-CAR_TOPIC, WALLS_TOPIC, PATH_TOPIC, SWEEP_TOPIC = "/car", "/walls", "/path", "/safety/sweep"
-ERRORS_TOPIC = "/view/errors"
-# Keys sent only as drawn (their topic is the well-known message's): the scan as JSON would be 1081
-# numbers again at 40 Hz, beside the LaserScan of the same numbers.
-DRAWN_ONLY = frozenset({keys.SCAN})
 SDK_HOST = "127.0.0.1"  # the sdk's own server: reached only through the front (HandshakeFront), never directly
 LATCH_JOIN_S = 2.0  # closing waits this long for the map resender (it only ever logs one message)
 
@@ -69,18 +54,6 @@ def ws_url(host: str, port: int) -> str:
     except ValueError:
         bracketed = False  # a name
     return f"ws://[{host}]:{port}" if bracketed else f"ws://{host}:{port}"
-
-
-def topic(key: str) -> str:
-    """A bus key as a Foxglove topic (ROS style: a leading slash)."""
-    return "/" + key
-
-
-def json_schemas() -> dict[str, dict]:
-    """The keys sent as they came, each with its JSON Schema (schemas/json, as `racecar record` writes them)."""
-    schemas = rendered()
-    return {key: json.loads(schemas[f"{model.__name__}.schema.json"]) for key, model in VIEWED
-            if key not in DRAWN_ONLY}
 
 
 class _Listener(ServerListener):
@@ -96,33 +69,26 @@ class _Listener(ServerListener):
 
 
 class FoxgloveLive:
-    """A view sink (racecar.view.feed.Sink): `take` turns messages into Foxglove's and logs them."""
+    """A view sink (racecar.view.feed.Sink): `take` turns messages into Foxglove's (FoxgloveTopics) and logs them."""
 
     def __init__(self, host: str, port: int, car: CarParams | None = None,
                  perception: PerceptionParams | None = None) -> None:
         # The packaged parameters: a remote view draws the car the stack was built for.
-        self.car = car or load(CarParams)
-        self.seed_reach = (perception or load(PerceptionParams)).max_fit_range
+        self.topics = FoxgloveTopics(car or load(CarParams), (perception or load(PerceptionParams)).max_fit_range)
         self.context = Context()  # our own channels and server, not the sdk's global ones
         self._lock = threading.Lock()  # the last map, between the feed's map thread and the resender
         self._map_wanted = threading.Event()
         self._stop = threading.Event()
-        self.time = SimTime()
         self.grid: Grid | None = None  # the last map, for clients that subscribe later
-        self.follower: FollowerStatus | None = None
-        self.mux: MuxStatus | None = None
-        self.steering = 0.0  # the command the car executes (drive/out), for the safety sweep
         c = self.context
         self.map_channel = GridChannel(MAP_TOPIC, context=c)
-        self.scan_channel = LaserScanChannel(SCAN_TOPIC, context=c)
-        self.tf_channel = FrameTransformsChannel(TF_TOPIC, context=c)
-        self.car_channel = SceneUpdateChannel(CAR_TOPIC, context=c)
-        self.walls_channel = SceneUpdateChannel(WALLS_TOPIC, context=c)
-        self.path_channel = SceneUpdateChannel(PATH_TOPIC, context=c)
-        self.sweep_channel = SceneUpdateChannel(SWEEP_TOPIC, context=c)
-        self.json_channels = {key: Channel(topic(key), schema=schema, context=c)
-                              for key, schema in json_schemas().items()}
-        self.errors_channel = Channel(ERRORS_TOPIC, schema=scene.ERRORS_SCHEMA, context=c)
+        self.channels: dict[str, Channel | GridChannel | LaserScanChannel | FrameTransformsChannel
+                            | SceneUpdateChannel] = {
+            SCAN_TOPIC: LaserScanChannel(SCAN_TOPIC, context=c),
+            TF_TOPIC: FrameTransformsChannel(TF_TOPIC, context=c),
+            **{name: SceneUpdateChannel(name, context=c) for name in (CAR_TOPIC, WALLS_TOPIC, PATH_TOPIC, SWEEP_TOPIC)},
+            **{name: Channel(name, schema=schema, context=c) for name, schema in json_topic_schemas().items()},
+        }
         # The sdk's server on a loopback port of its own, behind the front on host:port, which lets clients
         # offer the protocol's first name too (racecar/view/subprotocols.py).
         try:
@@ -146,53 +112,29 @@ class FoxgloveLive:
         except Exception:  # a drawing bug must not take the feed (and the other view) down with it
             log.exception("foxglove view: cannot draw %s", key)
 
+    def _wanted(self, name: str) -> bool:
+        """The map always (kept for the clients that subscribe later), the others while someone listens."""
+        channel = self.channels.get(name)
+        return name == MAP_TOPIC or (channel is not None and channel.has_sinks())
+
     def _take(self, key: str, message: BaseModel) -> None:
-        stamp = getattr(message, "stamp", None)
-        if stamp is not None and self.time.update(stamp):
-            self.server.clear_session()  # a new sim: the app drops the old timeline instead of mixing them
-        if key == keys.SIM_MAP:
-            self._new_map(message)
-            return
-        ns = scene.nanoseconds(stamp)
-        raw = self.json_channels.get(key)
-        if raw is not None and raw.has_sinks():
-            raw.log(encode_json(message), log_time=ns)
-        if isinstance(message, VehicleState):
-            self._on_state(message, ns)
-        elif isinstance(message, LaserScan) and self.scan_channel.has_sinks():
-            self.scan_channel.log(scene.laser_scan(message), log_time=ns)
-        elif isinstance(message, WallEstimate) and self.walls_channel.has_sinks():
-            self.walls_channel.log(scene.walls_scene(message, self.seed_reach), log_time=ns)
-        elif isinstance(message, FollowerStatus):
-            self.follower = message
-            if self.path_channel.has_sinks():
-                self.path_channel.log(scene.path_scene(message), log_time=ns)
-        elif isinstance(message, SafetyStatus) and self.sweep_channel.has_sinks():
-            self.sweep_channel.log(scene.sweep_scene(message, self.steering, self.car), log_time=ns)
-        elif isinstance(message, MuxStatus):
-            self.mux = message
-        elif isinstance(message, DriveCommand) and key == keys.DRIVE_OUT:
-            self.steering = message.steering_angle
-
-    def _on_state(self, state: VehicleState, ns: int) -> None:
-        self.server.broadcast_time(ns)  # the app's clock is the sim's
-        if self.tf_channel.has_sinks():
-            self.tf_channel.log(scene.transforms(state, self.car), log_time=ns)
-        if self.car_channel.has_sinks():
-            self.car_channel.log(scene.car_scene(state, self.car, self.mux, self.follower), log_time=ns)
-        if self.follower is not None and self.errors_channel.has_sinks():
-            self.errors_channel.log(json.dumps(scene.errors(state, self.follower)).encode(), log_time=ns)
-
-    def _new_map(self, occupancy: OccupancyMap) -> None:
-        now = self.time.now or 0.0
         try:
-            grid = scene.grid(occupancy, now)
+            drawn = self.topics.messages(key, message, self._wanted)
         except ValueError as exc:
-            log.warning("foxglove view: the sim's map cannot be drawn: %s", exc)
+            log.warning("foxglove view: %s cannot be drawn: %s", key, exc)
             return
-        with self._lock:
-            self.grid = grid
-        self._map_wanted.set()
+        if self.topics.restarted:
+            self.server.clear_session()  # a new sim: the app drops the old timeline instead of mixing them
+        stamp = getattr(message, "stamp", None)
+        if isinstance(message, VehicleState):
+            self.server.broadcast_time(scene.nanoseconds(stamp))  # the app's clock is the sim's
+        for each in drawn:
+            if each.topic == MAP_TOPIC:
+                with self._lock:
+                    self.grid = each.message
+                self._map_wanted.set()
+            else:
+                self.channels[each.topic].log(each.message, log_time=scene.nanoseconds(stamp))
 
     def _resend_map(self) -> None:
         """Log the map whenever a client subscribes to it or it changes (the server's callback
@@ -205,7 +147,7 @@ class FoxgloveLive:
             with self._lock:
                 grid = self.grid
             if grid is not None:
-                self.map_channel.log(grid, log_time=scene.nanoseconds(self.time.now or 0.0))
+                self.map_channel.log(grid, log_time=scene.nanoseconds(self.topics.time.now or 0.0))
 
     def close(self) -> None:
         self._stop.set()

@@ -146,6 +146,8 @@ def test_the_recording_validates_against_its_schemas(recording):
         reader = make_reader(f)
         counts: Counter = Counter()
         for schema, channel, message in reader.iter_messages():
+            if bags.is_view_channel(channel.topic, channel.message_encoding):
+                continue  # the Foxglove view's, beside the keys: tests/integration/test_foxglove_recording.py
             model = OccupancyMap if channel.topic == keys.SIM_MAP else keys.message_type(channel.topic)
             assert schema.name == model.__name__ and schema.encoding == "jsonschema"
             assert json.loads(schema.data)["title"] == model.__name__
