@@ -3,7 +3,7 @@ would: the /map Grid, one /scan LaserScan placed through /tf (map -> base_link -
 scan's log time, the /car box and the /path line. Each message is decoded with the protobuf
 schema the file carries, so what is drawn is what the file holds.
 
-    .venv/bin/python docs/render_recording.py run.mcap docs/images/recording_in_web_view.png --at 6.0
+    .venv/bin/python docs/render_recording.py run.mcap docs/images/recording_channels.png --at 6.0
 """
 from __future__ import annotations
 
