@@ -29,6 +29,9 @@ REPLAY = "replay"  # racecar replay: stands in for the car's sensors, and may he
 TOOL_ROLES = (OPERATOR, MONITOR, REPLAY)  # the roles a person's tools take (--role)
 ROLES = (*NODES, *TOOL_ROLES)
 EVERYTHING = "**"
+# rmw_zenoh's ROS 2 graph (liveliness tokens, services/ros2_bridge/graph.py) of ROS_DOMAIN_ID 0, as
+# keys.RMW_ZENOH_KEYS its topics: `@ros2_lv` is a verbatim chunk, which no `**` grant reaches.
+ROS2_GRAPH_TOKENS = "@ros2_lv/0/**"
 
 
 @dataclass(frozen=True)
@@ -61,7 +64,9 @@ def grants(mux: MuxParams | None = None) -> dict[str, Grants]:
         OPERATOR: Grants(publishes=(keys.DRIVE_TELEOP,), subscribes=(EVERYTHING,),
                          queries=(*sim_controls, keys.SIM_MAP, keys.FOLLOWER_PARAMS, *params_get, *params_set)),
         MONITOR: Grants(subscribes=(EVERYTHING,), queries=(keys.SIM_MAP, *params_get)),
-        REPLAY: Grants(publishes=(keys.SCAN, keys.ODOM, keys.CLOCK), subscribes=(keys.WALL,)),
+        # The recorded sim: its sensors, its ground truth and its map (asked first: a live sim's wins).
+        REPLAY: Grants(publishes=(keys.SCAN, keys.ODOM, keys.CLOCK, keys.SIM_STATE), subscribes=(keys.WALL,),
+                       answers=(keys.SIM_MAP,), queries=(keys.SIM_MAP,)),
         # The car's ROS 2 keys both ways; our scan, odom, clock out and drive/out in, and the four of them
         # heard at start, to refuse to run if a ROS 2 publisher shares one (services/ros2_bridge/node.py).
         ROS2_BRIDGE: Grants(publishes=(keys.SCAN, keys.ODOM, keys.CLOCK, keys.ROS2_BRIDGE_KEYS, keys.RMW_ZENOH_KEYS),
@@ -117,10 +122,13 @@ def _subject_rules(subject: str, role: str, g: Grants, namespaces: tuple[str, ..
     add("gets replies", ["reply"], ["egress"], queries)
     if role in NODES:
         tokens = [keys.ALIVE.format(service=role)] + ([keys.LOCKSTEP_ACTIVE] if role == "sim" else [])
+        tokens += [ROS2_GRAPH_TOKENS] if role == ROS2_BRIDGE else []  # the bridge's node on ROS 2's graph
         add("is alive", ["liveliness_token"], ["ingress"], scoped(tokens))
-    # Everyone may see who is alive: the launcher waits on it, the monitor shows it.
-    add("sees liveliness", ["declare_liveliness_subscriber", "liveliness_query"], ["ingress"], alive_all)
-    add("is told liveliness", ["liveliness_token", "reply"], ["egress"], alive_all)
+    # Everyone may see who is alive: the launcher waits on it, the monitor shows it; who reads everything
+    # (operator, monitor) sees ROS 2's graph too, as `ros2 node list` would.
+    seen = alive_all + (scoped([ROS2_GRAPH_TOKENS]) if EVERYTHING in g.subscribes else [])
+    add("sees liveliness", ["declare_liveliness_subscriber", "liveliness_query"], ["ingress"], seen)
+    add("is told liveliness", ["liveliness_token", "reply"], ["egress"], seen)
     return rules
 
 

@@ -20,6 +20,7 @@ from runtime.params import CarParams, ParamError, Ros2Params, load, load_car, re
 from schemas import Clock, DriveCommand, LaserScan, Odometry
 from services.ros2_bridge import convert
 from services.ros2_bridge.cdr import ACKERMANN_DRIVE_STAMPED, CLOCK, LASER_SCAN, ODOMETRY, Codec, looks_like_cdr
+from services.ros2_bridge.graph import bridge_graph_keys
 from services.ros2_bridge.layout import RosKeys, collisions, ros_keys
 
 DESCRIPTION = ("ROS 2 bridge: a ROS 2 car's topics over Zenoh (zenoh-bridge-ros2dds or rmw_zenoh) in place of the "
@@ -117,6 +118,12 @@ class BridgeService:
         if ros.clock is not None:
             node.subscribe_decoded(ros.clock, self.decode_clock, self.on_clock)
         node.subscribe(keys.DRIVE_OUT, DriveCommand, self.on_drive, depth=DRIVE_DEPTH)
+        # On rmw_zenoh, ROS 2's graph is liveliness tokens: without them `ros2 node list` and `ros2 topic
+        # list` on the car do not show the bridge (services/ros2_bridge/graph.py).
+        self.graph_tokens: list[zenoh.LivelinessToken] = []
+        if self.rmw_zenoh:
+            for key in bridge_graph_keys(ros2, self.codec, str(node.session.info.zid())):
+                self.graph_tokens.append(node.session.liveliness().declare_token(node.key(key)))
 
     # ------------------------------------------- Zenoh's threads: decode and validate
     def decode_scan(self, payload: bytes) -> tuple[LaserScan, float]:
@@ -172,9 +179,23 @@ class BridgeService:
         self.node.announce()
         self.node.log.info("the car's keys: scan %s, odom %s, drive %s%s", self.config.ros.scan, self.config.ros.odom,
                            self.config.ros.drive, f", clock {self.config.ros.clock}" if self.config.ros.clock else "")
-        while self.node.running:
-            self.node.spin_once(LOOP_WAIT_S)
-            self.tick()
+        try:
+            while self.node.running:
+                self.node.spin_once(LOOP_WAIT_S)
+                self.tick()
+        finally:
+            self.undeclare_graph_tokens()
+
+    def undeclare_graph_tokens(self) -> None:
+        """Leave ROS 2's graph before the session closes (which would drop the tokens anyway): a refusal to
+        undeclare is logged, never raised, so the session still closes."""
+        for token in self.graph_tokens:
+            try:
+                token.undeclare()
+            except Exception as exc:  # noqa: BLE001 - zenoh's errors here are not one type; the close must go on
+                self.node.counters.add("graph_token.undeclare_failed")
+                self.node.log.warning("a ROS 2 graph token refused to undeclare (%s)", exc)
+        self.graph_tokens.clear()
 
 
 def run(node: Node, config: BridgeConfig) -> None:
