@@ -7,6 +7,9 @@ Beside the keys, `racecar record` writes the live Foxglove view's topics (protob
 JSON copies on ROS-style topics, a leading slash: racecar/view/foxglove_topics.py); they are made
 from the keys, so replay ignores them (`is_view_channel`).
 
+The sim's map (`sim/map`, a query's reply, not a published key) is on a channel of its own,
+first when `racecar record` began (`first_map`): replay answers `sim/map` with it.
+
 A file is checked whole before anything is replayed (`inspect`: every record read, chunk and
 data-section CRCs checked, the footer reached), so a corrupted or truncated file is refused
 with one line (`RecordingError`), never half replayed. A single message that does not decode is
@@ -27,7 +30,7 @@ from pydantic import BaseModel, ValidationError
 from racecar.ros2_profile import OURS_METADATA, STORAGE_ID
 from runtime import keys
 from runtime.params import CarParams, load
-from schemas import Clock, LaserScan, Odometry, WireError, decode
+from schemas import Clock, LaserScan, OccupancyMap, Odometry, WireError, decode
 from schemas.validation import error_summary
 from services.ros2_bridge.convert import ros_beams
 
@@ -71,6 +74,7 @@ class Summary:
     first_log_time: int | None = None
     last_log_time: int | None = None
     origin_ns: int = 0  # CDR: the header stamp that becomes stamp 0
+    maps: int = 0  # ours: messages on the `sim/map` channel (the sim's map as `racecar record` asked it)
 
     @property
     def has_clock(self) -> bool:
@@ -267,6 +271,8 @@ def inspect(path: Path | str) -> Summary:
     channel_of = {c.topic: c.id for c in channels.values()}
     for key, topic in ours.items():
         summary.counts[key] = by_channel[channel_of[topic]]
+    if kind == JSON and keys.SIM_MAP in channel_of:
+        summary.maps = by_channel[channel_of[keys.SIM_MAP]]
     if summary.counts[keys.SCAN] == 0:
         raise RecordingError(f"no messages on the scan channel {ours[keys.SCAN]!r}: nothing to replay")
     if kind == CDR and OURS_METADATA not in metadata:  # ours (racecar bag convert) are stamped as we stamp
@@ -338,3 +344,26 @@ def messages(summary: Summary, wanted: tuple[str, ...] | list[str], car: CarPara
             if synthetic_clock and key == keys.SCAN:
                 clock_stamp = max(clock_stamp, message.stamp)
                 yield Entry(record.log_time, keys.CLOCK, Clock(stamp=clock_stamp, time_scale=time_scale))
+
+
+def first_map(summary: Summary) -> Entry | None:
+    """The recording's first `sim/map` message (the map when `racecar record` began), its `message`
+    None if it does not decode; None if the file has none (a ROS 2 bag never has: no message for it)."""
+    from mcap.records import Channel, Message
+
+    if summary.maps == 0:
+        return None
+    map_channels: set[int] = set()
+    found = records(summary.path, validate=False)
+    try:
+        for record in found:
+            if isinstance(record, Channel) and record.topic == keys.SIM_MAP and record.message_encoding == JSON:
+                map_channels.add(record.id)
+            elif isinstance(record, Message) and record.channel_id in map_channels:
+                try:
+                    return Entry(record.log_time, keys.SIM_MAP, decode(OccupancyMap, record.data))
+                except WireError as exc:
+                    return Entry(record.log_time, keys.SIM_MAP, None, str(exc))
+    finally:
+        found.close()  # the map comes first: the rest of the file is not read
+    return None

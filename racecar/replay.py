@@ -1,12 +1,18 @@
 """`racecar replay FILE.mcap`: publish a recording's scans, odometry and clock back on the bus on
 their recorded timing, like `ros2 bag play`, so perception, the wall follower and safety run
-open-loop on recorded data. It stands in for the car's sensors: on an authenticated bus it signs
-in with the `replay` role (publishes scan, odom and clock; hears perception/wall). Reads our
-recordings (`racecar record`) and ROS 2 MCAP bags (LaserScan on /scan, Odometry on /odom or
-/vesc/odom; their stamps become seconds since the bag's first message, and a Clock at each
-scan's stamp stands in for our sim's).
+open-loop on recorded data. It stands in for the sim: on an authenticated bus it signs in with
+the `replay` role (publishes scan, odom, clock and sim/state; answers sim/map; hears
+perception/wall). Reads our recordings (`racecar record`) and ROS 2 MCAP bags (LaserScan on /scan,
+Odometry on /odom or /vesc/odom; their stamps become seconds since the bag's first message, and a
+Clock at each scan's stamp stands in for our sim's).
 
-    racecar replay run.mcap                      # scan, odom and clock at the recorded pace
+What the services compute (their outputs, drive commands, statuses) is never replayed: the live
+services on the bus make it again. The sim's ground truth (sim/state: the car's pose) is, when
+recorded, so `racecar view` and Foxglove draw the car where it was; and while the replay runs it
+answers `sim/map` with the recording's map (its first), unless a sim on the bus answers already
+(the live map is then the one in use, and two answers would race).
+
+    racecar replay run.mcap                      # scan, odom, clock and sim/state at the recorded pace
     racecar replay run.mcap --rate 0.5 --keys scan odom
     racecar replay run.mcap --compare            # offline: the current perception and safety vs the recorded
 
@@ -33,10 +39,14 @@ from racecar.screen import LiveLine
 from runtime import access, keys
 from runtime.bus import Node, Shutdown
 from runtime.params import CarParams, LockstepParams, ParamError, load
-from schemas import WallEstimate, WireError, decode
+from schemas import OccupancyMap, WallEstimate, WireError, decode, encode
 
-DEFAULT_KEYS = (keys.SCAN, keys.ODOM, keys.CLOCK)
-ROLE = access.REPLAY  # whose credential: replay stands in for the car's sensors and hears perception
+DEFAULT_KEYS = (keys.SCAN, keys.ODOM, keys.CLOCK)  # the sensors: what the services compute with
+# Published by default too when recorded: the sim's ground truth, which only views read (the car's
+# pose); no service waits for it, so neither does the replay (see _wait_for_subscribers).
+GROUND_TRUTH = (keys.SIM_STATE,)
+ROLE = access.REPLAY  # whose credential: replay stands in for the sim (sensors, ground truth, map), hears perception
+SIM_CHECK_TIMEOUT_S = 2.0  # asking whether a sim answers sim/map: one does at once, none is known at once
 PROGRESS_PERIOD_S = 1.0
 SUBSCRIBER_WAIT_S = 5.0  # for the bus to tell us of a subscriber before the first message (then: anyway)
 POLL_S = 0.05  # longest sleep between checks of Ctrl-C while waiting
@@ -68,8 +78,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                                                 "directory (`racecar bag convert`'s, `ros2 bag record -s mcap`'s)")
     parser.add_argument("--rate", type=positive, default=1.0,
                         help="replay speed: recorded seconds per wall second (default %(default)s)")
-    parser.add_argument("--keys", nargs="+", metavar="KEY", default=list(DEFAULT_KEYS),
-                        help="which recorded keys to publish (default: %(default)s)")
+    parser.add_argument("--keys", nargs="+", metavar="KEY",
+                        help=f"which recorded keys to publish (default: {' '.join(DEFAULT_KEYS)}, and "
+                             f"{' '.join(GROUND_TRUTH)} if recorded)")
     parser.add_argument("--lockstep", action="store_true",
                         help="after each scan, wait for perception's answer before going on: a replay that "
                              "does not depend on how busy perception is (the replay role may read perception/wall)")
@@ -97,7 +108,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         return fail(args.file, exc)
     if args.compare:
         return cmd_compare(args, summary)
-    unknown = [k for k in args.keys if not bags.is_ours(k)]
+    wanted = args.keys if args.keys is not None else default_keys(summary)
+    unknown = [k for k in wanted if not bags.is_ours(k)]
     if unknown:
         return fail(args.file, f"not keys the stack publishes: {' '.join(unknown)}")
     opened = open_tool(args, "replay")
@@ -106,9 +118,68 @@ def cmd_replay(args: argparse.Namespace) -> int:
     node, shutdown = opened
     with node:
         try:
-            return Player(summary, args.keys, args.rate, car, args.lockstep).play(node, shutdown, args.file)
+            with RecordedMap(node, summary):
+                return Player(summary, wanted, args.rate, car, args.lockstep).play(node, shutdown, args.file)
         except bags.RecordingError as exc:  # the file changed under us
             return fail(args.file, exc)
+
+
+def default_keys(summary: bags.Summary) -> list[str]:
+    """The sensors, and the ground truth where the file has it (our recordings; a ROS 2 bag has none)."""
+    return [*DEFAULT_KEYS, *(key for key in GROUND_TRUTH if key in summary.topics)]
+
+
+def map_to_answer(recorded: bags.Entry | None, sim_answers: bool) -> tuple[OccupancyMap | None, str]:
+    """The map to answer `sim/map` with (None: answer nothing), and why, in a line."""
+    if recorded is None:
+        return None, f"no map in the file: {keys.SIM_MAP} not answered (views draw no map)"
+    if recorded.message is None:
+        return None, f"the recorded map does not decode ({recorded.error}): {keys.SIM_MAP} not answered"
+    if sim_answers:
+        return None, f"a sim on the bus answers {keys.SIM_MAP}: the replay leaves the map to it"
+    occupancy = recorded.message
+    return occupancy, (f"answering {keys.SIM_MAP} with the recorded map {occupancy.name!r} "
+                       f"({occupancy.width}x{occupancy.height} cells of {occupancy.resolution:g} m)")
+
+
+class RecordedMap:
+    """`sim/map` answered with the recording's map for as long as the replay runs (views ask it of
+    the sim, and would draw no map without it): a queryable declared on entering, undeclared on
+    leaving (the end of the file, or Ctrl-C/SIGTERM through the node's Shutdown). Not when a sim
+    on the bus answers already. One that starts later answers beside it: the asker takes the
+    first reply, either map; replaying into a live sim is a conflict of scans already."""
+
+    def __init__(self, node: Node, summary: bags.Summary) -> None:
+        self.node, self.summary = node, summary
+        self._queryable: zenoh.Queryable | None = None
+        self._payload = b""
+
+    def __enter__(self) -> RecordedMap:
+        recorded = bags.first_map(self.summary)
+        sim_answers = recorded is not None and recorded.message is not None and self._sim_answers()
+        occupancy, note = map_to_answer(recorded, sim_answers)
+        print(f"racecar replay: {note}", file=sys.stderr)
+        if occupancy is not None:
+            self._payload = encode(occupancy)  # once: every query is answered with the same bytes
+            self._queryable = self.node.session.declare_queryable(self.node.key(keys.SIM_MAP), self._on_query)
+        return self
+
+    def _sim_answers(self) -> bool:
+        try:
+            return self.node.ask(keys.SIM_MAP, None, OccupancyMap, SIM_CHECK_TIMEOUT_S) is not None
+        except WireError:
+            return True  # something answers, if not with a map: not ours to answer beside it
+
+    def _on_query(self, query: zenoh.Query) -> None:  # a Zenoh thread: the bytes are ready, reply and return
+        try:
+            query.reply(self.node.key(keys.SIM_MAP), self._payload)  # a payload asks nothing of a map: ignored
+        except zenoh.ZError:
+            pass  # the session closing under a late query: nobody left to answer
+
+    def __exit__(self, *exc_info: object) -> None:
+        if self._queryable is not None:
+            self._queryable.undeclare()
+            self._queryable = None
 
 
 def cmd_compare(args: argparse.Namespace, summary: bags.Summary) -> int:
@@ -326,14 +397,15 @@ class Player:
     def _wait_for_subscribers(self, node, shutdown) -> None:
         """Zenoh sends only where it knows of a subscriber: let the router tell us of them first,
         or the first messages go nowhere."""
-        probes = [node.session.declare_publisher(node.key(key)) for key in self.wanted]
+        awaited = [key for key in self.wanted if key not in GROUND_TRUTH] or self.wanted
+        probes = [node.session.declare_publisher(node.key(key)) for key in awaited]
         deadline = time.monotonic() + SUBSCRIBER_WAIT_S
         try:
             while not shutdown.requested and time.monotonic() < deadline:
                 if all(probe.matching_status.matching for probe in probes):
                     return
                 time.sleep(POLL_S)  # polling the bus's knowledge, with a deadline
-            waiting = [k for k, p in zip(self.wanted, probes) if not p.matching_status.matching]
+            waiting = [k for k, p in zip(awaited, probes) if not p.matching_status.matching]
             if waiting:
                 print(f"racecar replay: no subscriber to {' '.join(waiting)} yet: replaying anyway", file=sys.stderr)
         finally:

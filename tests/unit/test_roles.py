@@ -100,6 +100,8 @@ def test_every_published_key_has_exactly_its_publisher_role():
         expected = {OPERATOR} if info.key == keys.DRIVE_TELEOP else {info.publisher.split()[0]}
         if info.key in (keys.SCAN, keys.ODOM, keys.CLOCK):  # the bridge in the sim's place, or a replay
             expected |= {ROS2_BRIDGE, REPLAY}
+        if info.key == keys.SIM_STATE:  # the recorded ground truth, replayed for the views
+            expected |= {REPLAY}
         assert owners == expected, info.key
 
 
