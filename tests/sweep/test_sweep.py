@@ -89,12 +89,6 @@ def figures(outcome: dict) -> list[dict]:
     return sorted(outcome["trials"], key=lambda t: t["trial"])
 
 
-@pytest.fixture(scope="module")
-def undisturbed(tmp_path_factory) -> tuple[Path, dict]:
-    out = tmp_path_factory.mktemp("undisturbed")
-    return out, sweep(out)
-
-
 def test_a_small_sweep_runs_on_an_embedded_ray_the_same_twice_and_leaves_nothing_running(undisturbed, tmp_path):
     out, first = undisturbed
     second = sweep(tmp_path / "b")

@@ -37,15 +37,6 @@ def cluster():
         assert not node_running(node), node.temp_dir  # nothing left
 
 
-@pytest.fixture(scope="module")
-def embedded(tmp_path_factory) -> dict:
-    out = tmp_path_factory.mktemp("embedded")
-    done = subprocess.run([sys.executable, "-m", "racecar.cli", "sweep", str(SPEC), "--out", str(out), "--json"],
-                          capture_output=True, text=True, timeout=SWEEP_TIMEOUT_S, cwd=ROOT)
-    assert done.returncode == 0, done.stderr[-3000:]
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
 def on_cluster(cluster, out: Path) -> list[str]:
     return cluster.head.host.command(sys.executable, "-m", "racecar.cli", "sweep", str(SPEC), "--out", str(out),
                                      "--address", cluster.address, "--node-ip", cluster.head.ip, "--json")
@@ -55,7 +46,7 @@ def without_node(rows: list[dict]) -> list[dict]:
     return [{k: v for k, v in r.items() if k != "node_ip"} for r in rows]
 
 
-def test_a_sweep_on_a_two_node_cluster_runs_a_trial_on_each_node_with_the_embedded_figures(cluster, embedded,
+def test_a_sweep_on_a_two_node_cluster_runs_a_trial_on_each_node_with_the_embedded_figures(cluster, undisturbed,
                                                                                            tmp_path):
     done = subprocess.run(on_cluster(cluster, tmp_path), capture_output=True, text=True, timeout=SWEEP_TIMEOUT_S,
                           cwd=ROOT)
@@ -63,14 +54,14 @@ def test_a_sweep_on_a_two_node_cluster_runs_a_trial_on_each_node_with_the_embedd
     outcome = json.loads(done.stdout.strip().splitlines()[-1])
     print(f"\nnodes: {[t['node_ip'] for t in outcome['trials']]}")
     assert sorted(t["node_ip"] for t in outcome["trials"]) == sorted(n.ip for n in cluster.nodes)  # one on each
-    assert without_node(figures(outcome)) == without_node(figures(embedded))
+    assert without_node(figures(outcome)) == without_node(figures(undisturbed[1]))
 
 
 def netns_of(pid: int) -> str:
     return subprocess.run(["ip", "netns", "identify", str(pid)], capture_output=True, text=True).stdout.strip()
 
 
-def test_a_worker_node_lost_mid_trial_leaves_a_retried_trial_a_completed_sweep_and_nothing_behind(cluster, embedded,
+def test_a_worker_node_lost_mid_trial_leaves_a_retried_trial_a_completed_sweep_and_nothing_behind(cluster, undisturbed,
                                                                                                   tmp_path):
     from racecar.sweep.local_cluster import node_running, stop_node
 
@@ -100,5 +91,5 @@ def test_a_worker_node_lost_mid_trial_leaves_a_retried_trial_a_completed_sweep_a
     outcome = json.loads(stdout.strip().splitlines()[-1])
     assert outcome["errors"] == 0
     assert [t["node_ip"] for t in outcome["trials"]] == [cluster.head.ip] * 2  # the lost one, run again there
-    assert without_node(figures(outcome)) == without_node(figures(embedded))
+    assert without_node(figures(outcome)) == without_node(figures(undisturbed[1]))
     assert not node_running(worker) and os.path.exists(cluster.head.temp_dir)
