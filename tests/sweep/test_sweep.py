@@ -1,7 +1,7 @@
 """`racecar sweep` for real: an embedded Ray on this machine runs the smoke spec's two trials, each the
 whole stack in lockstep in processes of its own. The same trials give the same figures to the bit
-(trial keys, objectives, trajectory hashes) run again, interrupted with Ctrl-C and resumed, and with a
-trial's process killed outright (the trial runs again); the best set is written as a ready parameter
+(trial keys, objectives, trajectory hashes) interrupted with Ctrl-C and resumed, and with a trial's
+process killed outright (the trial runs again); the best set is written as a ready parameter
 file; and nothing is left running (no Ray daemon, no stack)."""
 from __future__ import annotations
 
@@ -89,12 +89,10 @@ def figures(outcome: dict) -> list[dict]:
     return sorted(outcome["trials"], key=lambda t: t["trial"])
 
 
-def test_a_small_sweep_runs_on_an_embedded_ray_the_same_twice_and_leaves_nothing_running(undisturbed, tmp_path):
-    out, first = undisturbed
-    second = sweep(tmp_path / "b")
+def test_a_small_sweep_runs_on_an_embedded_ray_writes_its_best_set_and_leaves_nothing_running(undisturbed):
+    out, first = undisturbed  # run again, interrupted, a trial killed, on a cluster: the tests below and beside
     keys = [t["trial"] for t in first["trials"]]
     assert len(keys) == len(load_spec(SPEC).grid()) == 2 and first["errors"] == 0
-    assert first["trials"] == second["trials"]  # every figure, every trajectory hash
     for trial in first["trials"]:
         assert not trial[f"{RUN}:collided"] and trial[f"{RUN}:mean_abs_error_m"] < 0.1
         assert trial["objective"] == trial[f"{RUN}:mean_abs_error_m"]  # one run, no penalty

@@ -11,12 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from tests.sweep.test_sweep import LEFTOVERS, running
-
 pytest.importorskip("ray", reason="the sweep extra: pip install -e '.[sweep]'")
 
 ROOT = Path(__file__).resolve().parents[2]
 RUN_TIMEOUT_S = 600.0
+ROW_PROCESSES = ("raylet", "gcs_server", "racecar.experiments.buildings_row")  # no other test here runs Ray
 ROWS = ["--maps", "dead_end", "--velocities", "3", "--controllers", "pursuit"]  # two routes: in, turn, out
 
 
@@ -35,5 +34,6 @@ def test_the_buildings_rows_on_ray_are_the_rows_without_it(tmp_path):
     assert [r["route"] for r in on_ray] == ["dead_end right", "dead_end left"]
     assert on_ray == here  # every figure of every row
     assert all(r["reached_end"] and not r["collided"] and r["clock"] == "lockstep" for r in on_ray)
-    for name in LEFTOVERS + ("racecar.experiments.buildings_row",):
-        assert running(name) == [], name
+    for name in ROW_PROCESSES:
+        found = subprocess.run(["pgrep", "-af", name], capture_output=True, text=True).stdout.splitlines()
+        assert [line for line in found if "pgrep" not in line] == [], name
