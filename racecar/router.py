@@ -49,13 +49,13 @@ from runtime.bus import (
     setup_logging,
     zenoh_config,
 )
+from runtime.keys import ROUTER_HEALTH
 from runtime.params import HostParams, ParamError, load
 from runtime.session import zenoh_reason
 from schemas import NodeHealth, encode
 from schemas.wire import media_type
 
 BAD_USAGE = 2
-ROUTER_HEALTH = "router/health"  # under the namespace; not health/router, which `racecar nodes` would list as a node
 SERVICE_NAME = "router"  # its NodeHealth's service
 LOOP_S = 0.1  # the main loop's sleep: how soon a signal is seen
 RUST_LOG_ENV = "RUST_LOG"  # zenoh's log filter (tracing's EnvFilter directives), which ours is added to

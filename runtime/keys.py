@@ -60,6 +60,7 @@ PARAMETERISED = ("perception", "wall_follower", "safety", "mux")  # the services
 ROS2_BRIDGE_KEYS = "ros2/**"
 RMW_ZENOH_KEYS = "0/**"
 HEALTH = "health/{service}"
+ROUTER_HEALTH = "router/health"  # the router's own report: not health/router, which `racecar nodes` lists as a node
 LOOP_ACK = "lockstep/{service}"
 LOCKSTEP_ACTIVE = "alive/lockstep"  # the lockstep sim's liveliness token: while it is there, loop nodes account
 ALIVE = "alive/{service}"
@@ -127,6 +128,8 @@ KEYS: tuple[KeyInfo, ...] = (
     KeyInfo(SAFETY_STATUS, SafetyStatus, "safety", "engaged or not, why, per scan"),
     KeyInfo(MUX_STATUS, MuxStatus, "mux", "active input and input ages, with every output"),
     KeyInfo(HEALTH, NodeHealth, "every node", "message, error and drop counters, 1 Hz"),
+    KeyInfo(ROUTER_HEALTH, NodeHealth, "router (with credentials)",
+            "its access control's refusals, counted by user and action (acl.refused...), 1 Hz"),
     KeyInfo(LOOP_ACK, LoopAck, "every control-loop node",
             "what it has published and consumed, after each input, while a lockstep sim runs"),
     KeyInfo(ALIVE, None, "every node", "present while the node runs"),

@@ -12,9 +12,9 @@ import zenoh
 
 from racecar.credentials import init
 from racecar.launch import Stack, StackSpec
-from racecar.router import ROUTER_HEALTH
 from runtime import keys
 from runtime.access import MONITOR, OPERATOR, client_credentials
+from runtime.keys import ROUTER_HEALTH
 from runtime.session import zenoh_config
 from schemas import NodeHealth, decode
 from tests.conftest import wait_until

@@ -96,6 +96,8 @@ def test_every_published_key_has_exactly_its_publisher_role():
     for info in keys.KEYS:
         if info.message is None or "{" in info.key or "queryable" in info.publisher:
             continue
+        if info.key == keys.ROUTER_HEALTH:  # the router's own session: inside the router, not a client it admits
+            continue
         owners = {role for role, g in table.items() if info.key in g.publishes}
         expected = {OPERATOR} if info.key == keys.DRIVE_TELEOP else {info.publisher.split()[0]}
         if info.key in (keys.SCAN, keys.ODOM, keys.CLOCK):  # the bridge in the sim's place, or a replay
