@@ -1,6 +1,6 @@
 # One image for every service and the live view; docker-compose.yml picks the command.
 #   with a registry:  docker build -t racecar-zenoh:0.1.0 .
-#   offline:          a base made from Debian packages and wheels built on the host (README "Docker"):
+#   offline:          a base made from Debian packages and wheels built on the host (docs/operating/docker.md):
 #                     docker build --build-arg BASE=racecar-base:bookworm -t racecar-zenoh:0.1.0 .
 ARG BASE=python:3.11-slim
 FROM ${BASE}

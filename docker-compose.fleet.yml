@@ -1,4 +1,4 @@
-# Two cars in one world, each its own stack under its name (README "A fleet"): `docker compose -f
+# Two cars in one world, each its own stack under its name (docs/operating/docker.md, "Two cars in compose"): `docker compose -f
 # docker-compose.fleet.yml up`, after `racecar credentials init ./credentials-fleet --fleet car1,car2`
 # (another directory: RACECAR_FLEET_CREDENTIALS_DIR); offline, add docker-compose.offline.yml as for one car.
 # The cars start as `racecar up --cars 2` puts them: car1 4 m ahead of car2 on the loop's right wall.

@@ -1,7 +1,7 @@
 # Where no image registry is reachable (eclipse/zenoh cannot be pulled), the router is the project's own
 # (`python -m racecar.router`, a Zenoh session in router mode, same roles) from the stack's image:
 #   docker compose -f docker-compose.yml -f docker-compose.offline.yml up -d
-# Build the image on a local base first (README "Docker"). No REST plugin (plugins are zenohd's): its
+# Build the image on a local base first (docs/operating/docker.md). No REST plugin (plugins are zenohd's): its
 # loopback port stays unanswered.
 services:
   router:

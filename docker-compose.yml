@@ -1,6 +1,6 @@
 # The stack on a real Zenoh router, authenticated: `docker compose up`.
 #   1. credentials first: `racecar credentials init ./credentials` (another directory: RACECAR_CREDENTIALS_DIR);
-#   2. `docker compose up -d`; where no registry is reachable, add the offline file (README "Docker"):
+#   2. `docker compose up -d`; where no registry is reachable, add the offline file (docs/operating/docker.md):
 #      `docker compose -f docker-compose.yml -f docker-compose.offline.yml up -d`.
 # Every service is built from the one Dockerfile and runs the command `python -m services.<name>` runs
 # anywhere; it finds the router through RACECAR_CONNECT and signs in with its own role's credential, a
@@ -24,7 +24,7 @@ x-service: &service
   stop_grace_period: 10s
   # The real-time scheduling of runtime/params/host.yaml (SCHED_FIFO for the control loop); refused, a
   # service runs on under the normal scheduler and says so. Holding the CPUs' wake-up latency as well
-  # takes the host's device: `devices: ["/dev/cpu_dma_latency"]` (README "Real-time tuning").
+  # takes the host's device: `devices: ["/dev/cpu_dma_latency"]` (docs/operating/real-car.md, "Real-time tuning").
   cap_add: [SYS_NICE]
 
 # Healthy: its liveliness token and its own health reports are on the bus (racecar/healthcheck.py).

@@ -43,7 +43,7 @@ from schemas import DriveCommand, LaserScan
 from services.sim.node import SimService, add_arguments, configure
 
 LEVINE = Path(__file__).resolve().parents[1] / "maps" / "levine.yaml"
-LEVINE_START = "-1.875,-0.175,0"  # the README's start: the corridor south of the inner block, heading +x
+LEVINE_START = "-1.875,-0.175,0"  # docs/services/sim.md: the corridor south of the inner block, heading +x
 DRIVE_SPEED_M_S = 1.0  # wall_follower.yaml's velocity (MIT's default)
 SIM_SECONDS = 12.0  # driving straight from LEVINE_START at 1 m/s, the car meets a wall after 14 m
 DEFAULT_TIME_SCALE = 5.0  # issue 14's question

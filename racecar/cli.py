@@ -94,7 +94,7 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
                          "zenoh-bridge-ros2dds (bridge) or rmw_zenoh: the ros2_bridge service in the sim's place")
     fleet = up.add_mutually_exclusive_group()
     fleet.add_argument("--fleet", type=Path, metavar="FILE",
-                       help="several cars in one world: a fleet file (README, \"Several cars\"), each car's stack "
+                       help="several cars in one world: a fleet file (docs/operating/fleet.md), each car's stack "
                             "under its name")
     fleet.add_argument("--cars", type=int, metavar="N",
                        help="N cars one behind the other on the demo course, car1 ... carN (--side, --velocity, "
@@ -279,7 +279,7 @@ def cmd_up_fleet(args: argparse.Namespace) -> int:
 
 
 def add_clock_arguments(parser: argparse.ArgumentParser) -> None:
-    """An evaluation's clock (README, "Two clocks"): lockstep unless asked otherwise."""
+    """An evaluation's clock (docs/concepts/clocks.md): lockstep unless asked otherwise."""
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--lockstep", action="store_true",
                        help="the default: each scan waits for the control loop's answer; deterministic, as fast "

@@ -24,7 +24,7 @@ from runtime.params import SimParams, WallFollowerParams, load
 from services.sim.maps import load_map
 
 # Between rear axles of `--cars` neighbours: the car's length and its braking distance from 4 m/s
-# (2.31 m, README "The simulator") with room to spare, so none starts inside another's stop.
+# (2.31 m, docs/services/sim.md) with room to spare, so none starts inside another's stop.
 CARS_SPACING_M = 4.0
 STATUS_PERIOD_S = 0.5  # refresh of the status line
 

@@ -54,7 +54,7 @@ def summarize(states: list[VehicleState], side: int, desired_distance: float) ->
 def scenario_metrics(states: list[VehicleState], side: int, desired_distance: float,
                      end: tuple[float, float, float] | None, realtime_factor: float | None,
                      late_commands: int | None) -> dict:
-    """The metrics of a scenario run (see README, "Scenario files")."""
+    """The metrics of a scenario run (docs/experiments/scenarios.md)."""
     errors = wall_errors(states, side, desired_distance)
     mit = [abs(v - desired_distance) for v in (s.mit_mean_abs_y(side) for s in states if not s.paused)
            if v is not None]

@@ -31,7 +31,7 @@ REALTIME = "realtime"
 
 @dataclass(frozen=True)
 class Clocking:
-    """Which clock a run's sim keeps (README, "Two clocks"): lockstep, the default for evaluation
+    """Which clock a run's sim keeps (docs/concepts/clocks.md): lockstep, the default for evaluation
     (each scan waits for the control loop's answer: the same run, the same answer, as fast as the
     CPUs allow), or real time at a time scale (the car's world: what load and latency do to it)."""
 

@@ -27,7 +27,7 @@ from schemas.validation import first_error
 from services.sim.courses import COURSES
 from services.sim.maps import builtin_name
 
-# Experiments and scenarios see the sensor as it behaves unless they ask for the clean one (issue 10).
+# Experiments and scenarios see the sensor as it behaves unless they ask for the clean one.
 DEFAULT_LIDAR = "realistic"
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]

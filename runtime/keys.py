@@ -1,7 +1,7 @@
 """Every key expression of the stack, its message type and its publisher.
 Keys are relative; `Node.key()` puts the optional namespace in front, so two
-cars can share one router (`car1/scan`, `car2/scan`). The README's key table
-is checked against this list by a test."""
+cars can share one router (`car1/scan`, `car2/scan`). The documentation's key table
+(docs/concepts/keys.md) is generated from this list."""
 from __future__ import annotations
 
 import re
@@ -55,7 +55,7 @@ MUX_STATUS = "mux/status"
 PARAMS_GET = "{service}/params/get"
 PARAMS_SET = "{service}/params/set"
 PARAMETERISED = ("perception", "wall_follower", "safety", "mux")  # the services whose parameters change at run time
-# A ROS 2 car's own keys, never ours (services/ros2_bridge, issue 15): zenoh-bridge-ros2dds's under its
+# A ROS 2 car's own keys, never ours (services/ros2_bridge): zenoh-bridge-ros2dds's under its
 # Zenoh namespace `ros2` (ros2.yaml bridge_prefix), rmw_zenoh's under their domain id (ROS 2's default 0).
 ROS2_BRIDGE_KEYS = "ros2/**"
 RMW_ZENOH_KEYS = "0/**"

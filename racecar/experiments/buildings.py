@@ -1,4 +1,4 @@
-"""Wall following in buildings (issue 10): Levine Hall, the loop, the dead end
+"""Wall following in buildings: Levine Hall, the loop, the dead end
 and generated floors (racecar/floors.py); every map x side x speed, both
 controllers, the realistic LiDAR on, every run through the full multi-process
 stack, judged on the sim's ground truth.

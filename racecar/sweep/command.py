@@ -1,4 +1,4 @@
-"""`racecar sweep SPEC.yaml`: run a sweep spec's trials on Ray Tune (README, "Sweeps").
+"""`racecar sweep SPEC.yaml`: run a sweep spec's trials on Ray Tune (docs/experiments/sweeps.md).
 
     racecar sweep sweeps/pursuit_lookahead.yaml             # an embedded Ray on this machine's cores
     racecar sweep SPEC --address HEAD:6379                  # trials on an existing Ray cluster
@@ -24,7 +24,7 @@ INTERRUPTED = 130  # a shell's code for a command stopped by Ctrl-C
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("sweep", help="tune parameters over scenarios with Ray Tune: trials of the whole stack",
                             description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("spec", type=Path, help="a sweep spec (README, \"Sweeps\"; sweeps/)")
+    parser.add_argument("spec", type=Path, help="a sweep spec (docs/experiments/sweeps.md; sweeps/)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results directory (default %(default)s)")
     parser.add_argument("--address", help="an existing Ray cluster's address (default: an embedded Ray here)")
     parser.add_argument("--node-ip", help="with --address: this machine's address on the cluster's network "

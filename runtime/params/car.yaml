@@ -6,7 +6,7 @@ length: 0.55              # m, bumper to bumper of the Slash chassis (footprint 
 width: 0.30               # m, outside of the wheels
 rear_axle_to_back: 0.1125 # m, rear overhang: (length - wheelbase) / 2, the chassis is near-symmetric
 lidar_x: 0.275            # m ahead of the rear axle, racecar_simulator `scan_distance_to_base_link`
-max_acceleration: 3.5     # m/s^2, speeding up: the MIT racecar VESC `max_acceleration` (issue #3; some vesc.yaml copies use 2.5)
+max_acceleration: 3.5     # m/s^2, speeding up: the MIT racecar VESC `max_acceleration` (some vesc.yaml copies use 2.5)
 max_deceleration: 3.5     # m/s^2, braking: same limit, the VESC smoother applies it both ways
 max_steering_rate: 3.2    # rad/s, VESC servo smoother `max_servo_speed` (mit-racecar vesc.yaml)
 speed_loop_gain: 10.0     # the VESC speed loop as f1tenth_gym models it (f110_env pid()): acceleration =

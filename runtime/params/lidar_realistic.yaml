@@ -10,4 +10,4 @@ mixed_pixel_probability: 0.5   # half the edge beams blend the two ranges: mixed
                                #   error (Cooper et al., Photonics 5(2) 12, 2018)
 latency: 0.025                 # s: urg_node stamps a scan at its first beam, the last arrives one sweep (25 ms) later
 sweep: true                    # the UST-10LX's head turns once a scan: beam i is taken i x 1/1440 of 25 ms after the
-                               #   first, so a moving, turning car's scan is distorted as the real one's (issue 26)
+                               #   first, so a moving, turning car's scan is distorted as the real one's

@@ -5,7 +5,7 @@ layout: bridge                 # bridge: zenoh-bridge-ros2dds runs on the car (a
                                #   CDR payload); rmw_zenoh: the car's nodes run ROS 2's Zenoh middleware (keys
                                #   <domain>/<topic>/<type>/<type hash>, ros2/rmw_zenoh docs/design.md)
 bridge_prefix: ros2            # ours: run zenoh-bridge-ros2dds with the Zenoh `namespace: "ros2"`, so its `scan` is
-                               #   `ros2/scan` and never our JSON `scan` (the key collision of issue 15)
+                               #   `ros2/scan` and never our JSON `scan` (our JSON and the car's CDR would meet on one key)
 domain_id: 0                   # ROS_DOMAIN_ID, ROS 2's default 0; rmw_zenoh puts it first in every key
 distro: jazzy                  # the car's ROS 2 distribution: message definitions and type hashes (REP 2011: Iron
                                #   and later; rmw_zenoh on Humble keys `TypeHashNotSupported` instead)

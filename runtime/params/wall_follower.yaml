@@ -30,7 +30,7 @@ pursuit:
   obstacle_braking: true           # slow down for what is in the lane ahead (off: hold the speed, leave it to the safety controller)
   min_wall_length: 0.6             # m, a wall ahead shorter than this (a cone, a post) is not planned around
   # Where the followed wall ends (the corner of a block, a side corridor), the path wraps round its end:
-  min_opening_width: 1.3           # m, narrower openings are passed by: doorways are 0.7-1.2 m (issue 10), and a 90-degree
+  min_opening_width: 1.3           # m, narrower openings are passed by: doorways are 0.7-1.2 m (the buildings suite's), and a 90-degree
                                    #   turn round the end needs the 0.92 m turning radius + half the car (0.15) + margin
   min_opening_depth: 1.8           # m, shallower ones too: the quarter turn round the end (0.92 m radius) and the car's
                                    #   0.45 m front overhang need it, with the 0.3 m stop margin (Levine's 0.9 m recess is passed by)

@@ -40,7 +40,7 @@ def test_table1_reproduces_the_protocol_and_the_new_controller_meets_its_targets
 
 def test_table2_the_seed_threshold_crashes_where_the_report_did_and_the_predictive_stop_never_does(tmp_path):
     out = tmp_path / "table2"
-    # The clean sensor (the predictive stop's figures with the realistic one are the README's realistic table).
+    # The clean sensor (with the realistic one, the predictive stop's figures are docs/experiments/results.md's).
     # 1.5 m/s, where the real car crashed with every T up to 0.9 m and stopped with 1.0: at 1.25 m/s the seed's
     # T = 0.4 is a hair's breadth either way here (crashed, or 4 mm short), as quick as the stack answers.
     result = subprocess.run([sys.executable, "-m", "racecar.cli", "experiment", "table2", "--seed-velocities", "1.5",

@@ -4,7 +4,7 @@ authenticated bus too, as the `replay` role) for as long as it runs and no longe
 the recorded ground truth; `racecar view`'s web page in headless Chromium draws the recorded map
 with the car where the recording last had it and its scan.
 
-RACECAR_REPLAY_SCREENSHOT=docs/images/replay_in_web_view.png refreshes the README's screenshot."""
+RACECAR_REPLAY_SCREENSHOT=docs/images/replay_in_web_view.png refreshes the documentation's screenshot."""
 from __future__ import annotations
 
 import math

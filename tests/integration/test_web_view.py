@@ -5,7 +5,7 @@ panel show the wall follower's speed and the map drawn, saves a screenshot,
 and shows the link down once the view is stopped with SIGINT (which it exits
 0 on, promptly).
 
-RACECAR_SCREENSHOT=docs/view.png refreshes the README's screenshot."""
+RACECAR_SCREENSHOT=docs/view.png refreshes the documentation's screenshot."""
 from __future__ import annotations
 
 import math
@@ -39,7 +39,7 @@ EXIT_S = 10.0  # "promptly": the view's spin period, the map thread's ask and th
 DISCONNECTED_S = 10.0  # the page notices a closed WebSocket at once; this bounds a slow browser
 FREE_GREY, WALL_GREY = 240, 16  # a canvas pixel at least / at most this in r, g and b: a free / an occupied cell
 MIN_PIXELS = 500  # of each kind on the canvas: the map is drawn, not a stray pixel
-README_SHOT_SIM_S = 22.0  # the README's screenshot: the car through the loop's first corner, its trail behind it
+SCREENSHOT_SIM_S = 22.0  # the documentation's screenshot: the car through the loop's first corner, its trail behind it
 
 # Counts the canvas's free-cell (near white) and wall (near black) pixels.
 COUNT_PIXELS_JS = """
@@ -119,8 +119,8 @@ def test_the_web_page_shows_the_car_driving_in_a_real_browser(stack_factory, tmp
             assert not errors, f"the page's console: {errors}"  # a script error, a refused load (CSP), a 404
             readme_shot = os.environ.get("RACECAR_SCREENSHOT")
             if readme_shot:
-                WebDriverWait(driver, README_SHOT_SIM_S * 2).until(
-                    lambda d: float(_value(d, "sim-time") or 0) >= README_SHOT_SIM_S, "the car through a corner")
+                WebDriverWait(driver, SCREENSHOT_SIM_S * 2).until(
+                    lambda d: float(_value(d, "sim-time") or 0) >= SCREENSHOT_SIM_S, "the car through a corner")
             shot = tmp_path / "view.png"
             assert driver.save_screenshot(str(shot))
             if readme_shot:

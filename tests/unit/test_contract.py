@@ -1,5 +1,5 @@
-"""The repository's contracts: committed JSON Schemas are current, the README
-documents every key, docker-compose.yml runs commands the project has."""
+"""The repository's contracts: committed JSON Schemas are current, docker-compose.yml runs commands
+the project has (the documentation's key table: tests/unit/test_docs.py)."""
 from __future__ import annotations
 
 import shutil
@@ -15,7 +15,6 @@ from racecar.credentials import CONTAINER_DIR, ZENOHD_FILE
 from racecar.launch import SERVICES, VIEW
 from runtime import keys
 from runtime.access import DICTIONARY_FILE, MONITOR
-from runtime.keys import KEYS
 from runtime.params import CarParams, MuxParams, SafetyParams, WallFollowerParams, load
 from schemas import DriveInput
 from schemas.export import stale_files
@@ -29,16 +28,6 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def test_committed_json_schemas_are_current():
     assert stale_files() == [], "run: python -m schemas.export"
-
-
-def test_readme_key_table_lists_every_key_with_its_schema():
-    readme = (ROOT / "README.md").read_text()
-    for info in KEYS:
-        row = next((line for line in readme.splitlines() if line.startswith(f"| `{info.key}`")), None)
-        assert row is not None, f"README key table misses `{info.key}`"
-        for model in (info.message, info.reply):
-            if model is not None:
-                assert model.__name__ in row, f"README row of {info.key} does not name {model.__name__}"
 
 
 def _compose_config(*files: str) -> dict:
