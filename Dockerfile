@@ -23,6 +23,6 @@ RUN if ls /wheels/*.whl >/dev/null 2>&1; then \
         pip install --no-cache-dir '.[view]'; \
     fi && rm -rf /wheels
 # numba's kernels compiled into the image, so a container's first start only loads them.
-RUN python -m racecar.compile_kernels
+RUN python -m racecar.stack.compile_kernels
 # SIGTERM from `docker compose stop` reaches the Python process directly (exec form, no shell).
 CMD ["python", "-m", "services.sim", "--help"]

@@ -37,7 +37,7 @@ services:
     command: ["python", "-m", "services.sim", "--map=builtin:loop", "--fleet-car=car1:6.0,1.0,0.0", "--fleet-car=car2:2.0,1.0,0.0"]
     environment: {RACECAR_CONNECT: "tcp/router:7447", RACECAR_CREDENTIALS: /run/secrets/sim.json5}
     secrets: [sim.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "sim"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "sim"]}
     depends_on:
       <<: *on-router
       car1_perception: {condition: service_healthy}
@@ -55,7 +55,7 @@ services:
     environment: {RACECAR_CONNECT: "tcp/router:7447", RACECAR_NAMESPACE: car1,
                   RACECAR_CREDENTIALS: /run/secrets/car1_perception.json5}
     secrets: [car1_perception.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "perception"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "perception"]}
 
   car1_wall_follower:
     <<: *service
@@ -63,7 +63,7 @@ services:
     environment: {RACECAR_CONNECT: "tcp/router:7447", RACECAR_NAMESPACE: car1,
                   RACECAR_CREDENTIALS: /run/secrets/car1_wall_follower.json5}
     secrets: [car1_wall_follower.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "wall_follower"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "wall_follower"]}
 
   car1_safety:
     <<: *service
@@ -71,7 +71,7 @@ services:
     environment: {RACECAR_CONNECT: "tcp/router:7447", RACECAR_NAMESPACE: car1,
                   RACECAR_CREDENTIALS: /run/secrets/car1_safety.json5}
     secrets: [car1_safety.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "safety"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "safety"]}
 
   car1_mux:
     <<: *service
@@ -79,7 +79,7 @@ services:
     environment: {RACECAR_CONNECT: "tcp/router:7447", RACECAR_NAMESPACE: car1,
                   RACECAR_CREDENTIALS: /run/secrets/car1_mux.json5}
     secrets: [car1_mux.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "mux"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "mux"]}
 
   car2_perception:
     <<: *service
@@ -87,7 +87,7 @@ services:
     environment: {RACECAR_CONNECT: "tcp/router:7447", RACECAR_NAMESPACE: car2,
                   RACECAR_CREDENTIALS: /run/secrets/car2_perception.json5}
     secrets: [car2_perception.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "perception"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "perception"]}
 
   car2_wall_follower:
     <<: *service
@@ -95,7 +95,7 @@ services:
     environment: {RACECAR_CONNECT: "tcp/router:7447", RACECAR_NAMESPACE: car2,
                   RACECAR_CREDENTIALS: /run/secrets/car2_wall_follower.json5}
     secrets: [car2_wall_follower.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "wall_follower"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "wall_follower"]}
 
   car2_safety:
     <<: *service
@@ -103,7 +103,7 @@ services:
     environment: {RACECAR_CONNECT: "tcp/router:7447", RACECAR_NAMESPACE: car2,
                   RACECAR_CREDENTIALS: /run/secrets/car2_safety.json5}
     secrets: [car2_safety.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "safety"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "safety"]}
 
   car2_mux:
     <<: *service
@@ -111,7 +111,7 @@ services:
     environment: {RACECAR_CONNECT: "tcp/router:7447", RACECAR_NAMESPACE: car2,
                   RACECAR_CREDENTIALS: /run/secrets/car2_mux.json5}
     secrets: [car2_mux.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "mux"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "mux"]}
 
 # Each credential reaches only its own container (mounted at /run/secrets/NAME).
 secrets:

@@ -27,7 +27,7 @@ x-service: &service
   # takes the host's device: `devices: ["/dev/cpu_dma_latency"]` (docs/operating/real-car.md, "Real-time tuning").
   cap_add: [SYS_NICE]
 
-# Healthy: its liveliness token and its own health reports are on the bus (racecar/healthcheck.py).
+# Healthy: its liveliness token and its own health reports are on the bus (racecar/stack/healthcheck.py).
 # start_period covers numba compiling the sim's and perception's kernels on a first start.
 x-healthcheck: &healthcheck
   interval: 5s
@@ -56,7 +56,7 @@ services:
     command: ["python", "-m", "services.sim", "--map=builtin:loop"]  # sim.yaml's demo_map: a closed ring
     environment: {<<: *environment, RACECAR_CREDENTIALS: /run/secrets/sim.json5}
     secrets: [sim.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "sim"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "sim"]}
     # The sim moves the car: it starts once the services that command and stop it are up.
     depends_on:
       <<: *on-router
@@ -70,28 +70,28 @@ services:
     command: ["python", "-m", "services.perception"]
     environment: {<<: *environment, RACECAR_CREDENTIALS: /run/secrets/perception.json5}
     secrets: [perception.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "perception"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "perception"]}
 
   wall_follower:
     <<: *service
     command: ["python", "-m", "services.wall_follower"]
     environment: {<<: *environment, RACECAR_CREDENTIALS: /run/secrets/wall_follower.json5}
     secrets: [wall_follower.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "wall_follower"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "wall_follower"]}
 
   safety:
     <<: *service
     command: ["python", "-m", "services.safety"]
     environment: {<<: *environment, RACECAR_CREDENTIALS: /run/secrets/safety.json5}
     secrets: [safety.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "safety"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "safety"]}
 
   mux:
     <<: *service
     command: ["python", "-m", "services.mux"]
     environment: {<<: *environment, RACECAR_CREDENTIALS: /run/secrets/mux.json5}
     secrets: [mux.json5]
-    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.healthcheck", "mux"]}
+    healthcheck: {<<: *healthcheck, test: ["CMD", "python", "-m", "racecar.stack.healthcheck", "mux"]}
 
   view:
     <<: *service

@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from benchmarks import cli
-from racecar.closed_loop import run_loop
+from racecar.evaluation.closed_loop import run_loop
 from runtime import host_tuning
 from runtime.params import CarParams, HostParams, LidarParams, PerceptionParams, WallFollowerParams, load
 from schemas import Odometry, WallEstimate

@@ -21,11 +21,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from benchmarks import cli
-from racecar import runner
-from racecar.fleet_runner import run_fleet
-from racecar.fleet_scenario import is_fleet_file, load_fleet
-from racecar.runner import Clocking, RunFailed, run_scenario
-from racecar.scenario import load_scenario
+from racecar.evaluation import runner
+from racecar.evaluation.runner import Clocking, RunFailed, run_scenario
+from racecar.evaluation.scenario import load_scenario
+from racecar.fleet.runner import run_fleet
+from racecar.fleet.scenario import is_fleet_file, load_fleet
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SCENARIOS = (ROOT / "scenarios" / "u_course_right.yaml", ROOT / "scenarios" / "straight_wall_cone.yaml")

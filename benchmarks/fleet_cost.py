@@ -4,7 +4,7 @@
     python -m benchmarks.fleet_cost [--sim-seconds 10] [--latency-seconds 10] [--json]
 
 The fleet is scenarios/fleet_loop_four.yaml's (four cars on the loop, a quarter lap apart) or its
-first N cars, through the real stack (racecar/fleet_runner.py: one router, one sim, each car's four
+first N cars, through the real stack (racecar/fleet/runner.py: one router, one sim, each car's four
 services under its name):
   - throughput, lockstep: the sim waits for every car's control loop after each scan, so its rate
     is what the machine's cores give the whole fleet; scans per wall second in all and per car, and
@@ -36,9 +36,9 @@ import numpy as np
 
 from benchmarks import cli
 from benchmarks.pipeline import NAV_CHAIN, Probe, Timeline, node_stages, percentiles, stack_stamp
-from racecar.fleet_runner import RunningFleet, fleet_stacks, run_fleet
-from racecar.fleet_scenario import LoadedFleet, load_fleet
-from racecar.runner import Clocking
+from racecar.evaluation.runner import Clocking
+from racecar.fleet.runner import RunningFleet, fleet_stacks, run_fleet
+from racecar.fleet.scenario import LoadedFleet, load_fleet
 from runtime import keys
 from runtime.bus import Node
 from runtime.host_tuning import set_scheduling

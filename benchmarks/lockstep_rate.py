@@ -19,10 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from benchmarks import cli
-from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack
-from racecar.monitor import Monitor
-from racecar.runner import Clocking, stack_spec
-from racecar.scenario import LoadedScenario, load_scenario
+from racecar.evaluation.observer import Observer
+from racecar.evaluation.runner import Clocking, stack_spec
+from racecar.evaluation.scenario import LoadedScenario, load_scenario
+from racecar.stack.launch import ALIVE_TIMEOUT_S, SERVICES, Stack
 from runtime import keys
 from schemas import NodeHealth
 
@@ -51,10 +51,10 @@ def cpu_seconds(pid: int) -> float:
 def measure(loaded: LoadedScenario, clocking: Clocking, log_dir: Path) -> Figures:
     spec = stack_spec(loaded, clocking, log_dir)
     stack = Stack(spec)
-    monitor: Monitor | None = None
+    monitor: Observer | None = None
     try:
         stack.start()
-        monitor = Monitor(spec.bus(), name="lockstep_rate")
+        monitor = Observer(spec.bus(), name="lockstep_rate")
         monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
         monitor.wait_for(lambda: set(SERVICES) <= set(monitor.health), ALIVE_TIMEOUT_S, "a health report of each")
         before = {name: dict(h.counters) for name, h in monitor.health.items()}

@@ -2,7 +2,7 @@
 
     python -m benchmarks.pipeline [--seconds S] [--blocks B] [--json]
 
-Starts a router on a free port and the five services (racecar.launch), driving
+Starts a router on a free port and the five services (racecar.stack.launch), driving
 the `loop` course at the wall follower's default 1 m/s, and a probe (this
 process) on the same router that notes the arrival of every `scan`,
 `perception/wall`, `drive/nav_0`, `drive/safety` and `drive/out`. A drive
@@ -55,7 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.bare_relay import HALT, RUN
-from racecar.launch import ALIVE_TIMEOUT_S, Stack, StackSpec
+from racecar.stack.launch import ALIVE_TIMEOUT_S, Stack, StackSpec
 from runtime import keys
 from runtime.access import SERVICES
 from runtime.bus import BusConfig, Node

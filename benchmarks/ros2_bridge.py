@@ -21,8 +21,8 @@ import numpy as np
 
 from benchmarks import cli
 from benchmarks.safety_latency import cone_scan
-from racecar.launch import Stack, StackSpec, flags
-from racecar.monitor import Monitor
+from racecar.evaluation.observer import Observer
+from racecar.stack.launch import Stack, StackSpec, flags
 from runtime import keys
 from runtime.bus import BusConfig, Node, Shutdown
 from runtime.params import Ros2Params, load
@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     stack = Stack(spec).start()
 
     try:
-        with Monitor(BusConfig(connect=(spec.endpoint,), namespace=BRIDGED), name="bench") as mon:
+        with Observer(BusConfig(connect=(spec.endpoint,), namespace=BRIDGED), name="bench") as mon:
             mon.wait_alive(("ros2_bridge",), 60.0, check=stack.check_running)
             bench = Node("bench", BusConfig(connect=(spec.endpoint,)), Shutdown(), health=False)
             session = bench.session

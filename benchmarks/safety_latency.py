@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks import cli
-from racecar.launch import Stack, StackSpec
-from racecar.monitor import Monitor
+from racecar.evaluation.observer import Observer
+from racecar.stack.launch import Stack, StackSpec
 from runtime import keys
 from runtime.bus import BusConfig, Node
 from runtime.params import LidarParams, load
@@ -46,7 +46,7 @@ def measure(controller: str, scans: int, log_dir: Path) -> list[float]:
     stack.start()
     latencies: list[float] = []
     try:
-        with Monitor(BusConfig(connect=(stack.spec.endpoint,)), name="bench") as mon:
+        with Observer(BusConfig(connect=(stack.spec.endpoint,)), name="bench") as mon:
             mon.wait_alive(("safety",), 30.0)
             node: Node = mon.node
             scan_pub = node.publisher(keys.SCAN, LaserScan)

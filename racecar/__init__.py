@@ -1,4 +1,4 @@
-"""The tools above the services: the `racecar` command (up, scenario,
-experiment), the process launcher, the remote monitor, the scenario runner
-and its metrics, the seed report's experiments, and the in-process closed
-loop. Nothing below this package imports it."""
+"""The tools above the services, grouped by job: `stack` (running one), `operate` (a running car),
+`recording` (record and replay), `view` (live views), `evaluation` (scenarios, metrics, faults),
+`fleet` (several cars), `experiments` and `sweep`, with `security` for the bus's credentials; `cli`
+is the `racecar` command. Nothing below this package imports it."""

@@ -24,17 +24,21 @@ from pathlib import Path
 
 import yaml
 
-from racecar import bag_command, credentials, dashboard, echo, fleet_up, graph, param, record, replay, runner, teleop
-from racecar.compile_kernels import ensure_compiled
-from racecar.fleet_runner import run_fleet
-from racecar.fleet_scenario import is_fleet_file, load_fleet
-from racecar.launch import ALIVE_TIMEOUT_S, VIEW, PortInUse, Stack, StackSpec, flags, free_port
-from racecar.metrics import summarize
-from racecar.monitor import Monitor
-from racecar.preflight import check_sim
-from racecar.runner import LOCKSTEP, RunFailed, chosen_clock, run_scenario
-from racecar.scenario import DEFAULT_LIDAR, ScenarioError, load_scenario
+from racecar.evaluation import runner
+from racecar.evaluation.metrics import summarize
+from racecar.evaluation.observer import Observer
+from racecar.evaluation.runner import LOCKSTEP, RunFailed, chosen_clock, run_scenario
+from racecar.evaluation.scenario import DEFAULT_LIDAR, ScenarioError, load_scenario
+from racecar.fleet import up as fleet_up
+from racecar.fleet.runner import run_fleet
+from racecar.fleet.scenario import is_fleet_file, load_fleet
+from racecar.operate import echo, graph, monitor, param, teleop
+from racecar.recording import bag_command, record, replay
 from racecar.screen import LiveLine
+from racecar.security import credentials
+from racecar.stack.compile_kernels import ensure_compiled
+from racecar.stack.launch import ALIVE_TIMEOUT_S, VIEW, PortInUse, Stack, StackSpec, flags, free_port
+from racecar.stack.preflight import check_sim
 from racecar.sweep import command as sweep_command
 from racecar.view import command as view_command
 from racecar.view.command import add_view_arguments, view_flags, views_asked
@@ -220,31 +224,32 @@ def cmd_up(args: argparse.Namespace) -> int:
         return 2
     print(f"racecar: router listening on {spec.router_listen}, logs in {spec.log_dir}", file=sys.stderr)
     stack = Stack(spec)
-    monitor: Monitor | None = None
+    observer: Observer | None = None
     try:
         stack.start()
-        monitor = Monitor(spec.bus(), name="racecar_up")
-        monitor.wait_alive(spec.services, ALIVE_TIMEOUT_S, check=stack.check_running)
+        observer = Observer(spec.bus(), name="racecar_up")
+        observer.wait_alive(spec.services, ALIVE_TIMEOUT_S, check=stack.check_running)
         if args.view:
             for line in wait_for_view(stack, views_asked(args)):
                 print(f"racecar: {line}", file=sys.stderr)
         if "sim" in spec.services:
-            monitor.sim_control(keys.SIM_RESUME)
+            observer.sim_control(keys.SIM_RESUME)
         live = LiveLine(sys.stdout)  # cut to the terminal's width: a wrapped status line adds a line a refresh
         while not shutdown.requested:
             if stack.dead():
                 print(f"\nracecar: exited unexpectedly: {stack.dead()}", file=sys.stderr)
                 return 1
-            state = monitor.latest_state()
+            state = observer.latest_state()
             if args.sim_duration is not None and state is not None and state.stamp >= args.sim_duration:
                 break
             if args.sim_duration is None:
-                mux, safety = monitor.mux[-1] if monitor.mux else None, monitor.safety[-1] if monitor.safety else None
+                mux = observer.mux[-1] if observer.mux else None
+                safety = observer.safety[-1] if observer.safety else None
                 line = car_status_line(mux, safety) if args.ros2 else status_line(state, mux, safety, side, desired)
                 live.show(line)
             time.sleep(STATUS_PERIOD_S)  # refresh period of the display, not synchronisation
         if args.sim_duration is not None:
-            print(json.dumps(summarize(list(monitor.states), side, desired).as_dict()))
+            print(json.dumps(summarize(list(observer.states), side, desired).as_dict()))
         else:
             live.done()
         return 0
@@ -252,8 +257,8 @@ def cmd_up(args: argparse.Namespace) -> int:
         print(f"racecar: {exc} (see logs in {spec.log_dir})", file=sys.stderr)
         return 1
     finally:
-        if monitor is not None:
-            monitor.close()
+        if observer is not None:
+            observer.close()
         unclean = {name: code for name, code in stack.stop().items() if code != 0}
         if unclean:
             print(f"racecar: processes that did not exit cleanly: {unclean}", file=sys.stderr)
@@ -404,7 +409,7 @@ def _add_floor(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_floor(args: argparse.Namespace) -> int:
-    from racecar import floors
+    from racecar.evaluation import floors
 
     for path in floors.write(floors.generate(args.seed), args.out, f"floor_{args.seed}"):
         print(path)
@@ -443,7 +448,7 @@ def _add_faults(sub: argparse._SubParsersAction) -> None:
 def cmd_faults(args: argparse.Namespace) -> int:
     setup_logging()
     logging.getLogger().setLevel(logging.WARNING)  # the table, not every node's start-up
-    from racecar import faults
+    from racecar.evaluation import faults
 
     try:
         return faults.main(args)
@@ -462,7 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_experiment(sub)
     _add_faults(sub)
     _add_floor(sub)
-    for tool in (credentials, echo, graph, param, dashboard, teleop, record, replay, bag_command, view_command,
+    for tool in (credentials, echo, graph, param, monitor, teleop, record, replay, bag_command, view_command,
                  sweep_command):
         tool.register(sub)
     add_verbose(parser)

@@ -14,7 +14,7 @@ are float64, so the stamp, which every command answering the scan carries back
 and the sim compares with its own, is exactly the sim's. (CDR as ROS 2 lays
 it out was the alternative: its stamp is whole seconds and nanoseconds and its
 angles float32, so neither would come back as sent; a bridge to ROS 2 converts
-at the edge, as racecar/bags.py does for recorded CDR scans.) `decode` still
+at the edge, as racecar/recording/bags.py does for recorded CDR scans.) `decode` still
 reads a scan sent as JSON (an older recording, a node written against the
 JSON Schema alone): a binary scan starts with `SCAN_MAGIC`, JSON with `{`.
 """

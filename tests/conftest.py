@@ -9,8 +9,8 @@ from typing import Iterator
 
 import pytest
 
-from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec
-from racecar.monitor import Monitor
+from racecar.evaluation.observer import Observer
+from racecar.stack.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec
 from runtime import keys
 
 POLL_S = 0.05  # how often wait_until looks
@@ -31,7 +31,7 @@ def wait_until(predicate, timeout_s: float, what: str, period_s: float = POLL_S)
 @contextlib.contextmanager
 def running_stack(log_dir: Path, args: dict[str, list[str]] | None = None,
                   services: tuple[str, ...] = SERVICES,
-                  credentials: str | None = None) -> Iterator[tuple[Stack, Monitor]]:
+                  credentials: str | None = None) -> Iterator[tuple[Stack, Observer]]:
     """Router + services + a monitor (the operator, when `credentials` make the
     bus authenticated); the sim starts paused and is resumed once every
     service is alive. On exit every process must stop cleanly."""
@@ -42,7 +42,7 @@ def running_stack(log_dir: Path, args: dict[str, list[str]] | None = None,
     monitor = None
     try:
         stack.start()
-        monitor = Monitor(stack.spec.bus(), name="test_monitor")
+        monitor = Observer(stack.spec.bus(), name="test_monitor")
         monitor.wait_alive(services, ALIVE_TIMEOUT_S)
         if "sim" in services:
             assert monitor.sim_control(keys.SIM_RESUME).ok

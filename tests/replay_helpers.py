@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from racecar.record import Recording
+from racecar.recording.record import Recording
 from runtime import keys
 from runtime.params import (
     CarParams,

@@ -1,5 +1,5 @@
 """Wall following in buildings: Levine Hall, the loop, the dead end
-and generated floors (racecar/floors.py); every map x side x speed, both
+and generated floors (racecar/evaluation/floors.py); every map x side x speed, both
 controllers, the realistic LiDAR on, every run through the full multi-process
 stack, judged on the sim's ground truth.
 
@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from racecar import floors
-from racecar.metrics import CORRIDOR_MAX_WIDTH_M, corridor_errors, reached
-from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
-from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
+from racecar.evaluation import floors
+from racecar.evaluation.metrics import CORRIDOR_MAX_WIDTH_M, corridor_errors, reached
+from racecar.evaluation.runner import Clocking, RunRecord, chosen_clock, run_scenario
+from racecar.evaluation.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.screen import RunProgress
 from racecar.tables import cell, clock_note, markdown_table, write_csv
 from runtime.params import SafetyParams, WallFollowerParams, load
@@ -65,7 +65,7 @@ class Route:
 
 
 def floor_routes(seed: int, where: Path) -> list[Route]:
-    """Laps of a generated floor (racecar/floors.py), written to `where`, on both walls."""
+    """Laps of a generated floor (racecar/evaluation/floors.py), written to `where`, on both walls."""
     name = f"floor_{seed}"
     floor = floors.generate(seed)
     floors.write(floor, where, name)

@@ -8,9 +8,9 @@ import json
 import sys
 from pathlib import Path
 
-from racecar import runner
+from racecar.evaluation import runner
+from racecar.evaluation.runner import Clocking, RunFailed
 from racecar.experiments.buildings import Job, routes, run_one
-from racecar.runner import Clocking, RunFailed
 
 
 def main(argv: list[str] | None = None) -> int:

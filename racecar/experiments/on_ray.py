@@ -1,6 +1,6 @@
 """The buildings experiment's rows as Ray tasks, on this machine's cores or a cluster's: each row the
 same run as without Ray (lockstep: the same figures), in a child process that dies with its Ray worker
-(racecar/child.py), retried on another node if its node is lost; the rows in the jobs' order."""
+(racecar/stack/child.py), retried on another node if its node is lost; the rows in the jobs' order."""
 from __future__ import annotations
 
 import dataclasses
@@ -10,10 +10,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from racecar.child import ChildFailed, run_module
+from racecar.evaluation.ray_cluster import connected
+from racecar.evaluation.runner import Clocking, RunFailed
 from racecar.experiments.buildings import Job, Row, Trace
-from racecar.ray_cluster import connected
-from racecar.runner import Clocking, RunFailed
+from racecar.stack.child import ChildFailed, run_module
 
 CPUS_PER_ROW = 1.0  # a lockstep stack keeps about one core busy (its processes take turns)
 NODE_RETRIES = 2  # a row whose node was lost runs again elsewhere; a row that failed on its own does not

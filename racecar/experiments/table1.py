@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from racecar.metrics import settle_time, wall_error_series
-from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
-from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
+from racecar.evaluation.metrics import settle_time, wall_error_series
+from racecar.evaluation.runner import Clocking, RunRecord, chosen_clock, run_scenario
+from racecar.evaluation.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.screen import RunProgress
 from racecar.tables import cell, clock_note, markdown_table
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load

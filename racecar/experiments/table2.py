@@ -17,11 +17,11 @@ import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from racecar.launch import flags
-from racecar.monitor import Monitor
-from racecar.runner import Clocking, RunRecord, chosen_clock, run_scenario
-from racecar.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
+from racecar.evaluation.observer import Observer
+from racecar.evaluation.runner import Clocking, RunRecord, chosen_clock, run_scenario
+from racecar.evaluation.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.screen import RunProgress
+from racecar.stack.launch import flags
 from racecar.tables import cell, clock_note, markdown_table, write_csv
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from services.sim.maps import builtin
@@ -70,7 +70,7 @@ def scenario(velocity: float, cone: tuple[float, float] | None, time_limit: floa
     return LoadedScenario(Path("table2.yaml"), s, follower, load(SafetyParams))
 
 
-def stopped_for(monitor: Monitor, hold: float) -> bool:
+def stopped_for(monitor: Observer, hold: float) -> bool:
     states = monitor.states
     if not states or states[-1].speed != 0.0 or max(s.speed for s in states) <= 0.0:
         return False

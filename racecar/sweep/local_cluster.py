@@ -1,5 +1,5 @@
 """A Ray cluster of hosts on this machine, for the cluster test and the throughput benchmark: a head
-node in one network namespace and worker nodes in others (racecar/netns.py), each started with
+node in one network namespace and worker nodes in others (racecar/stack/netns.py), each started with
 `ray start` and a CPU count of its own, linked directly (nothing forwarded through this host). Every
 process of the cluster is stopped when its block ends, found by its node's temp directory (`ray stop`
 would stop every Ray on the machine, another's too)."""
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
-from racecar.netns import Host, linked, second_host
+from racecar.stack.netns import Host, linked, second_host
 
 RAY = str(Path(sys.executable).with_name("ray"))
 HEAD_PORT = 6379  # Ray's default: each node has a network namespace, so its ports of its own

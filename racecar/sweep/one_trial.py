@@ -1,6 +1,6 @@
 """One trial in a process of its own: `python -m racecar.sweep.one_trial SPEC CONFIG_JSON LOG_DIR` runs
 it (racecar/sweep/trial.py) and prints its TrialResult as one JSON line; started by `run_in_process`
-so that it dies with the Ray worker that started it (racecar/child.py), its stack with it."""
+so that it dies with the Ray worker that started it (racecar/stack/child.py), its stack with it."""
 from __future__ import annotations
 
 import dataclasses
@@ -9,9 +9,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from racecar import runner
-from racecar.child import ChildFailed, run_module
-from racecar.runner import RunFailed
+from racecar.evaluation import runner
+from racecar.evaluation.runner import RunFailed
+from racecar.stack.child import ChildFailed, run_module
 from racecar.sweep.spec import load_spec
 from racecar.sweep.trial import TrialResult, evaluate
 

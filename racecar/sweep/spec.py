@@ -28,8 +28,8 @@ from typing import Annotated, Any, Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from racecar.evaluation.scenario import ScenarioError, load_scenario
 from racecar.experiments.buildings import CONTROLLERS, MAPS
-from racecar.scenario import ScenarioError, load_scenario
 from runtime.params import ParamError, SafetyParams, WallFollowerParams, load, read_mapping
 from schemas.validation import first_error
 

@@ -1,5 +1,5 @@
 """One trial of a sweep: the spec's scenarios (files, and the buildings suite's routes) run through the
-whole multi-process stack in lockstep with the trial's parameters (racecar/runner.py), so its result is
+whole multi-process stack in lockstep with the trial's parameters (racecar/evaluation/runner.py), so its result is
 the same whichever machine ran it and however loaded it was; the objective over its runs."""
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from racecar.evaluation.runner import Clocking, run_scenario
+from racecar.evaluation.scenario import load_scenario
 from racecar.experiments import buildings
-from racecar.runner import Clocking, run_scenario
-from racecar.scenario import load_scenario
 from racecar.sweep.spec import LoadedSpec, apply, split
 
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from racecar.ray_cluster import connected
+from racecar.evaluation.ray_cluster import connected
 from racecar.sweep.spec import LoadedSpec
 
 OBJECTIVE = "objective"

@@ -15,7 +15,7 @@ import argparse
 import sys
 import time
 
-from racecar.client import add_client_arguments, open_tool
+from racecar.operate.client import add_client_arguments, open_tool
 from racecar.view.feed import ViewFeed
 from runtime import access
 from runtime.access import host_is_loopback

@@ -1,7 +1,7 @@
 """What a view is fed: every message it draws, decoded once on the node's thread
 and handed to each sink; the map, asked of the sim (`sim/map`) on a thread of
 its own until it answers and again now and then (a restarted sim may load
-another one); and the dashboard's status snapshot (racecar/dashboard.py)."""
+another one); and the dashboard's status snapshot (racecar/operate/monitor.py)."""
 from __future__ import annotations
 
 import threading
@@ -10,7 +10,7 @@ from typing import Protocol
 
 from pydantic import BaseModel
 
-from racecar.dashboard import STATUS, STATUS_KEYS, Dashboard
+from racecar.operate.monitor import STATUS, STATUS_KEYS, Dashboard
 from runtime import keys
 from runtime.bus import Node
 from schemas import (

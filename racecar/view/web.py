@@ -2,7 +2,7 @@
 /app.js, /style.css, from static/) and a WebSocket (/ws) that streams JSON to
 each browser: on connect a `hello` (the car's geometry, the trail length) and
 the map; then the car's pose, the scan (thinned to `web_scan_beams`) and the
-status panel (racecar/dashboard.py's snapshot).
+status panel (racecar/operate/monitor.py's snapshot).
 
 Threads: `take` runs on the node's or the map thread and only stores the
 message (latest of each key wins) and wakes the server's asyncio loop, which

@@ -1,4 +1,4 @@
-# host.yaml for a stack on the lockstep clock (racecar.runner, `--lockstep`): the normal scheduler for
+# host.yaml for a stack on the lockstep clock (racecar.evaluation.runner, `--lockstep`): the normal scheduler for
 # every process. Real-time priority buys a wall-clock deadline, and lockstep has none: its sim waits for
 # the loop however long it takes, so the answer is the same either way. Under SCHED_FIFO a lockstep run,
 # which works flat out, would instead take the cores from anything of lower priority, a stack on the

@@ -1,4 +1,4 @@
-# Keyboard teleop (racecar/teleop.py), after teleop_twist_keyboard: a key press changes the command
+# Keyboard teleop (racecar/operate/teleop.py), after teleop_twist_keyboard: a key press changes the command
 # by a step; the limits are car.yaml's max_speed and max_steering_angle.
 speed_step: 0.25        # m/s per press (teleop_twist_keyboard's speed step is 10 %; ours a quarter of the seed's 1 m/s)
 steering_step: 0.05     # rad per press, about 1/7 of the 0.34 rad lock

@@ -9,7 +9,7 @@ kp: 1.0                 # seed: K_p = 1.0
 kd: 0.5                 # seed: K_d = 0.5 (weights the wall slope)
 ki: 0.0                 # seed: K_i = 0, "found to hinder performance"
 # The pursuit controller's tuning (ours: a random search on the U-course in the in-process
-# closed loop, racecar/closed_loop.py, at 1, 1.5, 2, 3 and 4 m/s):
+# closed loop, racecar/evaluation/closed_loop.py, at 1, 1.5, 2, 3 and 4 m/s):
 pursuit:
   lookahead_min: 0.56              # m, shortest look-ahead
   lookahead_time: 0.31             # s, look-ahead grows with speed: L = max(lookahead_min, lookahead_time * v)

@@ -24,8 +24,8 @@ from pathlib import Path
 
 import pytest
 
-from racecar.launch import SERVICES, VIEW, free_port, wait_for_port
-from racecar.monitor import Monitor
+from racecar.evaluation.observer import Observer
+from racecar.stack.launch import SERVICES, VIEW, free_port, wait_for_port
 from runtime.access import MONITOR
 from runtime.bus import BusConfig
 from tests.conftest import wait_until
@@ -165,8 +165,8 @@ class Deployment:
     def health(self, service: str) -> str | None:
         return (self.inspect(service).get("State", {}).get("Health") or {}).get("Status")
 
-    def monitor(self) -> Monitor:
-        return Monitor(BusConfig(connect=(f"tcp/127.0.0.1:{self.port}",), credentials=str(self.credentials),
+    def monitor(self) -> Observer:
+        return Observer(BusConfig(connect=(f"tcp/127.0.0.1:{self.port}",), credentials=str(self.credentials),
                                  role=MONITOR), name="compose_test")
 
 
@@ -195,12 +195,12 @@ def monitor(deployment):
     mon.close()
 
 
-def distance(mon: Monitor) -> float:
+def distance(mon: Observer) -> float:
     state = mon.latest_state()
     return state.distance_driven if state is not None else 0.0
 
 
-def drives_on(mon: Monitor, metres: float, timeout_s: float, what: str) -> None:
+def drives_on(mon: Observer, metres: float, timeout_s: float, what: str) -> None:
     """The car covers `metres` more, collision-free."""
     start = distance(mon)
     mon.wait_for(lambda: distance(mon) >= start + metres, timeout_s, what)
@@ -285,7 +285,7 @@ def test_a_fleet_of_two_cars_drives_each_car_signed_in_with_only_its_own_credent
         timeout=60)
     fleet = Deployment(credentials, FLEET_FILES, "-fleet")
     fleet.env["RACECAR_FLEET_CREDENTIALS_DIR"] = str(credentials)
-    watching: list[Monitor] = []
+    watching: list[Observer] = []
     try:
         fleet.compose("up", "-d", "--no-build")
         for service in FLEET_SERVICES:
@@ -296,7 +296,7 @@ def test_a_fleet_of_two_cars_drives_each_car_signed_in_with_only_its_own_credent
             assert mounts == {str(credentials / car / f"{role}.json5")}, (service, mounts)  # its own, no other
         wait_for_port(f"tcp/127.0.0.1:{fleet.port}", HEALTHY_S)
         for car in FLEET_CARS:  # the fleet's monitor, from the host: it reads every car
-            mon = Monitor(BusConfig(connect=(f"tcp/127.0.0.1:{fleet.port}",), namespace=car,
+            mon = Observer(BusConfig(connect=(f"tcp/127.0.0.1:{fleet.port}",), namespace=car,
                                     credentials=str(credentials), role=MONITOR), name="compose_test")
             watching.append(mon)
             drives_on(mon, DRIVE_ON_M, MOTION_S, f"{car} driving")

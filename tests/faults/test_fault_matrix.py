@@ -1,4 +1,4 @@
-"""The whole fault matrix (racecar/faults.py) through real processes: every
+"""The whole fault matrix (racecar/evaluation/faults.py) through real processes: every
 service SIGKILLed and SIGSTOPped, the router SIGKILLed, for 0.5 s and 3 s, at
 2 and 4 m/s on the U-course heading for its end wall. Run by .ci/run on its
 own (about 5 minutes); `racecar faults` prints the same table."""
@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from racecar.faults import SPEEDS, cases, reaction_bound, run_matrix, table
+from racecar.evaluation.faults import SPEEDS, cases, reaction_bound, run_matrix, table
 
 
 @pytest.mark.parametrize("speed", SPEEDS)

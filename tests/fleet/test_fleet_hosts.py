@@ -15,12 +15,12 @@ from pathlib import Path
 
 import pytest
 
-from racecar.credentials import init
-from racecar.fleet_runner import RunningFleet, fleet_stacks
-from racecar.fleet_scenario import load_fleet
-from racecar.launch import Stack, free_port
-from racecar.monitor import Monitor
-from racecar.runner import Clocking
+from racecar.evaluation.observer import Observer
+from racecar.evaluation.runner import Clocking
+from racecar.fleet.runner import RunningFleet, fleet_stacks
+from racecar.fleet.scenario import load_fleet
+from racecar.security.credentials import init
+from racecar.stack.launch import Stack, free_port
 from runtime import keys
 from runtime.access import OPERATOR
 from runtime.bus import BusConfig, Node
@@ -59,11 +59,11 @@ def test_three_cars_on_hosts_of_their_own_the_base_hears_each_and_a_cut_link_sto
                 stack.spec, start_router=True, listen=f"tcp/{host.peer_ip}:{free_port()}",
                 uplink=f"tcp/{proxies[car].listen[0]}:{proxies[car].listen[1]}", prefix=tuple(host.command()))))
         fleet = RunningFleet(loaded, hosted, "test")
-        watching: list[Monitor] = []
+        watching: list[Observer] = []
         probe = None
         try:
             fleet.start()  # each car's monitor through its own router: the link carries the sim's keys
-            at_base = {car: Monitor(BusConfig(connect=(base.spec.endpoint,), namespace=car,
+            at_base = {car: Observer(BusConfig(connect=(base.spec.endpoint,), namespace=car,
                                               credentials=str(credentials), role=OPERATOR), name="base_station")
                        for car in names}
             watching += at_base.values()

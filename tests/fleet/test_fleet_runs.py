@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 
-from racecar.credentials import init
-from racecar.fleet_runner import RunningFleet, fleet_stacks, run_fleet
-from racecar.fleet_scenario import load_fleet
-from racecar.launch import free_port
-from racecar.monitor import Monitor
-from racecar.runner import Clocking
+from racecar.evaluation.observer import Observer
+from racecar.evaluation.runner import Clocking
+from racecar.fleet.runner import RunningFleet, fleet_stacks, run_fleet
+from racecar.fleet.scenario import load_fleet
+from racecar.security.credentials import init
+from racecar.stack.launch import free_port
 from runtime import keys
 from runtime.access import OPERATOR, CredentialsError
 from runtime.bus import BusConfig
@@ -91,7 +91,7 @@ def test_with_a_fleets_credentials_each_cars_roles_act_under_its_name_only(tmp_p
         endpoint = stacks[0].spec.endpoint
 
         def asks(own: Path, namespace: str) -> bool:
-            with Monitor(BusConfig(connect=(endpoint,), namespace=namespace, credentials=str(own), role=OPERATOR,
+            with Observer(BusConfig(connect=(endpoint,), namespace=namespace, credentials=str(own), role=OPERATOR,
                                    open_timeout_s=OPEN_TIMEOUT_S), name="test_operator") as mon:
                 try:
                     return mon.query(GET, None, ParamsReply, QUERY_TIMEOUT_S).ok

@@ -1,4 +1,4 @@
-"""The fleet scenario files of scenarios/ through real processes (racecar/fleet_runner.py: one router,
+"""The fleet scenario files of scenarios/ through real processes (racecar/fleet/runner.py: one router,
 one sim with every car in its world, each car's four services under its name), in lockstep, judged on
 the sim's ground truth: in every one no car touches another or a wall, every pair keeps at least
 `REST_GAP_M` between them (where a stop was needed, the cars are at rest with that much room), and
@@ -9,12 +9,12 @@ from pathlib import Path
 
 import pytest
 
-from racecar.fleet_runner import run_fleet
-from racecar.fleet_scenario import load_fleet
+from racecar.fleet.runner import run_fleet
+from racecar.fleet.scenario import load_fleet
 
 ROOT = Path(__file__).resolve().parents[2]
 REST_GAP_M = 0.2  # the issue's bound on the room left between two cars, as Table 2's for a cone
-# Each car's mean |e| on corridor samples (racecar/metrics.py corridor_errors, as the buildings suite
+# Each car's mean |e| on corridor samples (racecar/evaluation/metrics.py corridor_errors, as the buildings suite
 # measures one car): within one car's target at 1-2 m/s, from the buildings experiment's issue.
 CORRIDOR_ERROR_M = 0.08
 

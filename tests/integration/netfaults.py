@@ -12,7 +12,7 @@ import asyncio
 import random
 import threading
 
-from racecar.netns import Host, netns_available, second_host  # noqa: F401 (the tests' names for them)
+from racecar.stack.netns import Host, netns_available, second_host  # noqa: F401 (the tests' names for them)
 
 MIN_RTO_S = 0.2  # Linux's minimum TCP retransmission timeout (TCP_RTO_MIN, 200 ms)
 CHUNK = 65536

@@ -7,7 +7,7 @@ import subprocess
 import time
 from typing import Callable
 
-from racecar.monitor import Monitor
+from racecar.evaluation.observer import Observer
 
 TIMEOUT_S = 30.0
 
@@ -36,7 +36,7 @@ class Terminal:
         subprocess.run([*self.tmux, "kill-server"], capture_output=True)  # the server, and the pane with it
 
 
-def hold(mon: Monitor, term: Terminal, key: str, done: Callable[[], bool], what: str) -> float:
+def hold(mon: Observer, term: Terminal, key: str, done: Callable[[], bool], what: str) -> float:
     """Press `key` on every ground-truth sample (a held key's auto-repeat, faster than the dead-man)
     until `done()`; the sim time of the last press."""
     deadline = time.monotonic() + TIMEOUT_S

@@ -16,8 +16,8 @@ from typing import Callable
 
 import pytest
 
-from racecar.credentials import init
-from racecar.monitor import Monitor
+from racecar.evaluation.observer import Observer
+from racecar.security.credentials import init
 from runtime import keys
 from runtime.access import MONITOR, OPERATOR
 from runtime.bus import BusConfig, Node
@@ -56,7 +56,7 @@ def bus(stack, credentials: Path | None, role: str | None = None) -> BusConfig:
                      role=role, open_timeout_s=REFUSED_OPEN_S)
 
 
-def intrude(mon: Monitor, attempt: Callable[[float], None]) -> list:
+def intrude(mon: Observer, attempt: Callable[[float], None]) -> list:
     """Call `attempt(stamp)` for every ground-truth sample over ATTEMPT_SIM_S; the samples of the window."""
     first = len(mon.states)
     start = mon.states[-1].stamp
@@ -72,7 +72,7 @@ def stop(source: str) -> Callable[[float], DriveCommand]:
     return lambda stamp: DriveCommand(stamp=stamp, speed=0.0, steering_angle=0.34, source=source)
 
 
-def assert_no_effect(mon: Monitor, window: list) -> None:
+def assert_no_effect(mon: Observer, window: list) -> None:
     assert min(s.speed for s in window) > CRUISING, "the car obeyed an intruder"
     assert not any(s.collided for s in window)
     assert all(m.active == "nav_0" for m in mon.mux if m.stamp >= window[0].stamp)

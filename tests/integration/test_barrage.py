@@ -19,7 +19,7 @@ import numpy as np
 import zenoh
 from pydantic import BaseModel
 
-from racecar.launch import SERVICES
+from racecar.stack.launch import SERVICES
 from runtime import access, keys
 from runtime.params import WallFollowerParams, load
 from schemas import LaserScan, VehicleState, WireError, decode

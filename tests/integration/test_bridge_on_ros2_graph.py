@@ -8,8 +8,8 @@ import threading
 
 import zenoh
 
-from racecar.credentials import init
-from racecar.launch import ALIVE_TIMEOUT_S, STOP_TIMEOUT_S, Stack, StackSpec, flags
+from racecar.security.credentials import init
+from racecar.stack.launch import ALIVE_TIMEOUT_S, STOP_TIMEOUT_S, Stack, StackSpec, flags
 from runtime.access import MONITOR, client_credentials
 from runtime.params import Ros2Params, load
 from runtime.session import zenoh_config

@@ -4,7 +4,7 @@ drive/nav_0 in the wall follower's place) asks for 99 m/s, as `param set velocit
 ours do; judged on the sim's ground truth."""
 from __future__ import annotations
 
-from racecar.launch import SERVICES
+from racecar.stack.launch import SERVICES
 from runtime.params import CarParams, load
 
 TIMEOUT_S = 30.0

@@ -7,8 +7,8 @@ import signal
 
 import pytest
 
-from racecar.launch import SERVICES
-from racecar.metrics import summarize
+from racecar.evaluation.metrics import summarize
+from racecar.stack.launch import SERVICES
 from runtime.params import CarParams, MuxParams, WallFollowerParams, load
 from services.sim.courses import u_course
 

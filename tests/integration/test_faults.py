@@ -3,8 +3,8 @@ safety layer: the car's watchdog (the mux killed), the mux's lock (the safety
 controller frozen), and the router lost and restarted."""
 from __future__ import annotations
 
-from racecar.faults import Case, reaction_bound, run_matrix, table
-from racecar.launch import SERVICES
+from racecar.evaluation.faults import Case, reaction_bound, run_matrix, table
+from racecar.stack.launch import SERVICES
 
 SPEED = 2.0
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from racecar import bags
+from racecar.recording import bags
 from runtime import keys
 from schemas import LaserScan, OccupancyMap, VehicleState, decode
 from tests.integration.test_replay import paused_stack, recorded

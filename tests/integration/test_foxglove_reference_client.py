@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from racecar.launch import free_port, wait_for_port
+from racecar.stack.launch import free_port, wait_for_port
 from racecar.view.foxglove_live import MAP_TOPIC, SCAN_TOPIC, TF_TOPIC
 from racecar.view.subprotocols import LEGACY_SUBPROTOCOL, SDK_SUBPROTOCOL
 

@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pytest
 
-from racecar.launch import free_port, wait_for_port
+from racecar.stack.launch import free_port, wait_for_port
 from runtime import keys
 from runtime.occupancy import decode_grid
 from runtime.params import CarParams, LidarParams, load

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from benchmarks.determinism import identical, runs_of
-from racecar.runner import Clocking
+from racecar.evaluation.runner import Clocking
 from runtime import keys
 from tests.conftest import running_stack, wait_until
 

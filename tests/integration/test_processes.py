@@ -13,8 +13,8 @@ import time
 import numpy as np
 import pytest
 
-from racecar.launch import SERVICES, Stack, StackSpec
-from racecar.monitor import Monitor
+from racecar.evaluation.observer import Observer
+from racecar.stack.launch import SERVICES, Stack, StackSpec
 from runtime import keys
 from runtime.params import LidarParams, load
 from schemas import LaserScan, NodeHealth, WallEstimate, encode
@@ -28,7 +28,7 @@ TIMEOUT_S = 30.0
 def test_every_service_closes_its_session_and_exits_zero_on_signal(tmp_path, sig):
     stack = Stack(StackSpec(services=SERVICES, log_dir=tmp_path)).start()
     try:
-        with Monitor(stack.spec.bus()) as mon:
+        with Observer(stack.spec.bus()) as mon:
             mon.wait_alive(SERVICES, TIMEOUT_S)
         for name in SERVICES:
             stack.processes[name].send_signal(sig)
@@ -46,7 +46,7 @@ def test_services_started_before_the_router_connect_when_it_comes_up(tmp_path):
         wait_until(lambda: all("no router reachable yet" in stack.log_text(n) for n in SERVICES),
                    TIMEOUT_S, "every service to report the router missing")
         stack.start_router()
-        with Monitor(stack.spec.bus()) as mon:
+        with Observer(stack.spec.bus()) as mon:
             mon.wait_alive(SERVICES, TIMEOUT_S)
     finally:
         codes = stack.stop()
@@ -68,7 +68,7 @@ def test_malformed_scans_at_high_rate_are_counted_and_the_nodes_keep_working(tmp
     consumers = ("perception", "safety")
     stack = Stack(StackSpec(services=consumers, log_dir=tmp_path)).start()
     try:
-        with Monitor(stack.spec.bus()) as mon:
+        with Observer(stack.spec.bus()) as mon:
             mon.wait_alive(consumers, TIMEOUT_S)
             walls: list[WallEstimate] = []
             mon.node.subscribe(keys.WALL, WallEstimate, walls.append, depth=64)

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from racecar.runner import run_scenario
-from racecar.scenario import load_scenario
+from racecar.evaluation.runner import run_scenario
+from racecar.evaluation.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 

@@ -13,8 +13,8 @@ import sys
 
 import pytest
 
-from racecar.credentials import init
-from racecar.launch import SERVICES, free_port
+from racecar.security.credentials import init
+from racecar.stack.launch import SERVICES, free_port
 from runtime import keys
 from runtime.params import CarParams, MuxParams, load
 from schemas import FollowerParamsUpdate, ParamsReply, Pose2D

@@ -18,12 +18,12 @@ from typing import Iterator
 
 import pytest
 
-from racecar import bags
-from racecar.client import RawTap
-from racecar.credentials import init
-from racecar.launch import ALIVE_TIMEOUT_S, Stack, StackSpec
-from racecar.monitor import Monitor
-from racecar.replay_compare import compare, configure, differences, report
+from racecar.evaluation.observer import Observer
+from racecar.operate.client import RawTap
+from racecar.recording import bags
+from racecar.recording.replay_compare import compare, configure, differences, report
+from racecar.security.credentials import init
+from racecar.stack.launch import ALIVE_TIMEOUT_S, Stack, StackSpec
 from runtime import keys
 from runtime.bus import Node
 from runtime.params import LidarParams, load
@@ -90,13 +90,13 @@ def recorded(out: Path, endpoint: str, *extra: str) -> Iterator[StderrLines]:
 
 
 @contextlib.contextmanager
-def paused_stack(log_dir: Path) -> Iterator[tuple[Stack, Monitor]]:
+def paused_stack(log_dir: Path) -> Iterator[tuple[Stack, Observer]]:
     """The whole stack with the sim paused, so a recording can start before the first scan."""
     stack = Stack(StackSpec(args={"sim": ["--paused"]}, log_dir=log_dir))
     monitor = None
     try:
         stack.start()
-        monitor = Monitor(stack.spec.bus(), name="test_monitor")
+        monitor = Observer(stack.spec.bus(), name="test_monitor")
         monitor.wait_alive(stack.spec.services, ALIVE_TIMEOUT_S)
         yield stack, monitor
     finally:

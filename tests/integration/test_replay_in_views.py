@@ -19,10 +19,10 @@ from pathlib import Path
 
 import pytest
 
-from racecar import bags
-from racecar.credentials import init
-from racecar.launch import ALIVE_TIMEOUT_S, Stack, StackSpec, free_port, wait_for_port
-from racecar.monitor import Monitor
+from racecar.evaluation.observer import Observer
+from racecar.recording import bags
+from racecar.security.credentials import init
+from racecar.stack.launch import ALIVE_TIMEOUT_S, Stack, StackSpec, free_port, wait_for_port
 from runtime import keys
 from schemas import OccupancyMap, decode
 from tests.conftest import running_stack
@@ -103,7 +103,7 @@ def recording(tmp_path_factory) -> Path:
     monitor = None
     try:
         stack.start()
-        monitor = Monitor(stack.spec.bus(), name="test_monitor")
+        monitor = Observer(stack.spec.bus(), name="test_monitor")
         monitor.wait_alive(stack.spec.services, ALIVE_TIMEOUT_S)
         with recorded(out, stack.spec.endpoint):
             assert monitor.sim_control(keys.SIM_RESUME).ok

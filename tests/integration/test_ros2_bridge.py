@@ -15,9 +15,9 @@ import pytest
 import zenoh
 from rosbags.typesys import Stores, get_typestore
 
-from racecar.launch import ALIVE_TIMEOUT_S, STOP_TIMEOUT_S, Stack, StackSpec, flags
-from racecar.metrics import summarize
-from racecar.monitor import Monitor
+from racecar.evaluation.metrics import summarize
+from racecar.evaluation.observer import Observer
+from racecar.stack.launch import ALIVE_TIMEOUT_S, STOP_TIMEOUT_S, Stack, StackSpec, flags
 from runtime import keys
 from runtime.bus import BusConfig, zenoh_config
 from runtime.params import CarParams, WallFollowerParams, load
@@ -58,8 +58,8 @@ def test_the_car_follows_the_wall_and_stops_for_a_cone_through_the_bridge(tmp_pa
             fake_car = subprocess.Popen([sys.executable, str(FAKE_CAR), f"--connect={spec.endpoint}",
                                          f"--sim-namespace={SIM_NAMESPACE}", f"--layout={layout}"],
                                         stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        car_mon = Monitor(BusConfig(connect=(spec.endpoint,), namespace=SIM_NAMESPACE), name="test_car_monitor")
-        stack_mon = Monitor(spec.bus(), name="test_stack_monitor")
+        car_mon = Observer(BusConfig(connect=(spec.endpoint,), namespace=SIM_NAMESPACE), name="test_car_monitor")
+        stack_mon = Observer(spec.bus(), name="test_stack_monitor")
         stack_mon.wait_alive(STACK, ALIVE_TIMEOUT_S, check=stack.check_running)
         car_mon.wait_alive(("sim", "fake_car"), ALIVE_TIMEOUT_S, check=stack.check_running)
         assert car_mon.sim_control(keys.SIM_RESUME).ok

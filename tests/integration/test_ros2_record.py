@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from racecar import bags
-from racecar.ros2_bag import convert, profile_for
+from racecar.recording import bags
+from racecar.recording.ros2_bag import convert, profile_for
 from runtime import keys
 from runtime.params import Ros2Params, load
 from tests.integration.test_replay import paused_stack, recorded

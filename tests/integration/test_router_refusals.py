@@ -1,6 +1,6 @@
 """A refused access is visible: a client with a valid credential of a role that may not drive (wall_follower
 publishes drive/nav, not drive/teleop) puts on drive/teleop; the router drops it, logs who was refused what,
-and counts it in its health report (router/health, racecar/router.py). An allowed put is not counted; a
+and counts it in its health report (router/health, racecar/stack/router.py). An allowed put is not counted; a
 router without credentials enforces nothing and says so."""
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from typing import Callable
 
 import zenoh
 
-from racecar.credentials import init
-from racecar.launch import Stack, StackSpec
+from racecar.security.credentials import init
+from racecar.stack.launch import Stack, StackSpec
 from runtime import keys
 from runtime.access import MONITOR, OPERATOR, client_credentials
 from runtime.keys import ROUTER_HEALTH

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import time
 
-from racecar.launch import Stack, StackSpec
-from racecar.monitor import Monitor
+from racecar.evaluation.observer import Observer
+from racecar.stack.launch import Stack, StackSpec
 from runtime import keys
 from runtime.params import LidarParams, SafetyParams, load
 from schemas import Clock, DriveCommand, LaserScan
@@ -24,7 +24,7 @@ def empty_scan(stamp: float) -> LaserScan:
 def test_when_scans_stop_the_car_is_stopped_after_the_stale_timeout(tmp_path):
     stack = Stack(StackSpec(services=("safety", "mux"), log_dir=tmp_path)).start()
     try:
-        with Monitor(stack.spec.bus()) as mon:
+        with Observer(stack.spec.bus()) as mon:
             mon.wait_alive(("safety", "mux"), TIMEOUT_S)
             clock = mon.node.publisher(keys.CLOCK, Clock)
             scans = mon.node.publisher(keys.SCAN, LaserScan)

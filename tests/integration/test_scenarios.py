@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from racecar.launch import Stack, StackSpec
-from racecar.monitor import Monitor
+from racecar.evaluation.observer import Observer
+from racecar.stack.launch import Stack, StackSpec
 from runtime import keys
 from schemas import Obstacle, ObstacleId, Pose2D
 
@@ -84,7 +84,7 @@ def test_invalid_scenario_gets_one_clear_error_line(tmp_path):
 def test_sim_control_queryables_place_the_car_manage_obstacles_and_refuse_bad_requests(tmp_path):
     stack = Stack(StackSpec(services=("sim",), log_dir=tmp_path, args={"sim": ["--paused"]})).start()
     try:
-        with Monitor(stack.spec.bus()) as mon:
+        with Observer(stack.spec.bus()) as mon:
             mon.wait_alive(("sim",), TIMEOUT_S)
             reply = mon.sim_control(keys.SIM_RESET, Pose2D(x=5.0, y=1.2, yaw=0.1))
             assert reply.ok, reply.message

@@ -3,8 +3,8 @@
 its corners and never hits a wall (with the stop straightening the wheels it did, at 12.95 s)."""
 from __future__ import annotations
 
-from racecar.runner import Clocking, run_scenario
-from racecar.scenario import load_scenario
+from racecar.evaluation.runner import Clocking, run_scenario
+from racecar.evaluation.scenario import load_scenario
 
 SCENARIO = """map: builtin:u_course
 start: {x: 1.5, y: 1.0, yaw: 0.0}

@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from racecar.credentials import init
-from racecar.launch import Stack, StackSpec, free_port
+from racecar.security.credentials import init
+from racecar.stack.launch import Stack, StackSpec, free_port
 from runtime.access import OPERATOR
 from runtime.bus import BusConfig, Node
 

@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from racecar.echo import SILENCE_NOTICE_S
+from racecar.operate.echo import SILENCE_NOTICE_S
 from tests.conftest import wait_until
 from tests.integration.terminal import Terminal
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from racecar.launch import free_port, wait_for_port
+from racecar.stack.launch import free_port, wait_for_port
 from runtime.params import WallFollowerParams, load
 
 webdriver = pytest.importorskip("selenium.webdriver", reason="selenium drives the browser (pip install selenium)")

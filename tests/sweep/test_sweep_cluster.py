@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from racecar.netns import netns_available
+from racecar.stack.netns import netns_available
 from tests.sweep.test_sweep import SPEC, alive, descendants, figures, wait_for
 
 pytest.importorskip("ray.tune", reason="the sweep extra: pip install -e '.[sweep]'")

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from racecar.closed_loop import LoopResult, run_loop
+from racecar.evaluation.closed_loop import LoopResult, run_loop
 from runtime.params import WallFollowerParams, load
 from services.sim.courses import get_course
 

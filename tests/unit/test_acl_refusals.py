@@ -1,8 +1,8 @@
-"""Refusals read from zenoh's access-control log (racecar/acl_refusals.py), on the lines eclipse-zenoh 1.10.2
+"""Refusals read from zenoh's access-control log (racecar/security/acl_refusals.py), on the lines eclipse-zenoh 1.10.2
 wrote in the experiment: a router with the car's roles, a wall_follower credential putting on drive/teleop."""
 from __future__ import annotations
 
-from racecar.acl_refusals import UNKNOWN_USER, LogFolding, Refusal, RefusalReader, refusal_counters
+from racecar.security.acl_refusals import UNKNOWN_USER, LogFolding, Refusal, RefusalReader, refusal_counters
 
 ZID = "52d61b979b1fdef97395aa9d709779b7"
 HEAD = "2026-12-22T09:03:32.799773Z TRACE rx-1 ThreadId(09) zenoh::net::routing::interceptor::access_control: "

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import pytest
 
+from racecar.evaluation.metrics import corridor_errors
 from racecar.experiments.buildings import STUCK_WINDOW_S, stuck_time
-from racecar.metrics import corridor_errors
 from schemas import VehicleState
 
 

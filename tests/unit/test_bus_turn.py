@@ -10,7 +10,7 @@ import time
 import pytest
 import zenoh
 
-from racecar.launch import free_port
+from racecar.stack.launch import free_port
 from runtime.bus import BusConfig, Node, zenoh_config
 from schemas import DriveCommand
 from tests.conftest import wait_until

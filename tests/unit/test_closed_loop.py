@@ -1,4 +1,4 @@
-"""Closed-loop tests of the pursuit wall follower with racecar/closed_loop.py
+"""Closed-loop tests of the pursuit wall follower with racecar/evaluation/closed_loop.py
 `run_loop` (sim -> perception -> follower in one process, deterministic):
 the U-course pass and its wall-distance error.
 
@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from racecar.closed_loop import LoopResult, run_loop
-from racecar.metrics import reached, wall_errors
+from racecar.evaluation.closed_loop import LoopResult, run_loop
+from racecar.evaluation.metrics import reached, wall_errors
 from runtime.params import WallFollowerParams, load
 from services.sim.courses import u_course
 from services.sim.geometry import Pose

@@ -1,11 +1,11 @@
-"""Closed loop (racecar/closed_loop.py run_loop) on services.sim.courses.corridor
+"""Closed loop (racecar/evaluation/closed_loop.py run_loop) on services.sim.courses.corridor
 at 2.0 m/s: the pursuit controller gets through the gap, the doorways and the
 narrowing to 1.6 m; the seed controller fails at the narrowing."""
 from __future__ import annotations
 
 import pytest
 
-from racecar.metrics import STOPPED_SPEED, reached
+from racecar.evaluation.metrics import STOPPED_SPEED, reached
 
 END = (37.0, 1.25, 1.0)
 DURATION = 60.0

@@ -1,11 +1,11 @@
-"""Closed loop (racecar/closed_loop.py run_loop): runs are deterministic, and
+"""Closed loop (racecar/evaluation/closed_loop.py run_loop): runs are deterministic, and
 a crash is in the recorded states. Short runs only (each well under 1 s)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from racecar.closed_loop import LoopResult, run_loop
+from racecar.evaluation.closed_loop import LoopResult, run_loop
 from runtime.params import WallFollowerParams, load
 from services.sim.courses import u_course
 from services.sim.geometry import Pose

@@ -1,4 +1,4 @@
-"""Closed loop (racecar/closed_loop.py run_loop): the seed report's PD
+"""Closed loop (racecar/evaluation/closed_loop.py run_loop): the seed report's PD
 controller also completes the U-course pass at 1.0 m/s (its own file: a full
 pass takes 1-2.5 s; see test_closed_loop.py for the pursuit controller)."""
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from racecar.metrics import reached, wall_errors
+from racecar.evaluation.metrics import reached, wall_errors
 from runtime.params import CarParams, WallFollowerParams, load
 from services.sim.courses import u_course
 

@@ -1,7 +1,7 @@
 """A fresh clone's first run says it is compiling the numba kernels instead of sitting silent."""
 from __future__ import annotations
 
-from racecar import compile_kernels
+from racecar.stack import compile_kernels
 
 
 def test_an_empty_cache_is_seen_and_the_first_run_says_so(tmp_path, monkeypatch, capsys):

@@ -11,8 +11,8 @@ from typing import get_args
 import pytest
 import yaml
 
-from racecar.credentials import CONTAINER_DIR, ZENOHD_FILE
-from racecar.launch import SERVICES, VIEW
+from racecar.security.credentials import CONTAINER_DIR, ZENOHD_FILE
+from racecar.stack.launch import SERVICES, VIEW
 from runtime import keys
 from runtime.access import DICTIONARY_FILE, MONITOR
 from runtime.params import CarParams, MuxParams, SafetyParams, WallFollowerParams, load
@@ -60,7 +60,7 @@ def test_compose_runs_the_zenoh_router_image_and_every_service(compose):
         assert services[name]["build"]["context"]
         assert services[name]["restart"] == "unless-stopped"
     for name in SERVICES:
-        assert services[name]["healthcheck"]["test"] == ["CMD", "python", "-m", "racecar.healthcheck", name]
+        assert services[name]["healthcheck"]["test"] == ["CMD", "python", "-m", "racecar.stack.healthcheck", name]
     # the sim, which moves the car, starts after what commands and stops it is healthy
     assert {name: dep["condition"] for name, dep in services["sim"]["depends_on"].items()} == \
         {"router": "service_started", **{name: "service_healthy" for name in SERVICES if name != "sim"}}
@@ -87,7 +87,7 @@ def test_compose_runs_authenticated_each_service_given_only_its_own_credential(c
 def test_the_offline_file_swaps_in_the_projects_router(compose_offline):
     router = compose_offline["services"]["router"]
     assert router["image"] == compose_offline["services"]["sim"]["image"]
-    assert router["command"][:3] == ["python", "-m", "racecar.router"]
+    assert router["command"][:3] == ["python", "-m", "racecar.stack.router"]
     assert "--credentials=/run/secrets" in router["command"]
 
 

@@ -1,4 +1,4 @@
-"""Fleet scenario files (racecar/fleet_scenario.py): several cars, each named (its namespace), with
+"""Fleet scenario files (racecar/fleet/scenario.py): several cars, each named (its namespace), with
 its car, start and follower, checked whole with an error that names the file, the car and the
 field; the cars put in their world, where no start may overlap a wall or another car."""
 from __future__ import annotations
@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from racecar.fleet_scenario import fleet_world, load_fleet
-from racecar.scenario import ScenarioError
+from racecar.evaluation.scenario import ScenarioError
+from racecar.fleet.scenario import fleet_world, load_fleet
 from runtime.params import CarParams, load, load_car
 
 TWO_CARS = """map: builtin:u_course

@@ -1,11 +1,11 @@
-"""Generated floors (racecar/floors.py): valid map_server maps with the
+"""Generated floors (racecar/evaluation/floors.py): valid map_server maps with the
 features the issue names, the same for the same seed, and scenarios that load."""
 from __future__ import annotations
 
 import numpy as np
 
-from racecar.floors import FREE, OCCUPIED, UNKNOWN, generate, write
-from racecar.scenario import load_scenario
+from racecar.evaluation.floors import FREE, OCCUPIED, UNKNOWN, generate, write
+from racecar.evaluation.scenario import load_scenario
 from runtime.params import CarParams, LidarParams, load
 from services.sim.geometry import Pose
 from services.sim.maps import load_map

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from racecar.forkserver import ForkServer
+from racecar.stack.forkserver import ForkServer
 
 CHILD = textwrap.dedent("""
     import os, random, sys, time
@@ -88,7 +88,7 @@ def test_the_server_exits_when_its_client_closes_it(tmp_path, monkeypatch):
 
 CLIENT = textwrap.dedent("""
     import os, sys
-    from racecar.forkserver import ForkServer
+    from racecar.stack.forkserver import ForkServer
     child = ForkServer().spawn("forked_child", ["sleep"], {"PATH": os.environ["PATH"]}, "child.log")
     print(child.pid, flush=True)
     sys.stdin.read()  # until killed

@@ -33,8 +33,8 @@ pytest.importorskip("foxglove")
 make_reader = pytest.importorskip("mcap.reader").make_reader
 import foxglove  # noqa: E402 (after the skip)
 
-from racecar import bags  # noqa: E402
-from racecar.record import Recording, view_topics  # noqa: E402
+from racecar.recording import bags  # noqa: E402
+from racecar.recording.record import Recording, view_topics  # noqa: E402
 from racecar.view import foxglove_topics as topics  # noqa: E402
 from racecar.view.foxglove_live import FoxgloveLive  # noqa: E402
 
@@ -177,7 +177,7 @@ def test_raw_only_has_the_keys_alone():
 
 
 def test_replay_and_bag_convert_ignore_the_view_channels(tmp_path):
-    from racecar.ros2_bag import convert, profile_for
+    from racecar.recording.ros2_bag import convert, profile_for
 
     path = tmp_path / "run.mcap"
     path.write_bytes(record(run()).getvalue())

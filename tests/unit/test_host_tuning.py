@@ -127,8 +127,8 @@ def test_a_lockstep_stack_runs_every_process_under_the_normal_scheduler(tmp_path
     """Lockstep has no deadline and works flat out: under SCHED_FIFO it would take the cores from a
     stack on the wall clock beside it. Its launcher names the lockstep profile, which clears every
     priority host.yaml sets, and keeps the rest of host.yaml."""
-    from racecar.runner import Clocking, stack_spec
-    from racecar.scenario import load_scenario
+    from racecar.evaluation.runner import Clocking, stack_spec
+    from racecar.evaluation.scenario import load_scenario
 
     loaded = load_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "u_course_right.yaml")
     assert stack_spec(loaded, Clocking(lockstep=True), tmp_path).host_params == host_tuning.LOCKSTEP_PROFILE

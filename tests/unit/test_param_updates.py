@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from racecar.param import UsageError, assignments_to_values, pick
+from racecar.operate.param import UsageError, assignments_to_values, pick
 from runtime.params import MuxParams, ParamError, SafetyParams, WallFollowerParams, load, revised
 from schemas import ParamsUpdate, WireError, decode
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from racecar.closed_loop import run_loop
+from racecar.evaluation.closed_loop import run_loop
 from runtime.params import CarParams, LidarParams, WallFollowerParams, load
 from schemas import WallEstimate
 from services.sim.courses import get_course

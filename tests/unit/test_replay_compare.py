@@ -7,10 +7,10 @@ from collections import deque
 
 import pytest
 
-from racecar import bags
 from racecar.cli import main
-from racecar.replay import Pacer, in_pairing_order, perception_pairing
-from racecar.replay_compare import compare, configure, differences, field_name
+from racecar.recording import bags
+from racecar.recording.replay import Pacer, in_pairing_order, perception_pairing
+from racecar.recording.replay_compare import compare, configure, differences, field_name
 from runtime import keys
 from runtime.params import PerceptionParams, SafetyParams, load
 from schemas import Odometry, WallEstimate

@@ -1,4 +1,4 @@
-"""Reading recordings for `racecar replay` (racecar/bags.py): ours and ROS 2 bags as our messages;
+"""Reading recordings for `racecar replay` (racecar/recording/bags.py): ours and ROS 2 bags as our messages;
 a damaged, truncated, foreign, missing or scan-less file refused with one line and exit 2."""
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from racecar import bags
 from racecar.cli import main
-from racecar.record import Recording
+from racecar.recording import bags
+from racecar.recording.record import Recording
 from runtime import keys
 from runtime.params import CarParams, load
 from schemas import LaserScan, Odometry, decode, encode

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from racecar import bags
-from racecar.record import Recording
-from racecar.replay import DEFAULT_KEYS, default_keys, map_to_answer
+from racecar.recording import bags
+from racecar.recording.record import Recording
+from racecar.recording.replay import DEFAULT_KEYS, default_keys, map_to_answer
 from runtime import keys
 from runtime.access import REPLAY, grants
 from runtime.occupancy import encode_grid

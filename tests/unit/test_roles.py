@@ -1,4 +1,4 @@
-"""Credentials, exposure and the role table (runtime/access.py, racecar/credentials.py)."""
+"""Credentials, exposure and the role table (runtime/access.py, racecar/security/credentials.py)."""
 from __future__ import annotations
 
 import base64
@@ -8,7 +8,7 @@ import stat
 import pytest
 import zenoh
 
-from racecar.credentials import CONTAINER_DIR, init
+from racecar.security.credentials import CONTAINER_DIR, init
 from runtime import keys
 from runtime.access import (
     DICTIONARY_FILE,

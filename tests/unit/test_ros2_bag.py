@@ -1,4 +1,4 @@
-"""`racecar bag convert` and `racecar record --profile ros2` (racecar/ros2_bag.py): a recording as
+"""`racecar bag convert` and `racecar record --profile ros2` (racecar/recording/ros2_bag.py): a recording as
 `racecar record` writes it, converted, read back by two ROS 2 readers that are not ours (rosbags'
 rosbag2 Reader and typestore, mcap-ros2-support's decoder) field by field, and played by our replay;
 bad input refused with one line, nothing left behind."""
@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import yaml
 
-from racecar import bags
 from racecar.cli import main
-from racecar.record import Recording
-from racecar.ros2_bag import Ros2Recording, convert, profile_for
+from racecar.recording import bags
+from racecar.recording.record import Recording
+from racecar.recording.ros2_bag import Ros2Recording, convert, profile_for
 from runtime import keys
 from runtime.params import CarParams, LidarParams, Ros2Params, load
 from schemas import Clock, DriveCommand, LaserScan, MuxStatus, Odometry, VehicleState, encode

@@ -1,4 +1,4 @@
-"""The pure half of the ros2 profile (racecar/ros2_profile.py): which key becomes which topic and
+"""The pure half of the ros2 profile (racecar/recording/ros2_profile.py): which key becomes which topic and
 message, /tf from the sim's pose, QoS and metadata.yaml as rosbag2 writes them."""
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import math
 import pytest
 import yaml
 
-from racecar import record
-from racecar.ros2_bag import Ros2Recording
-from racecar.ros2_profile import (
+from racecar.recording import record
+from racecar.recording.ros2_bag import Ros2Recording
+from racecar.recording.ros2_profile import (
     TF,
     TF_STATIC,
     RosProfile,

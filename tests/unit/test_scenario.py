@@ -1,5 +1,5 @@
-"""Unit tests of racecar/scenario.py (scenario files: validation, parameter
-resolution, the map spec) and racecar/metrics.py (`scenario_metrics`, `reached`)."""
+"""Unit tests of racecar/evaluation/scenario.py (scenario files: validation, parameter
+resolution, the map spec) and racecar/evaluation/metrics.py (`scenario_metrics`, `reached`)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from racecar.fleet_scenario import fleet_world, is_fleet_file, load_fleet
-from racecar.metrics import STOPPED_SPEED, reached, scenario_metrics
-from racecar.scenario import LoadedScenario, ScenarioError, load_scenario
+from racecar.evaluation.metrics import STOPPED_SPEED, reached, scenario_metrics
+from racecar.evaluation.scenario import LoadedScenario, ScenarioError, load_scenario
+from racecar.fleet.scenario import fleet_world, is_fleet_file, load_fleet
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from schemas import VehicleState
 from services.sim.courses import COURSES

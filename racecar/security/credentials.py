@@ -13,7 +13,7 @@ import secrets
 import sys
 from pathlib import Path
 
-from racecar import certificates
+from racecar.security import certificates
 from runtime.access import (
     CAR_FILE,
     CAR_ROLES,
@@ -49,7 +49,7 @@ COMPOSE_LISTEN = "tcp/0.0.0.0:7447"
 
 def zenohd_config(password: str, tls: bool, namespace: str = "", cars: tuple[str, ...] = ()) -> dict:
     """A zenohd configuration for the compose router (the eclipse/zenoh image): the same
-    authentication and roles as `python -m racecar.router --credentials`, its files at CONTAINER_DIR."""
+    authentication and roles as `python -m racecar.stack.router --credentials`, its files at CONTAINER_DIR."""
     config: dict = {
         "mode": "router",
         "listen": {"endpoints": [COMPOSE_LISTEN]},

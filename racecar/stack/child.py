@@ -1,7 +1,7 @@
 """A child process that dies with the thread that started it: Ray runs sweep trials and experiment
 rows in worker processes it may kill outright (a trial stopped, a node lost, Ctrl-C); started with the
 kernel's parent-death signal, the child gets SIGTERM when its worker goes, and its runner then stops
-every process of its stack (racecar/runner.py), leaving nothing running."""
+every process of its stack (racecar/evaluation/runner.py), leaving nothing running."""
 from __future__ import annotations
 
 import ctypes

@@ -27,7 +27,7 @@ from typing import Any, Iterator
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from racecar.ros2_profile import OURS_METADATA, STORAGE_ID
+from racecar.recording.ros2_profile import OURS_METADATA, STORAGE_ID
 from runtime import keys
 from runtime.params import CarParams, load
 from schemas import Clock, LaserScan, OccupancyMap, Odometry, WireError, decode

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from racecar import forkserver
+from racecar.stack import forkserver
 from runtime.access import MONITOR, OPERATOR, SERVICES, split_endpoint
 from runtime.bus import BusConfig
 from runtime.host_tuning import HOST_PARAMS_ENV
@@ -30,7 +30,7 @@ ROUTER_START_TIMEOUT_S = 15.0
 LOG_TAIL_LINES = 10  # of a process that died, shown to the user
 # Wall seconds for every service to declare its liveliness token: on a fresh install numba first
 # compiles perception's and the sim's kernels (10-20 s on a loaded 2-core machine; ahead of time:
-# python -m racecar.compile_kernels).
+# python -m racecar.stack.compile_kernels).
 ALIVE_TIMEOUT_S = 60.0
 
 
@@ -170,7 +170,7 @@ class Stack:
     def start_router(self) -> None:
         if not self.spec.prefix:  # another host's ports are its own: its router says if one is taken
             self.spec.check_ports_free()
-        router = self._spawn("router", [sys.executable, "-m", "racecar.router",
+        router = self._spawn("router", [sys.executable, "-m", "racecar.stack.router",
                                         *flags(listen=self.spec.router_listen, credentials=self.spec.credentials,
                                                namespace=self.spec.namespace or None, uplink=self.spec.uplink)])
         try:

@@ -16,7 +16,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from racecar.client import RawTap, add_client_arguments, open_tool
+from racecar.operate.client import RawTap, add_client_arguments, open_tool
 from racecar.screen import columns, fit
 from runtime import keys
 from schemas import NodeHealth, WireError, decode

@@ -1,6 +1,6 @@
 """Fleet scenario files: several cars in one world, each with its name (its namespace on the bus),
 its car, its start and its follower; the world, time limit, seed, LiDAR and clock as in a
-one-car scenario file (racecar/scenario.py).
+one-car scenario file (racecar/evaluation/scenario.py).
 
     map: builtin:loop
     time_limit: 60
@@ -15,7 +15,7 @@ one-car scenario file (racecar/scenario.py).
 
 `load_fleet` checks it whole (names, cars, followers, the map) and `fleet_world` puts the cars in
 the world (services/sim/fleet.py), refusing starts that overlap a wall, an obstacle or another car.
-`racecar scenario FILE` runs it (racecar/fleet_runner.py)."""
+`racecar scenario FILE` runs it (racecar/fleet/runner.py)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -23,7 +23,7 @@ from typing import Annotated, Optional
 
 from pydantic import Field, ValidationError
 
-from racecar.scenario import DEFAULT_LIDAR, Circle, Follower, ScenarioError, Start, _beside, _params, _Strict
+from racecar.evaluation.scenario import DEFAULT_LIDAR, Circle, Follower, ScenarioError, Start, _beside, _params, _Strict
 from runtime.params import CarParams, LidarParams, ParamError, WallFollowerParams, load, load_car, read_mapping
 from schemas.messages import CarName
 from schemas.validation import first_error

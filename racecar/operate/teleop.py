@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import zenoh
 
-from racecar.client import add_client_arguments, open_tool
+from racecar.operate.client import add_client_arguments, open_tool
 from racecar.screen import LiveLine
 from runtime import access, keys
 from runtime.bus import Node

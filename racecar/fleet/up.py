@@ -13,11 +13,11 @@ from pathlib import Path
 
 import yaml
 
-from racecar.fleet_runner import RunningFleet, closest_approaches, fleet_stacks
-from racecar.fleet_scenario import MAX_CARS, LoadedFleet, load_fleet
-from racecar.metrics import summarize
-from racecar.monitor import Monitor
-from racecar.runner import Clocking
+from racecar.evaluation.metrics import summarize
+from racecar.evaluation.observer import Observer
+from racecar.evaluation.runner import Clocking
+from racecar.fleet.runner import RunningFleet, closest_approaches, fleet_stacks
+from racecar.fleet.scenario import MAX_CARS, LoadedFleet, load_fleet
 from racecar.screen import LiveLine
 from runtime.bus import Shutdown
 from runtime.params import SimParams, WallFollowerParams, load
@@ -46,7 +46,7 @@ def cars_fleet(n: int, follower: WallFollowerParams, where: Path) -> Path:
     return path
 
 
-def car_line(name: str, monitor: Monitor) -> str:
+def car_line(name: str, monitor: Observer) -> str:
     state = monitor.latest_state()
     if state is None:
         return f"{name} --"

@@ -1,10 +1,10 @@
-"""`python -m racecar.healthcheck SERVICE`: is a service up on the bus? Healthy when
+"""`python -m racecar.stack.healthcheck SERVICE`: is a service up on the bus? Healthy when
 its liveliness token (`alive/SERVICE`) is declared and a health report of its own
 (`health/SERVICE`) arrives: the process runs, reached the router, and its loop
 turns. A container's HEALTHCHECK (docker-compose.yml); it signs in with the
 service's own credential, which may read exactly these two keys.
 
-`python -m racecar.healthcheck router` checks the router's port instead.
+`python -m racecar.stack.healthcheck router` checks the router's port instead.
 Exit 0 healthy, 1 not (the reason on stderr)."""
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import dataclasses
 import sys
 import threading
 
-from racecar.launch import local_endpoint, wait_for_port
+from racecar.stack.launch import local_endpoint, wait_for_port
 from runtime import keys
 from runtime.access import SERVICES, CredentialsError
 from runtime.bus import DEFAULT_ENDPOINT, BusConfig, Node, add_bus_arguments
@@ -47,7 +47,7 @@ def check_router(listen: str, timeout_s: float) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m racecar.healthcheck", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m racecar.stack.healthcheck", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("service", choices=(*SERVICES, ROUTER))
     parser.add_argument("--timeout", type=float, default=HEALTH_WAIT_S, help="seconds to wait (default %(default)s)")

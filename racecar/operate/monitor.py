@@ -22,7 +22,7 @@ from typing import Any
 import zenoh
 from pydantic import BaseModel
 
-from racecar.client import add_client_arguments, open_tool
+from racecar.operate.client import add_client_arguments, open_tool
 from runtime import access, keys
 from runtime.bus import Node
 from schemas import FollowerStatus, MuxStatus, NodeHealth, SafetyStatus, SimStatus, VehicleState

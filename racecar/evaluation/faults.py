@@ -34,8 +34,8 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags
-from racecar.monitor import Monitor
+from racecar.evaluation.observer import Observer
+from racecar.stack.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags
 from racecar.tables import cell, markdown_table
 from runtime import keys
 from runtime.params import CarParams, MuxParams, load
@@ -111,7 +111,7 @@ class FaultRig:
             "wall_follower": flags(side=-1, velocity=speed),
         })
         self.stack = Stack(spec).start()
-        self.monitor = Monitor(spec.bus(), name="fault_matrix")
+        self.monitor = Observer(spec.bus(), name="fault_matrix")
         self.monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=self.stack.check_running)
         self.monitor.sim_control(keys.SIM_RESUME)
 
@@ -262,7 +262,7 @@ class FaultRig:
             return mon.sim_status
 
 
-def _drive_on_of_sim(mon: Monitor, case: Case, start: int, moved) -> float | None:
+def _drive_on_of_sim(mon: Observer, case: Case, start: int, moved) -> float | None:
     """For a sim fault: sim time from its return to the car moving under control
     (a frozen sim resumes with the car as it was: 0 when that is moving)."""
     if moved is None or moved.collided:

@@ -12,7 +12,7 @@ import time
 
 import zenoh
 
-from racecar.client import RawTap, add_client_arguments, open_tool
+from racecar.operate.client import RawTap, add_client_arguments, open_tool
 from runtime import keys
 from schemas import WireError, decode
 

@@ -2,7 +2,7 @@
 rosbag2 bag that ROS 2 tools read (ros2 bag play/info, rosbags, mcap-ros2-support, Foxglove): the
 directory OUT/ with metadata.yaml and OUT_0.mcap, as `ros2 bag record -s mcap -o OUT` writes it.
 The scan, odometry, drive commands, clock and the sim's pose (/tf) become CDR messages on the
-topics the ROS 2 bridge names (racecar/ros2_profile.py); every other key has no ROS 2 message and
+topics the ROS 2 bridge names (racecar/recording/ros2_profile.py); every other key has no ROS 2 message and
 is skipped, counted in the summary. `racecar replay OUT` plays the bag back.
 
     racecar bag convert run.mcap run_ros2                  # the packaged ros2.yaml's topics (MIT racecar)
@@ -17,9 +17,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from racecar import bags
-from racecar.ros2_bag import BagError, convert, profile_for, report
-from racecar.ros2_profile import PROFILE
+from racecar.recording import bags
+from racecar.recording.ros2_bag import BagError, convert, profile_for, report
+from racecar.recording.ros2_profile import PROFILE
 from runtime.params import ParamError
 
 BAD_INPUT = 2  # as racecar replay: a file it cannot read

@@ -1,4 +1,4 @@
-"""A recording's messages as the ROS 2 messages of a rosbag2 bag, pure (no files: racecar/ros2_bag.py
+"""A recording's messages as the ROS 2 messages of a rosbag2 bag, pure (no files: racecar/recording/ros2_bag.py
 writes them). The CDR encoder and the message conversions are the ROS 2 bridge's
 (services/ros2_bridge: cdr.Codec, convert.*), so a bag holds what the bridge would have put on a
 ROS 2 car's graph, on the topics the bridge names (ros2.yaml or a car file):

@@ -1,4 +1,4 @@
-"""Run a fleet scenario (racecar/fleet_scenario.py) through the whole multi-process stack: one router,
+"""Run a fleet scenario (racecar/fleet/scenario.py) through the whole multi-process stack: one router,
 one sim holding every car in its world, and for each car its own perception, wall follower, safety
 and mux under its namespace, so one car's mux never hears another's commands. Each car is measured
 on its own ground truth as `racecar scenario` measures one car; the inter-car events (each pair's
@@ -12,11 +12,9 @@ from pathlib import Path
 
 import yaml
 
-from racecar.fleet_scenario import LoadedCar, LoadedFleet, fleet_world
-from racecar.launch import ALIVE_TIMEOUT_S, Stack, StackSpec, flags
-from racecar.metrics import corridor_errors, scenario_metrics
-from racecar.monitor import Monitor
-from racecar.runner import (
+from racecar.evaluation.metrics import corridor_errors, scenario_metrics
+from racecar.evaluation.observer import Observer
+from racecar.evaluation.runner import (
     REALTIME,
     STATUS_TIMEOUT_S,
     Clocking,
@@ -25,7 +23,9 @@ from racecar.runner import (
     interrupted,
     safety_stops,
 )
-from racecar.scenario import _beside
+from racecar.evaluation.scenario import _beside
+from racecar.fleet.scenario import LoadedCar, LoadedFleet, fleet_world
+from racecar.stack.launch import ALIVE_TIMEOUT_S, Stack, StackSpec, flags
 from runtime import keys
 from runtime.access import CredentialsError, fleet_cars
 from runtime.host_tuning import LOCKSTEP_PROFILE
@@ -106,26 +106,26 @@ class RunningFleet:
     def __init__(self, loaded: LoadedFleet, stacks: list[Stack], name: str) -> None:
         self.loaded, self.stacks, self.name = loaded, stacks, name
         self.started: list[Stack] = []
-        self.monitors: dict[str, Monitor] = {}  # "" the world's (sim/fleet), else each car's under its name
+        self.monitors: dict[str, Observer] = {}  # "" the world's (sim/fleet), else each car's under its name
 
     def start(self) -> "RunningFleet":
         """Start every process, wait for them all, and set the sim running."""
         for stack in self.stacks:
             self.started.append(stack.start())
-        world = self.monitors[""] = Monitor(self.stacks[0].spec.bus(), name=self.name)
+        world = self.monitors[""] = Observer(self.stacks[0].spec.bus(), name=self.name)
         world.wait_alive(("sim",), ALIVE_TIMEOUT_S, check=lambda: [st.check_running() for st in self.started])
         for c, stack in zip(self.loaded.cars, self.stacks[1:]):
-            self.monitors[c.name] = Monitor(stack.spec.bus(), name=self.name)
+            self.monitors[c.name] = Observer(stack.spec.bus(), name=self.name)
             self.monitors[c.name].wait_alive(CAR_SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
         world.sim_control(keys.SIM_RESUME)
         return self
 
     @property
-    def world(self) -> Monitor:
+    def world(self) -> Observer:
         return self.monitors[""]
 
     @property
-    def cars(self) -> dict[str, Monitor]:
+    def cars(self) -> dict[str, Observer]:
         return {c.name: self.monitors[c.name] for c in self.loaded.cars}
 
     @staticmethod

@@ -27,14 +27,14 @@ import time
 import traceback
 import types
 
-# The modules every stack process imports (racecar.launch SERVICES and the router); others still
+# The modules every stack process imports (racecar.stack.launch SERVICES and the router); others still
 # run, importing what they need in the child.
 PRELOAD = ("zenoh", "numpy", "pydantic", "yaml", "runtime.bus", "services.sim.node", "services.perception.node",
-           "services.wall_follower.node", "services.safety.node", "services.mux.node", "racecar.router")
+           "services.wall_follower.node", "services.safety.node", "services.mux.node", "racecar.stack.router")
 DISABLE_ENV = "RACECAR_FORKSERVER"  # "0": exec a fresh interpreter per process, as before (debugging)
 ORPHAN_STOP_S = 5.0  # a service's own shutdown on SIGTERM (closing its Zenoh session) takes well under this
 ORPHAN_POLL_S = 0.05  # how often the server looks whether they have gone
-SERVER_START_TIMEOUT_S = 60.0  # the preload compiles numba's kernels on a fresh install (racecar.compile_kernels)
+SERVER_START_TIMEOUT_S = 60.0  # the preload compiles numba's kernels on a fresh install (racecar.stack.compile_kernels)
 
 
 class ForkServerError(RuntimeError):
@@ -257,7 +257,7 @@ class ForkServer:
 
     def __init__(self) -> None:
         ours, theirs = socket.socketpair()
-        self._server = subprocess.Popen([sys.executable, "-m", "racecar.forkserver", str(theirs.fileno())],
+        self._server = subprocess.Popen([sys.executable, "-m", "racecar.stack.forkserver", str(theirs.fileno())],
                                         pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL,
                                         start_new_session=True)
         theirs.close()

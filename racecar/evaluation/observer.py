@@ -29,7 +29,7 @@ HISTORY_DEPTH = 4096  # unprocessed messages kept per key: ground truth must not
 #                      at 4x sends 160 states a second; this is 25 s of them behind)
 
 
-class Monitor:
+class Observer:
     def __init__(self, bus: BusConfig, name: str = "monitor") -> None:
         self._shutdown = Shutdown()  # not installed: the owner decides when to stop
         self.node = Node(name, bus, self._shutdown, health=False)  # a tool: no part of the car, no health
@@ -147,7 +147,7 @@ class Monitor:
         self._thread.join(timeout=5.0)
         self.node.close()
 
-    def __enter__(self) -> "Monitor":
+    def __enter__(self) -> "Observer":
         return self
 
     def __exit__(self, *_exc: object) -> None:

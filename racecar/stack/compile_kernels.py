@@ -1,6 +1,6 @@
 """Compile the stack's numba kernels into numba's cache ahead of the first run.
 
-    python -m racecar.compile_kernels
+    python -m racecar.stack.compile_kernels
 
 `docker build` runs it, so a container's first start loads the kernels
 (about 0.2 s) instead of compiling them (about 10 s on 2 cores). Each service
@@ -29,7 +29,7 @@ from services.wall_follower.path_kernels import warm_up as warm_up_pursuit
 
 KERNEL_MODULES: tuple[ModuleType, ...] = (beams, kernels, local_map_kernels, geometry, grid_raycast, path_kernels)
 FIRST_RUN_NOTE = ("first run: compiling the numba kernels into numba's cache, once (10-40 s; "
-                  "`python -m racecar.compile_kernels` does it ahead)")
+                  "`python -m racecar.stack.compile_kernels` does it ahead)")
 
 WARM_UP_WALL = np.array([[0.0, 0.0, 1.0, 0.0]])  # one wall 1 m long
 WARM_UP_RESOLUTION_M = 0.05

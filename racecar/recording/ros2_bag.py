@@ -4,7 +4,7 @@ definition, `cdr` channels with `offered_qos_profiles` and `topic_type_hash`, lo
 recording's, and the `rosbag2` metadata record with `serialized_metadata` and `ROS_DISTRO`).
 
 `Ros2Bag` writes one, `Ros2Recording` is `racecar record --profile ros2`'s side of it, `convert`
-turns `racecar record`'s JSON MCAP into one. What a message becomes is racecar/ros2_profile.py's."""
+turns `racecar record`'s JSON MCAP into one. What a message becomes is racecar/recording/ros2_profile.py's."""
 from __future__ import annotations
 
 import json
@@ -16,8 +16,8 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from racecar import bags
-from racecar.ros2_profile import (
+from racecar.recording import bags
+from racecar.recording.ros2_profile import (
     MESSAGE_ENCODING,
     OURS_METADATA,
     PROFILE,
@@ -128,7 +128,7 @@ class Ros2Bag:
 
 
 class Ros2Recording:
-    """`racecar record --profile ros2`: Recording's interface (racecar/record.py) onto a Ros2Bag."""
+    """`racecar record --profile ros2`: Recording's interface (racecar/recording/record.py) onto a Ros2Bag."""
 
     def __init__(self, directory: Path, profile: RosProfile) -> None:
         self.bag = Ros2Bag(directory, profile)

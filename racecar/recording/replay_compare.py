@@ -22,7 +22,7 @@ from pathlib import Path
 
 from pydantic import BaseModel
 
-from racecar import bags
+from racecar.recording import bags
 from runtime import keys
 from runtime.params import (
     CarParams,

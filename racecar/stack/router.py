@@ -1,13 +1,13 @@
 """The Zenoh router for running the stack: a Python session in router mode
 (the role of `zenohd`, which this machine cannot install).
 
-    python -m racecar.router --listen tcp/127.0.0.1:7447
-    python -m racecar.router --listen tcp/0.0.0.0:7447 --credentials DIR
-    python -m racecar.router --credentials DIR/car1 --uplink tcp/BASE:7447   # a fleet car's own router
+    python -m racecar.stack.router --listen tcp/127.0.0.1:7447
+    python -m racecar.stack.router --listen tcp/0.0.0.0:7447 --credentials DIR
+    python -m racecar.stack.router --credentials DIR/car1 --uplink tcp/BASE:7447   # a fleet car's own router
 
 With credentials it admits only the users of DIR/users.txt and enforces the
 roles of runtime/access.py (deny by default), and logs and counts every message
-it refuses (racecar/acl_refusals.py). Listening beyond loopback without
+it refuses (racecar/security/acl_refusals.py). Listening beyond loopback without
 credentials is refused. Its health report (NodeHealth, once a second) is on
 `router/health`, not `health/router`: it is no node of the car.
 """
@@ -26,8 +26,15 @@ from typing import Callable
 
 import zenoh
 
-from racecar.acl_refusals import ACL_DIRECTIVE, ACL_TARGET, LogFolding, Refusal, RefusalReader, refusal_counters
-from racecar.certificates import router_tls
+from racecar.security.acl_refusals import (
+    ACL_DIRECTIVE,
+    ACL_TARGET,
+    LogFolding,
+    Refusal,
+    RefusalReader,
+    refusal_counters,
+)
+from racecar.security.certificates import router_tls
 from runtime import host_tuning
 from runtime.access import (
     CredentialsError,
@@ -176,7 +183,7 @@ def health_report(counters: Counters) -> NodeHealth:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m racecar.router", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m racecar.stack.router", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--listen", default=os.environ.get("RACECAR_LISTEN", DEFAULT_ENDPOINT),
                         help="endpoint(s) to listen on, comma-separated (env RACECAR_LISTEN, default %(default)s)")

@@ -11,11 +11,11 @@ from typing import Callable
 
 import yaml
 
-from racecar.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags
-from racecar.metrics import reached, scenario_metrics
-from racecar.monitor import Monitor
-from racecar.preflight import check_sim
-from racecar.scenario import LoadedScenario, ScenarioError
+from racecar.evaluation.metrics import reached, scenario_metrics
+from racecar.evaluation.observer import Observer
+from racecar.evaluation.scenario import LoadedScenario, ScenarioError
+from racecar.stack.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec, flags
+from racecar.stack.preflight import check_sim
 from runtime import keys
 from runtime.bus import Shutdown
 from runtime.host_tuning import LOCKSTEP_PROFILE
@@ -111,7 +111,7 @@ def stack_spec(loaded: LoadedScenario, clocking: Clocking, log_dir: Path,
 
 def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_dir: Path | None = None,
                  car_params: Path | None = None, extra_args: dict[str, list[str]] | None = None,
-                 until: Callable[[Monitor], bool] | None = None) -> RunRecord:
+                 until: Callable[[Observer], bool] | None = None) -> RunRecord:
     """Start the stack on the scenario, wait for its end (end zone reached,
     collision, time limit, or `until(monitor)`, which may also act on the run,
     e.g. drop an obstacle in), stop everything, return the metrics. The clock is
@@ -130,10 +130,10 @@ def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_d
     end = (s.end.x, s.end.y, s.end.radius) if s.end else None
     wall_budget = clocking.wall_budget(s.time_limit)
     stack = Stack(spec)
-    monitor: Monitor | None = None
+    monitor: Observer | None = None
     try:
         stack.start()
-        monitor = Monitor(spec.bus(), name="scenario_runner")
+        monitor = Observer(spec.bus(), name="scenario_runner")
         monitor.wait_alive(SERVICES, ALIVE_TIMEOUT_S, check=stack.check_running)
         monitor.sim_control(keys.SIM_RESUME)
 
@@ -183,7 +183,7 @@ def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_d
 SERIES = (("safety", keys.SAFETY_STATUS), ("wall_follower", keys.FOLLOWER_STATUS), ("mux", keys.MUX_STATUS))
 
 
-def heard_everything(monitor: Monitor, end_stamp: float, ended_at: float, strict: bool) -> None:
+def heard_everything(monitor: Observer, end_stamp: float, ended_at: float, strict: bool) -> None:
     """Wait until the monitor holds the run's last state and every status the loop's services sent
     (their counts in a health report made after the run's end): the series a run's metrics are
     computed from arrive on keys of their own, in no order with the sim's status. `strict` (lockstep):

@@ -33,8 +33,8 @@ from typing import Callable, Iterable, Iterator
 
 import zenoh
 
-from racecar import bags
-from racecar.client import add_client_arguments, open_tool
+from racecar.operate.client import add_client_arguments, open_tool
+from racecar.recording import bags
 from racecar.screen import LiveLine
 from runtime import access, keys
 from runtime.bus import Node, Shutdown
@@ -183,7 +183,7 @@ class RecordedMap:
 
 
 def cmd_compare(args: argparse.Namespace, summary: bags.Summary) -> int:
-    from racecar import replay_compare
+    from racecar.recording import replay_compare
 
     if not any(key in summary.topics for key in replay_compare.OUTPUTS):
         return fail(args.file, f"no {' or '.join(replay_compare.OUTPUTS)} recorded: nothing to compare")

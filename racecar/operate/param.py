@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-from racecar.client import add_client_arguments, open_tool
+from racecar.operate.client import add_client_arguments, open_tool
 from runtime import access, keys
 from schemas import ParamsReply, ParamsUpdate, WireError
 

@@ -19,7 +19,7 @@ Read-only: the monitor role suffices.
     racecar record run_ros2 --profile ros2        # a rosbag2 bag ROS 2 tools read (racecar bag convert's)
 
 --profile ros2 writes, instead, the directory OUT/ of a rosbag2 bag (metadata.yaml and OUT_0.mcap):
-the keys with a ROS 2 message as CDR on the ROS 2 bridge's topics (racecar/ros2_profile.py), the
+the keys with a ROS 2 message as CDR on the ROS 2 bridge's topics (racecar/recording/ros2_profile.py), the
 others skipped and counted.
 """
 from __future__ import annotations
@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any
 
 from pydantic import BaseModel
 
-from racecar.client import RawTap, add_client_arguments, open_tool
+from racecar.operate.client import RawTap, add_client_arguments, open_tool
 from racecar.screen import LiveLine
 from runtime import access, keys
 from runtime.params import CarParams, PerceptionParams, load
@@ -53,7 +53,7 @@ ASK_TIMEOUT_S = 2.0  # for the services' parameters and the sim's map: they answ
 MAP_RECHECK_S = 5.0  # how often the sim's map is asked again (a restarted sim may load another), as the view does
 NS_PER_S = 1_000_000_000
 JSON_PROFILE = "json"  # ours: every key as JSON with its JSON Schema
-ROS2_PROFILE = "ros2"  # racecar/ros2_profile.py: a rosbag2 bag
+ROS2_PROFILE = "ros2"  # racecar/recording/ros2_profile.py: a rosbag2 bag
 JSON, JSON_SCHEMA = "json", "jsonschema"  # the keys' message and schema encodings, as Foxglove reads JSON channels
 
 
@@ -311,7 +311,7 @@ def _open(args: argparse.Namespace, files: contextlib.ExitStack):
     """The recording `args.profile` asks for, its file open on `files`; an exit code if it cannot be."""
     if args.profile == JSON_PROFILE:
         return Recording(files.enter_context(open(args.out, "wb")), None if args.raw_only else view_topics())
-    from racecar.ros2_bag import BagError, Ros2Recording, profile_for
+    from racecar.recording.ros2_bag import BagError, Ros2Recording, profile_for
     from runtime.params import ParamError
 
     try:

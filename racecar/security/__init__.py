@@ -1,0 +1,1 @@
+"""The bus's security: role credentials, TLS certificates, and what the router's access control refused."""

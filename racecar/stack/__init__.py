@@ -1,0 +1,1 @@
+"""Running a stack: the router, the services as processes (forked warm), their health, hosts of their own."""
