@@ -33,6 +33,7 @@ nav:
       - The wire: concepts/wire.md
       - Two clocks: concepts/clocks.md
       - Roles: concepts/roles.md
+      - How a node handles messages: concepts/nodes.md
   - Services:
       - Overview: services/index.md
       - sim: services/sim.md

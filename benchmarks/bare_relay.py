@@ -1,7 +1,7 @@
 """One bare zenoh-python relay of `benchmarks.pipeline`'s floor: it forwards
 bytes and does nothing else, in Zenoh's callback (no decoding, no hand-off to
 another thread), with the publisher settings the stack's control loop uses
-(runtime/bus.py: client mode, interactive-high priority, express), and the
+(runtime/bus/node.py: client mode, interactive-high priority, express), and the
 scheduling host.yaml gives the process it stands in for.
 
     python -m benchmarks.bare_relay --connect EP --sub floor/scan --pub floor/perception/wall --size 1142

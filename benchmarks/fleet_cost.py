@@ -76,7 +76,7 @@ def per_car(timelines: dict[str, Timeline], seconds: float) -> dict[str, dict]:
 
 def in_node_ms(health: dict[str, NodeHealth]) -> float:
     """Mean ms a scan's answer spends inside the chain's nodes (decode, inbox wait, compute, encode and
-    put at each hop of perception, wall follower and mux; their own timing counters, runtime/bus.py):
+    put at each hop of perception, wall follower and mux; their own timing counters, runtime/bus/):
     what the transport adds is not in it."""
     counters = {service: h.counters for service, h in health.items()}
     return round(sum(v for hop in NAV_CHAIN[1:] for v in node_stages(counters, hop).values() if np.isfinite(v))

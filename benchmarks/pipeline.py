@@ -25,7 +25,7 @@ the sizes the stack sent), through the same router to the same probe. Stack
 and floor take turns in blocks (the sim paused while the floor runs), so both
 see the same load on the machine; the ratio of the two is the figure.
 
-Per stage, from the nodes' own timing counters (runtime/bus.py; means per
+Per stage, from the nodes' own timing counters (runtime/bus/; means per
 message over the run): decode (on Zenoh's thread), the inbox hand-off to the
 node's thread, compute (the handler's time before the put of the key the
 chain goes on, less any earlier put: a status built after the command is not

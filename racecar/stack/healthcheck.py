@@ -18,7 +18,7 @@ from runtime import keys
 from runtime.access import SERVICES, CredentialsError
 from runtime.bus import DEFAULT_ENDPOINT, BusConfig, Node, add_bus_arguments
 
-HEALTH_WAIT_S = 3.0  # health reports come at 1 Hz (runtime/bus.py): three periods
+HEALTH_WAIT_S = 3.0  # health reports come at 1 Hz (runtime/bus/node.py): three periods
 ROUTER = "router"
 
 

@@ -8,7 +8,7 @@ status, with no list of who answers what to keep in step with the services.
 
 Why it is deterministic: a message is consumed before the sim moves on, so nothing lands at a sim
 time that depends on the machine; each service pairs its inputs by stamp (runtime/stamped.py); and
-a node handles what arrives in arrival order (runtime/bus.py _Inbox), while Zenoh delivers one
+a node handles what arrives in arrival order (runtime/bus/inbox.py), while Zenoh delivers one
 session's messages at one priority in the order they were sent."""
 from __future__ import annotations
 

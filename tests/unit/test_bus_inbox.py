@@ -1,4 +1,4 @@
-"""Unit tests of the node's inbox (runtime/bus.py `_Inbox`): the hand-off from Zenoh's threads to
+"""Unit tests of the node's inbox (runtime/bus/inbox.py `Inbox`): the hand-off from Zenoh's threads to
 the node's, bounded per source, newest kept, drops counted, sources taken in turn."""
 from __future__ import annotations
 
@@ -6,17 +6,18 @@ import signal
 import threading
 import time
 
-from runtime.bus import Counters, _Inbox, _Source
+from runtime.bus.counters import Counters
+from runtime.bus.inbox import Inbox, Source
 
 NO_WAIT_S = 0.0
 WAKE_TIMEOUT_S = 10.0  # far beyond any scheduling delay: only a lost wake-up would reach it
 
 
-def source(label: str, depth: int) -> _Source:
-    return _Source(label, depth, dispatch=lambda _item: None)
+def source(label: str, depth: int) -> Source:
+    return Source(label, depth, dispatch=lambda _item: None)
 
 
-def drain(inbox: _Inbox) -> list[tuple[str, object]]:
+def drain(inbox: Inbox) -> list[tuple[str, object]]:
     taken = []
     while (popped := inbox.pop(NO_WAIT_S)) is not None:
         taken.append((popped[0].label, popped[1]))
@@ -25,7 +26,7 @@ def drain(inbox: _Inbox) -> list[tuple[str, object]]:
 
 def test_a_full_source_keeps_the_newest_and_counts_what_it_drops():
     counters = Counters()
-    inbox, scan = _Inbox(counters), source("scan", depth=1)
+    inbox, scan = Inbox(counters), source("scan", depth=1)
     for k in range(5):
         inbox.push(scan, k)
     assert drain(inbox) == [("scan", 4)]
@@ -34,7 +35,7 @@ def test_a_full_source_keeps_the_newest_and_counts_what_it_drops():
 
 def test_a_flood_leaves_only_each_sources_depth_pending():
     counters = Counters()
-    inbox, nav = _Inbox(counters), source("drive/nav_0", depth=4)
+    inbox, nav = Inbox(counters), source("drive/nav_0", depth=4)
     for k in range(10_000):
         inbox.push(nav, k)
     assert drain(inbox) == [("drive/nav_0", k) for k in range(9_996, 10_000)]  # in order, nothing else queued
@@ -42,7 +43,7 @@ def test_a_flood_leaves_only_each_sources_depth_pending():
 
 
 def test_items_are_handled_in_arrival_order_across_sources():
-    inbox = _Inbox(Counters())
+    inbox = Inbox(Counters())
     a, b = source("a", depth=4), source("b", depth=4)
     for label, item in (("a", 1), ("b", 10), ("a", 2), ("b", 11), ("a", 3)):
         inbox.push(a if label == "a" else b, item)
@@ -51,7 +52,7 @@ def test_items_are_handled_in_arrival_order_across_sources():
 
 def test_a_dropped_item_leaves_the_others_in_arrival_order():
     counters = Counters()
-    inbox = _Inbox(counters)
+    inbox = Inbox(counters)
     odom, scan = source("odom", depth=1), source("scan", depth=4)
     inbox.push(odom, "odom 1")
     inbox.push(scan, "scan 1")
@@ -61,21 +62,21 @@ def test_a_dropped_item_leaves_the_others_in_arrival_order():
 
 
 def test_a_flood_on_one_source_keeps_the_queue_bounded():
-    inbox = _Inbox(Counters())
+    inbox = Inbox(Counters())
     flood, other = source("flood", depth=2), source("other", depth=2)
     inbox.push(other, "kept")
     for k in range(10_000):
         inbox.push(flood, k)
-    assert len(inbox._queue) <= 2 * inbox.ready() + _Inbox.COMPACT_SLACK + 1
+    assert len(inbox._queue) <= 2 * inbox.ready() + Inbox.COMPACT_SLACK + 1
     assert drain(inbox) == [("other", "kept"), ("flood", 9_998), ("flood", 9_999)]
 
 
 def test_an_empty_inbox_times_out_with_nothing():
-    assert _Inbox(Counters()).pop(NO_WAIT_S) is None
+    assert Inbox(Counters()).pop(NO_WAIT_S) is None
 
 
 def test_a_pop_waiting_on_another_thread_gets_the_push():
-    inbox, scan = _Inbox(Counters()), source("scan", depth=1)
+    inbox, scan = Inbox(Counters()), source("scan", depth=1)
     got: list = []
     waiting = threading.Thread(target=lambda: got.append(inbox.pop(WAKE_TIMEOUT_S)))
     waiting.start()
@@ -97,7 +98,7 @@ def test_a_signal_handled_past_the_deadline_still_ends_the_wait():
     `spin` checks after each wait): the wait must end at its timeout even when handling the signal
     took longer than the wait had left. (queue.SimpleQueue.get(timeout) in CPython 3.11 then waits
     forever, seen as services that never exited on SIGTERM.)"""
-    inbox, scan = _Inbox(Counters()), source("scan", depth=1)
+    inbox, scan = Inbox(Counters()), source("scan", depth=1)
     rescue = threading.Timer(RESCUE_AFTER_S, lambda: inbox.push(scan, "rescue"))
     previous = signal.signal(signal.SIGALRM, lambda *_: time.sleep(HANDLER_BUSY_S))  # a slow handler, not a wait
     try:

@@ -1,4 +1,4 @@
-"""The node's turn (runtime/bus.py): a message that comes while the node's thread only waits in
+"""The node's turn (runtime/bus/node.py): a message that comes while the node's thread only waits in
 spin_once is handled there and then on the Zenoh thread that brought it; one that comes while the
 node's own code runs waits in the inbox for it; either way one handler at a time, in order.
 Real Zenoh sessions in this process: a router on a free loopback port and two client nodes."""

@@ -1,324 +1,35 @@
-"""The one place that talks to Zenoh: opening sessions, typed publishers and
-subscribers, queryables, liveliness, health counters, losing and regaining
-the router, and clean shutdown.
-
-A node's code runs one piece at a time, whichever thread runs it: its
-handlers hold the node's *turn*, which the node's own thread holds except while
-it waits for input in `spin_once()`. A Zenoh callback decodes and validates the
-payload (pure, no node state), counts and drops it if invalid; then, if the
-node's thread is only waiting (the turn is free) and no older message of any
-subscription is pending, it calls the handler there and then, on the Zenoh
-thread that is already awake, sparing the hand-off to a sleeping thread;
-otherwise it puts the message into the node's inbox (bounded per subscription:
-newest kept, oldest dropped and counted), which the node's thread drains in
-`spin()`/`spin_once()` in the order the messages arrived. Zenoh's thread never waits for the turn, and queries
-are always answered from the inbox. So a node's logic is single-threaded,
-while it computes (a sim stepping, a handler running) input queues instead of
-stalling Zenoh, a burst of input cannot grow memory, and a flood of garbage
-cannot push valid messages out of an inbox.
-
-Every stage a message passes through is timed into the node's health counters
-(sums of nanoseconds beside the message counts, so a reader divides the change
-of one by the change of the other over any window): per subscribed key
-`<key>.decode_ns` (Zenoh's thread), `<key>.queue_ns` (from decoded to handled:
-waiting in the inbox for the node's thread, or next to nothing when handled at
-once), `<key>.handle_ns` (the handler) of which `<key>.publish_ns` went to
-publishing and `<key>.handle_cpu_ns` was the thread's CPU time (the rest: waiting for
-a core), over `<key>.handled`; per published key `<key>.encode_ns` and
-`<key>.put_ns` over `<key>.sent`; and, for a key a handler of subscribed key
-`<in>` publishes, `<in>-><key>.compute_ns` over `<in>-><key>.computed`: the
-handler's time before that put began, less its earlier puts (what the message
-waited for; the work a handler does after it, a status once the command is
-out, is not on its way).
-`benchmarks/pipeline.py` reads them.
-"""
+"""A service's connection to the bus (see docs/concepts/nodes.md for how it handles messages): typed
+publishers and subscribers, queryables, liveliness, health, the lockstep clock's accounts, and close."""
 from __future__ import annotations
 
-import argparse
 import logging
 import os
-import signal
 import socket
 import threading
 import time
-from collections import Counter, deque
-from dataclasses import dataclass
 from functools import partial
-from typing import Callable, Generic, TypeVar
+from typing import Callable, TypeVar
 
 import zenoh
 from pydantic import BaseModel
 
-from runtime import access, host_tuning, keys
-from runtime.params import HostParams, ParamError, load
+from runtime import access, keys
+from runtime.bus.config import BusConfig
+from runtime.bus.counters import Counters
+from runtime.bus.inbox import Inbox, Source
+from runtime.bus.publisher import Handling, TypedPublisher
+from runtime.bus.shutdown import Shutdown
 from runtime.session import open_session, zenoh_config
 from schemas import LoopAck, NodeHealth, WireError, decode, encode
 from schemas.wire import media_type
 
 M = TypeVar("M", bound=BaseModel)
-C = TypeVar("C")
 T = TypeVar("T")
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 HOST = socket.gethostname()  # in each node's health report (racecar nodes)
 QUERY_DEPTH = 16  # queries kept per queryable while the node is busy
 CONTROL_PRIORITY = zenoh.Priority.INTERACTIVE_HIGH  # the control loop's keys (keys.CONTROL_LOOP)
 HEALTH_PERIOD_S = 1.0  # wall seconds between NodeHealth messages (and checks of the router link)
 WARN_EVERY_S = 5.0  # repeated warnings of one kind are folded into one line this often
-
-log = logging.getLogger("runtime.bus")
-
-
-# ----------------------------------------------------------------- config
-@dataclass(frozen=True)
-class BusConfig:
-    connect: tuple[str, ...] = (DEFAULT_ENDPOINT,)
-    namespace: str = ""
-    mode: str = "client"
-    zenoh_config: str | None = None  # a JSON5 zenoh config file (TLS...); flags override it
-    open_timeout_s: float = 30.0
-    credentials: str | None = None  # a credentials directory or one role's file (runtime/access.py)
-    role: str | None = None  # whose credential to use; default the node's name
-
-    @classmethod
-    def from_args(cls, args: argparse.Namespace) -> "BusConfig":
-        return cls(
-            connect=tuple(e for e in args.connect.split(",") if e),
-            namespace=args.namespace.strip("/"),
-            mode=args.mode,
-            zenoh_config=args.zenoh_config,
-            open_timeout_s=args.open_timeout,
-            credentials=args.credentials,
-        )
-
-
-def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
-    group = parser.add_argument_group("bus")
-    group.add_argument("--connect", default=os.environ.get("RACECAR_CONNECT", DEFAULT_ENDPOINT),
-                       help="Zenoh endpoint(s) to connect to, comma-separated "
-                            "(env RACECAR_CONNECT, default %(default)s)")
-    group.add_argument("--namespace", default=os.environ.get("RACECAR_NAMESPACE", ""),
-                       help="prefix of every key, e.g. car1 (env RACECAR_NAMESPACE)")
-    group.add_argument("--mode", choices=("client", "peer"), default=os.environ.get("RACECAR_MODE", "client"),
-                       help="Zenoh session mode (env RACECAR_MODE, default %(default)s)")
-    group.add_argument("--zenoh-config", default=os.environ.get("RACECAR_ZENOH_CONFIG"),
-                       help="JSON5 Zenoh config file, for settings no flag covers (env RACECAR_ZENOH_CONFIG)")
-    group.add_argument("--credentials", default=os.environ.get("RACECAR_CREDENTIALS"),
-                       help="credentials directory (`racecar credentials init DIR`) or one role's file; "
-                            "required by a router that authenticates (env RACECAR_CREDENTIALS)")
-    group.add_argument("--open-timeout", type=float, default=30.0,
-                       help="seconds to keep trying to reach the router at start (default %(default)s)")
-
-
-def add_host_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument_group("host").add_argument(
-        "--host-params", default=os.environ.get(host_tuning.HOST_PARAMS_ENV),
-        help="what the service asks of the machine: its CPUs' wake-up latency, real-time scheduling "
-             f"(default: packaged host.yaml; `{host_tuning.LOCKSTEP_PROFILE}`: its profile without real-time "
-             f"priority, which a lockstep run's launcher sets; env {host_tuning.HOST_PARAMS_ENV})")
-
-
-def setup_logging(level: str = "INFO") -> None:
-    """Log to stderr at `level` (RACECAR_LOG_LEVEL wins). The first call in a process decides: the
-    `racecar` command makes it, at WARNING unless --verbose, so a tool's INFO chatter stays out of the
-    way; a service's log is its file, at INFO."""
-    logging.basicConfig(
-        level=os.environ.get("RACECAR_LOG_LEVEL", level).upper(),
-        format="%(asctime)s %(name)s %(levelname)s %(message)s",
-    )
-
-
-class ServiceFailed(RuntimeError):
-    """A service that cannot go on and says why: its process exits with `code` (service_main)."""
-
-    def __init__(self, code: int, message: str) -> None:
-        super().__init__(message)
-        self.code = code
-
-
-# --------------------------------------------------------------- shutdown
-class Shutdown:
-    """SIGINT/SIGTERM set a flag that every loop polls; nothing else happens in
-    the signal handler, so it cannot deadlock against a lock the main thread holds."""
-
-    def __init__(self) -> None:
-        self.requested = False
-        self.signal_name: str | None = None
-
-    def install(self) -> "Shutdown":
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._handle)
-        return self
-
-    def _handle(self, signum: int, _frame: object) -> None:
-        self.requested = True
-        self.signal_name = signal.Signals(signum).name
-
-    def request(self) -> None:
-        self.requested = True
-
-
-# --------------------------------------------------------------- counters
-class Counters:
-    """Message, error and drop counters, safe to bump from Zenoh's threads and the node's."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._counts: Counter = Counter()
-
-    def add(self, name: str, count: int = 1) -> int:
-        with self._lock:
-            self._counts[name] += count
-            return self._counts[name]
-
-    def add_all(self, *pairs: tuple[str, int]) -> None:
-        """Several counters under one lock: the hot path's timings, a message at a time."""
-        with self._lock:
-            for name, count in pairs:
-                self._counts[name] += count
-
-    def __getitem__(self, name: str) -> int:
-        with self._lock:
-            return self._counts[name]
-
-    def values(self, names: tuple[str, ...]) -> list[int]:
-        """Several counters read under one lock, without copying the rest."""
-        with self._lock:
-            counts = self._counts
-            return [counts[name] if name in counts else 0 for name in names]
-
-    def snapshot(self) -> dict[str, int]:
-        with self._lock:
-            return dict(self._counts)
-
-
-# ------------------------------------------------------------------ inbox
-class _Source:
-    """One subscription's or queryable's pending items, newest `depth` kept."""
-
-    def __init__(self, label: str, depth: int, dispatch: Callable[[object], None]) -> None:
-        self.label = label
-        self.depth = depth
-        self.pending: deque[list] = deque()  # its live entries [item, live], oldest first
-        self.dispatch = dispatch
-
-
-class _Inbox:
-    """Every source's pending items in one queue, handled in the order they arrived, whatever
-    their key: Zenoh delivers what one session publishes at one priority in the order it was
-    published, so a node handles the sim's clock, odometry and scan of one instant as they were sent
-    (the lockstep clock's determinism rests on it: services/sim/lockstep.py). A source over its depth
-    drops its oldest item (counted), marked dead in the queue and skipped there; the queue is
-    compacted when dead entries outnumber the live ones, so a flood cannot grow memory.
-
-    The node's thread waits in Condition.wait, whose timed lock ends at its timeout even when a
-    signal is handled meanwhile; not in queue.SimpleQueue.get(timeout), which in CPython 3.11 then
-    waits forever if the handling ends past the deadline (getting the GIL back from busy Zenoh threads
-    can take that long): a service that never exits on SIGTERM (tests/unit/test_bus_inbox.py)."""
-
-    COMPACT_SLACK = 64  # dead entries tolerated beyond the live ones before the queue is rebuilt
-
-    def __init__(self, counters: Counters) -> None:
-        self._cond = threading.Condition()
-        self._queue: deque[tuple[_Source, list]] = deque()
-        self._live = 0
-        self._in_flight = False  # an item popped and not yet handled
-        self._woken = False  # wake() called: the next pop returns at once, empty-handed if need be
-        self._counters = counters
-
-    def push(self, source: _Source, item: object) -> None:
-        # Runs on a Zenoh thread: amortised constant time, never blocks for long.
-        with self._cond:
-            if len(source.pending) >= source.depth:
-                source.pending.popleft()[1] = False
-                self._live -= 1
-                self._counters.add(f"{source.label}.dropped")
-            entry = [item, True]
-            source.pending.append(entry)
-            self._queue.append((source, entry))
-            self._live += 1
-            if len(self._queue) > 2 * self._live + self.COMPACT_SLACK:
-                self._queue = deque(pair for pair in self._queue if pair[1][1])
-            self._cond.notify()
-
-    def pop(self, timeout: float) -> tuple[_Source, object] | None:
-        """The oldest live item, waiting up to `timeout` s; `done(source)` once it is handled."""
-        with self._cond:
-            if not self._live:
-                if not self._woken:
-                    self._cond.wait(timeout)
-                self._woken = False
-                if not self._live:
-                    return None
-            while True:
-                source, entry = self._queue.popleft()
-                if entry[1]:
-                    break
-            source.pending.popleft()  # the oldest live entry of its source is this one
-            self._live -= 1
-            self._in_flight = True
-            return source, entry[0]
-
-    def wake(self) -> None:
-        """End the node thread's wait now (or its next one) even with nothing to hand it."""
-        with self._cond:
-            self._woken = True
-            self._cond.notify()
-
-    def done(self, _source: _Source) -> None:
-        with self._cond:
-            self._in_flight = False
-
-    def idle(self) -> bool:
-        """Nothing waits or is being handled: a new item may be handled at once without overtaking
-        an older one, of its own key or any other."""
-        with self._cond:
-            return not self._live and not self._in_flight
-
-    def ready(self) -> int:
-        """Items waiting now."""
-        with self._cond:
-            return self._live
-
-
-# -------------------------------------------------------------------- node
-@dataclass(frozen=True)
-class _Handling:
-    """The handler running now: on which thread, for which subscribed key, since when (ns), and the
-    node's publish_ns then (what the puts of a handler's message waited for: TypedPublisher.put)."""
-
-    thread: int
-    key: str
-    start_ns: int
-    published_ns: int
-
-
-class TypedPublisher(Generic[M]):
-    def __init__(self, node: "Node", key: str, model: type[M], publisher: zenoh.Publisher,
-                 reliable: zenoh.Publisher) -> None:
-        self.key = key
-        self.model = model
-        self._node = node
-        self._publisher = publisher  # congestion control DROP: in real time a late message is worse than none
-        self._reliable = reliable  # BLOCK, while the node is `reliable` (lockstep: a lost message is a wrong run)
-        self._sent, self._encode_ns, self._put_ns = f"{key}.sent", f"{key}.encode_ns", f"{key}.put_ns"
-
-    def put(self, message: M) -> None:
-        if not isinstance(message, self.model):
-            raise TypeError(f"{self.key} carries {self.model.__name__}, not {type(message).__name__}")
-        start = time.perf_counter_ns()
-        payload = encode(message)
-        encoded = time.perf_counter_ns()
-        node = self._node
-        (self._reliable if node.reliable else self._publisher).put(payload)
-        done = time.perf_counter_ns()
-        timings = [(self._sent, 1), (self._encode_ns, encoded - start), (self._put_ns, done - encoded)]
-        handling = node.handling  # read once: another thread's handler may end meanwhile
-        if handling is not None and handling.thread == threading.get_ident():  # this handler's put
-            hop = f"{handling.key}->{self.key}"
-            timings += [(f"{hop}.computed", 1),
-                        (f"{hop}.compute_ns", start - handling.start_ns - (node.publish_ns - handling.published_ns))]
-        node.counters.add_all(*timings)
-        node.publish_ns += done - start
 
 
 class Node:
@@ -333,13 +44,13 @@ class Node:
         self.log = logging.getLogger(name)
         self.shutdown = shutdown or Shutdown()
         self.counters = Counters()
-        self._inbox = _Inbox(self.counters)
+        self._inbox = Inbox(self.counters)
         # The node's turn to run its code: its own thread holds it except while it waits for input in
         # spin_once, and lends it then to the Zenoh thread that brings a message (_handle_now).
         self._turn = threading.Lock()
         self._turn.acquire()
         self.publish_ns = 0  # time the node's thread spent publishing, for the handlers' timings
-        self.handling: _Handling | None = None  # the handler running now, if any
+        self.handling: Handling | None = None  # the handler running now, if any
         self._warned: dict[str, float] = {}
         self._warn_lock = threading.Lock()
         self._declared: list = []
@@ -494,7 +205,7 @@ class Node:
             message, queued = item
             start, cpu_start = time.perf_counter_ns(), time.thread_time_ns()
             published = self.publish_ns
-            self.handling = _Handling(threading.get_ident(), key, start, published)
+            self.handling = Handling(threading.get_ident(), key, start, published)
             try:
                 handler(message)
             finally:
@@ -503,7 +214,7 @@ class Node:
                 self.counters.add_all((handled, 1), (queue_ns, start - queued), (handle_ns, done - start),
                                       (publish_ns, self.publish_ns - published), (handle_cpu_ns, cpu_done - cpu_start))
 
-        source = _Source(key, depth, dispatch)
+        source = Source(key, depth, dispatch)
         self._declared.append(self.session.declare_subscriber(self.key(key), on_zenoh))
         self._subscribed.append(key)
 
@@ -545,7 +256,7 @@ class Node:
             query.reply(query.key_expr, encode(reply))  # type: ignore[attr-defined]
             self.counters.add(f"{key}.queries")
 
-        source = _Source(key, QUERY_DEPTH, dispatch)
+        source = Source(key, QUERY_DEPTH, dispatch)
         queryable = self.session.declare_queryable(self.key(key), lambda query: self._inbox.push(source, query))
         self._declared.append(queryable)
 
@@ -607,7 +318,7 @@ class Node:
                 return
             self.spin_once(min(remaining, 0.05))
 
-    def _handle_now(self, source: _Source, item: object) -> bool:
+    def _handle_now(self, source: Source, item: object) -> bool:
         """On a Zenoh thread: handle the item here and now if the node's thread is only waiting
         for input (its turn is free) and no older item of any source is waiting or being handled;
         else False, and it goes to the inbox. Saves waking the node's thread (the inbox's
@@ -623,7 +334,7 @@ class Node:
         finally:
             self._turn.release()
 
-    def _dispatch(self, source: _Source, item: object) -> None:
+    def _dispatch(self, source: Source, item: object) -> None:
         try:
             source.dispatch(item)
         except Exception:  # a bug in a handler must not take the car's node down
@@ -701,46 +412,3 @@ class Node:
         finally:
             self.session.close()
         self.log.info("closed (%s)", self.shutdown.signal_name or "done")
-
-
-# ------------------------------------------------------------ entry point
-def service_main(name: str, description: str, add_arguments: Callable[[argparse.ArgumentParser], None],
-                 configure: Callable[[argparse.Namespace], C], run: Callable[[Node, C], None],
-                 argv: list[str] | None = None) -> int:
-    """The `python -m services.<name>` entry point every service shares: parse
-    flags, `configure` (load and validate parameters, before touching the bus),
-    open the node, let `run` declare and spin, and always close the session."""
-    parser = argparse.ArgumentParser(prog=f"python -m services.{name}", description=description)
-    add_arguments(parser)
-    add_bus_arguments(parser)
-    add_host_arguments(parser)
-    args = parser.parse_args(argv)
-    setup_logging()
-    logger = logging.getLogger(name)
-    try:
-        config = configure(args)
-        host = load(HostParams, args.host_params)
-    except (ParamError, ValueError) as exc:
-        logger.error("bad configuration: %s", exc)
-        return 2
-    shutdown = Shutdown().install()
-    tuning = host_tuning.tune(name, host, logger)  # before the session: its threads inherit the scheduling
-    try:
-        try:
-            node = Node(name, BusConfig.from_args(args), shutdown)
-        except access.CredentialsError as exc:
-            logger.error("bad credentials: %s", exc)
-            return 2
-        except ConnectionError as exc:
-            logger.error("%s", exc)
-            return 1
-        node.counters.add_all(("cpu_wake_latency.held", int(tuning.wake.held)), ("realtime_priority", tuning.realtime))
-        with node:
-            try:
-                run(node, config)
-            except ServiceFailed as exc:
-                logger.error("%s", exc)
-                return exc.code
-        return 0
-    finally:
-        tuning.release()
