@@ -42,9 +42,11 @@ class CpuWakeHold:
 
     @property
     def held(self) -> bool:
+        """Whether the request is in force (the device is held open)."""
         return self.device is not None
 
     def release(self) -> None:
+        """End the request by closing the device; nothing if none is held."""
         if self.device is not None:
             self.device.close()
             self.device = None
@@ -88,6 +90,7 @@ class HostTuning:
     realtime: int  # the SCHED_FIFO priority in effect, 0 for the normal scheduler
 
     def release(self) -> None:
+        """Give back the wake-up latency request (the scheduling stays the process's until it exits)."""
         self.wake.release()
 
 

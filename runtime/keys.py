@@ -86,6 +86,9 @@ def message_type(key: str) -> type:
 
 @dataclass(frozen=True)
 class KeyInfo:
+    """One row of the key table: the relative key (maybe with `{service}`), its message, its publisher, what it means,
+    and a queryable's reply."""
+
     key: str
     message: type | None  # what is published, or a query's payload (None: no payload)
     publisher: str

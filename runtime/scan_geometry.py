@@ -83,6 +83,7 @@ class ScanAngles:
         self._angles = np.empty(0)
 
     def of(self, scan: ScanHeader) -> np.ndarray:
+        """The angles of `scan`'s beams: the same read-only array as last time while its geometry stays."""
         geometry = (scan.angle_min, scan.angle_increment, scan.beams())
         if geometry != self._geometry:
             self._geometry, self._angles = geometry, read_only(scan.angles())

@@ -37,6 +37,8 @@ class SessionRefused(ConnectionError):
 def zenoh_config(mode: str, connect: tuple[str, ...] = (), listen: tuple[str, ...] = (),
                  base_file: str | None = None, auth: dict | None = None,
                  tls: dict[str, str] | None = None) -> zenoh.Config:
+    """A Zenoh config in `mode`: `base_file`'s settings, then the credentials (`auth`, `tls`), the endpoints to connect
+    to (with a fast reconnect retry) and listen on, and no multicast scouting."""
     config = zenoh.Config.from_file(base_file) if base_file else zenoh.Config()
     config.insert_json5("mode", json.dumps(mode))
     if auth is not None:

@@ -8,6 +8,8 @@ JUMP_BACK_S = 1e-6  # stamps are kept to the nanosecond: anything earlier than t
 
 
 class SimTime:
+    """The latest sim time a node has seen, and whether a stamp jumped back to a new timeline."""
+
     def __init__(self) -> None:
         self.now: float | None = None  # None until the first stamp
 

@@ -15,6 +15,8 @@ HISTORY_DEPTH = 16  # messages kept: 0.4 s of 40 Hz odometry, far more than a sc
 
 
 class StampHistory(Generic[T]):
+    """A key's last `depth` messages by stamp, for pairing one of another key with the message of its instant."""
+
     def __init__(self, depth: int = HISTORY_DEPTH) -> None:
         self._items: deque[tuple[float, T]] = deque(maxlen=depth)
 
@@ -40,4 +42,5 @@ class StampHistory(Generic[T]):
 
     @property
     def latest(self) -> T | None:
+        """The message added last, whatever its stamp; None before any."""
         return self._items[-1][1] if self._items else None

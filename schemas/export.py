@@ -26,6 +26,7 @@ def rendered() -> dict[str, str]:
 
 
 def stale_files(directory: Path = SCHEMA_DIR) -> list[str]:
+    """The names of the files in `directory` that `rendered()` would change, add or remove, sorted."""
     expected = rendered()
     stale = [name for name, text in expected.items()
              if not (directory / name).exists() or (directory / name).read_text() != text]
@@ -34,6 +35,7 @@ def stale_files(directory: Path = SCHEMA_DIR) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Write schemas/json/ afresh, or with --check only name the stale files; the exit status (1: stale)."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--check", action="store_true", help="only report stale files")
     args = parser.parse_args(argv)

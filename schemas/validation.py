@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from pydantic import ValidationError
+from pydantic_core import ErrorDetails
 
 
-def field_error(err: dict) -> str:
+def field_error(err: ErrorDetails) -> str:
     """One error of `ValidationError.errors()` as `field.path: message`."""
     return f"{'.'.join(str(p) for p in err['loc']) or '<root>'}: {err['msg']}"
 

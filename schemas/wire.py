@@ -1,27 +1,10 @@
-"""The single encode/decode path for every message. JSON text, validated by
-the pydantic model, for every type but one: JSON because it is readable on the
-wire, has a schema language any other language can generate code from, and is
-what Foxglove reads in MCAP recordings ("json" message encoding, "jsonschema"
-schemas).
-
-The exception is the LiDAR scan, the control loop's biggest message (1081
-ranges, 40 times a second, to two consumers): it travels as packed binary,
-`SCAN_LAYOUT` below, written to `schemas/json/LaserScan.layout.json` by
-`python -m schemas.export`. Its ranges are float32, as in ROS 2's
-sensor_msgs/msg/LaserScan (about 4.4 KB a scan instead of 9 KB of JSON), read
-with one numpy call instead of parsing a thousand numbers; the header fields
-are float64, so the stamp, which every command answering the scan carries back
-and the sim compares with its own, is exactly the sim's. (CDR as ROS 2 lays
-it out was the alternative: its stamp is whole seconds and nanoseconds and its
-angles float32, so neither would come back as sent; a bridge to ROS 2 converts
-at the edge, as racecar/recording/bags.py does for recorded CDR scans.) `decode` still
-reads a scan sent as JSON (an older recording, a node written against the
-JSON Schema alone): a binary scan starts with `SCAN_MAGIC`, JSON with `{`.
-"""
+"""The single encode/decode path for every message: JSON text validated by the pydantic model, except the
+LiDAR scan, which travels as packed binary (`SCAN_LAYOUT`); `decode` still reads a scan sent as JSON.
+Why JSON, and why the scan is binary: docs/concepts/wire.md."""
 from __future__ import annotations
 
 import struct
-from typing import TypeVar
+from typing import Any, Callable, TypeVar, cast
 
 import numpy as np
 from pydantic import BaseModel, ValidationError
@@ -148,7 +131,9 @@ def decode_scan_frame(payload: bytes) -> ScanFrame:
         raise WireError(f"invalid LaserScan: {exc}") from None
 
 
-BINARY = {LaserScan: (_encode_scan, _decode_scan, SCAN_MAGIC)}  # message type -> (encode, decode, magic)
+# message type -> (encode, decode, magic); each function takes or gives that type, which the dict's type cannot say
+BINARY: dict[type[BaseModel], tuple[Callable[[Any], bytes], Callable[[bytes], BaseModel], bytes]] = {
+    LaserScan: (_encode_scan, _decode_scan, SCAN_MAGIC)}
 
 
 def is_binary(model: type[BaseModel]) -> bool:
@@ -168,6 +153,7 @@ def media_type(model: type[BaseModel]) -> str:
 
 # ------------------------------------------------------------------- any
 def encode(message: BaseModel) -> bytes:
+    """The message's payload: packed binary for a type in `BINARY` (the scan), JSON for every other."""
     binary = BINARY.get(type(message))
     return binary[0](message) if binary else message.model_dump_json().encode()
 
@@ -190,7 +176,7 @@ def decode(model: type[M], payload: bytes) -> M:
     _check_size(model, payload)
     binary = BINARY.get(model)
     if binary is not None and not is_json_object(payload):
-        return binary[1](payload)  # the magic is checked there, so garbage is named as such
+        return cast(M, binary[1](payload))  # the magic is checked there, so garbage is named as such
     try:
         return model.model_validate_json(payload)
     except ValidationError as exc:

@@ -13,6 +13,9 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 @dataclass(frozen=True)
 class BusConfig:
+    """How a process reaches the bus: the endpoints, namespace and Zenoh mode, a Zenoh config file, the open timeout,
+    and the credentials and role to present."""
+
     connect: tuple[str, ...] = (DEFAULT_ENDPOINT,)
     namespace: str = ""
     mode: str = "client"
@@ -23,6 +26,7 @@ class BusConfig:
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> "BusConfig":
+        """The configuration the flags of `add_bus_arguments` give (no role: the node's name is used)."""
         return cls(
             connect=tuple(e for e in args.connect.split(",") if e),
             namespace=args.namespace.strip("/"),
@@ -34,6 +38,8 @@ class BusConfig:
 
 
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the bus flags (--connect, --namespace, --mode, --zenoh-config, --credentials, --open-timeout), each
+    defaulting to its RACECAR_* environment variable where it has one."""
     group = parser.add_argument_group("bus")
     group.add_argument("--connect", default=os.environ.get("RACECAR_CONNECT", DEFAULT_ENDPOINT),
                        help="Zenoh endpoint(s) to connect to, comma-separated "
@@ -52,6 +58,8 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_host_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add --host-params: what the service asks of the machine (a host.yaml or a profile's name; env
+    RACECAR_HOST_PARAMS)."""
     parser.add_argument_group("host").add_argument(
         "--host-params", default=os.environ.get(host_tuning.HOST_PARAMS_ENV),
         help="what the service asks of the machine: its CPUs' wake-up latency, real-time scheduling "

@@ -13,6 +13,7 @@ class Counters:
         self._counts: Counter = Counter()
 
     def add(self, name: str, count: int = 1) -> int:
+        """Add `count` to counter `name`; its new value."""
         with self._lock:
             self._counts[name] += count
             return self._counts[name]
@@ -34,5 +35,6 @@ class Counters:
             return [counts[name] if name in counts else 0 for name in names]
 
     def snapshot(self) -> dict[str, int]:
+        """Every counter's value now, as a copy."""
         with self._lock:
             return dict(self._counts)

@@ -43,6 +43,7 @@ class Inbox:
 
     def push(self, source: Source, item: object) -> None:
         # Runs on a Zenoh thread: amortised constant time, never blocks for long.
+        """Queue `item` of `source`, its source's oldest dropped (and counted) past its depth."""
         with self._cond:
             if len(source.pending) >= source.depth:
                 source.pending.popleft()[1] = False
@@ -81,6 +82,7 @@ class Inbox:
             self._cond.notify()
 
     def done(self, _source: Source) -> None:
+        """Mark the item last popped as handled (so `idle()` may say so)."""
         with self._cond:
             self._in_flight = False
 

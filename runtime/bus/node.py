@@ -145,6 +145,7 @@ class Node:
 
     # keys
     def key(self, relative: str) -> str:
+        """`relative` under this node's namespace, the key expression on the bus."""
         return f"{self.bus.namespace}/{relative}" if self.bus.namespace else relative
 
     # declarations
@@ -284,6 +285,7 @@ class Node:
     # running
     @property
     def running(self) -> bool:
+        """Whether no shutdown has been asked for yet."""
         return not self.shutdown.requested
 
     def spin_once(self, timeout: float) -> bool:
@@ -352,6 +354,7 @@ class Node:
             self.on_handled()
 
     def spin(self) -> None:
+        """Handle items until SIGINT/SIGTERM (or `shutdown.request()`)."""
         self.log.info("running")
         while self.running:
             self.spin_once(0.05)
@@ -396,6 +399,7 @@ class Node:
                 self.log.warning("lost the router; reconnecting in the background")
 
     def close(self) -> None:
+        """Undeclare what the node declared and close its session; once, later calls do nothing."""
         if self._closed:
             return
         self._closed = True

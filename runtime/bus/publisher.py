@@ -30,6 +30,9 @@ class Handling:
 
 
 class TypedPublisher(Generic[M]):
+    """A key's publisher of one message type, from `Node.publisher`: dropping under congestion in real time, blocking
+    while the node is `reliable` (lockstep)."""
+
     def __init__(self, node: "Node", key: str, model: type[M], publisher: zenoh.Publisher,
                  reliable: zenoh.Publisher) -> None:
         self.key = key
@@ -40,6 +43,8 @@ class TypedPublisher(Generic[M]):
         self._sent, self._encode_ns, self._put_ns = f"{key}.sent", f"{key}.encode_ns", f"{key}.put_ns"
 
     def put(self, message: M) -> None:
+        """Encode and send `message`, timing the encode, the put and (from a handler) the handler's compute before it
+        into the node's counters. TypeError if it is not the key's type."""
         if not isinstance(message, self.model):
             raise TypeError(f"{self.key} carries {self.model.__name__}, not {type(message).__name__}")
         start = time.perf_counter_ns()

@@ -21,6 +21,7 @@ class Shutdown:
         self.signal_name: str | None = None
 
     def install(self) -> "Shutdown":
+        """Install the SIGINT and SIGTERM handlers; this object, for chaining."""
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._handle)
         return self
@@ -30,4 +31,5 @@ class Shutdown:
         self.signal_name = signal.Signals(signum).name
 
     def request(self) -> None:
+        """Ask the loops to stop, as a signal would (no signal name recorded)."""
         self.requested = True
