@@ -1,3 +1,4 @@
+"""`python -m services.mux`: the mux as a process."""
 from runtime.bus import service_main
 from services.mux.node import DESCRIPTION, add_arguments, configure, run
 

@@ -1,19 +1,5 @@
-"""Priority arbitration with per-input timeouts and heartbeat locks, on an
-injected clock (pure).
-
-Each input is a `MuxInput` configured like an ackermann_cmd_mux subscriber
-(name, key, priority, timeout). An input is valid for its `timeout` after its
-last command (from its stamp); the valid input of highest priority wins; with none valid the
-output is a stop.
-
-Each lock is a `MuxLock`, like a twist_mux lock but engaged by silence: while
-its key has not been heard for `timeout`, every input of lower priority is
-masked, and what it leaves unmasked is held to `crawl_speed`.
-
-Whatever wins is held to the car's limits (car.yaml, `CarParams.within_limits`, the sim's actuators'
-clamp too): a follower or an operator asking for more than the car can do gets the car's most, and
-the status says it was clamped.
-"""
+"""Priority arbitration on an injected clock (pure): named inputs with timeouts, locks engaged by silence,
+the winner held to the car's limits; with no valid input, a stop. The rules: docs/services/mux.md."""
 from __future__ import annotations
 
 import math
@@ -37,6 +23,8 @@ class Received:
 
 @dataclass
 class MuxInput:
+    """A drive input as mux.yaml names it: its key, priority (higher wins), timeout, and the last command heard."""
+
     name: str
     key: str
     priority: int  # higher wins
@@ -44,14 +32,19 @@ class MuxInput:
     last: Received | None = None
 
     def valid(self, now: float) -> bool:
+        """Whether its last command still counts at `now` (within its timeout)."""
         return self.last is not None and now - self.last.at <= self.timeout + TIME_EPS
 
     def age(self, now: float) -> float | None:
+        """Seconds from its last command's time to `now`; None if none was heard."""
         return now - self.last.at if self.last is not None else None
 
 
 @dataclass
 class MuxLock:
+    """A lock engaged by silence: while its key is unheard for `timeout` s (or never heard), inputs below its priority
+    are masked and the rest held to the crawl speed."""
+
     name: str
     key: str
     priority: int  # inputs below it are masked while the lock is engaged
@@ -59,9 +52,11 @@ class MuxLock:
     last_heard: float | None = None
 
     def engaged(self, now: float) -> bool:
+        """Whether the lock masks at `now`: its key never heard, or not for longer than its timeout."""
         return self.last_heard is None or now - self.last_heard > self.timeout + TIME_EPS
 
     def reason(self, now: float) -> str:
+        """Why the lock is engaged at `now`, for the status."""
         if self.last_heard is None:
             return f"{self.name}: nothing heard on {self.key} yet"
         return f"{self.name}: nothing heard on {self.key} for {now - self.last_heard:.2f} s"
@@ -69,6 +64,9 @@ class MuxLock:
 
 @dataclass(frozen=True)
 class Selection:
+    """What the mux forwards: the winning input (None: the stop) and its command held to the car's limits and the crawl
+    speed, with whether either held it."""
+
     source: str | None  # None: no valid input
     speed: float
     steering_angle: float
@@ -81,14 +79,19 @@ STOP = Selection(None, 0.0, 0.0)
 
 
 def mux_inputs(params: MuxParams) -> list[MuxInput]:
+    """The inputs `params` configures, nothing heard yet."""
     return [MuxInput(i.name, i.key, i.priority, i.timeout) for i in params.inputs]
 
 
 def mux_locks(params: MuxParams) -> list[MuxLock]:
+    """The locks `params` configures, never heard (so engaged)."""
     return [MuxLock(lock.name, lock.key, lock.priority, lock.timeout) for lock in params.locks]
 
 
 class Arbiter:
+    """Picks the valid input of highest priority that no engaged lock masks, its command held to the car's limits; a
+    stop when none is valid. Time is the caller's `now`."""
+
     def __init__(self, inputs: Iterable[MuxInput], locks: Iterable[MuxLock] = (),
                  crawl_speed: float = math.inf, car: CarParams | None = None) -> None:
         """`car`: whose limits every forwarded command is held to (None: none)."""
@@ -101,6 +104,7 @@ class Arbiter:
 
     @classmethod
     def from_params(cls, params: MuxParams, car: CarParams | None = None) -> "Arbiter":
+        """An arbiter of the inputs, locks and crawl speed of `params`, holding commands to `car`'s limits."""
         return cls(mux_inputs(params), mux_locks(params), params.crawl_speed, car)
 
     def retuned(self, params: MuxParams) -> "Arbiter":
@@ -121,6 +125,8 @@ class Arbiter:
         return [i.name for i in self.inputs]
 
     def offer(self, source: str, speed: float, steering_angle: float, now: float, stamp: float | None = None) -> None:
+        """A command of input `source`, counted from `now` (`stamp`: its own); ValueError for an input not configured.
+        """
         mux_input = self._by_name.get(source)
         if mux_input is None:
             raise ValueError(f"unknown mux input {source!r}; inputs: {self.priority}")
@@ -138,16 +144,18 @@ class Arbiter:
         self._locks_by_name[lock].last_heard = now
 
     def engaged_locks(self, now: float) -> list[MuxLock]:
+        """The locks engaged at `now`."""
         return [lock for lock in self.locks if lock.engaged(now)]
 
     def select(self, now: float) -> Selection:
+        """What to forward at `now`: the command of the highest valid unmasked input, held to the limits, or STOP."""
         engaged = self.engaged_locks(now)
         mask = max((lock.priority for lock in engaged), default=None)
         for mux_input in self.inputs:
             if mask is not None and mux_input.priority < mask:
                 break  # this input and every one below it are masked
-            if mux_input.valid(now):
-                last = mux_input.last
+            last = mux_input.last
+            if last is not None and mux_input.valid(now):
                 speed, steering_angle = (last.speed, last.steering_angle) if self.car is None else \
                     self.car.within_limits(last.speed, last.steering_angle)
                 clamped = (speed, steering_angle) != (last.speed, last.steering_angle)
@@ -158,6 +166,7 @@ class Arbiter:
         return STOP
 
     def ages(self, now: float) -> dict[str, float | None]:
+        """Each input's age at `now` by name (None: never heard)."""
         return {i.name: i.age(now) for i in self.inputs}
 
     def lock_reason(self, now: float) -> str | None:

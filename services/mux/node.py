@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+from functools import partial
 
 from runtime import keys
 from runtime.bus import Node
@@ -19,6 +20,7 @@ INPUT_DEPTH = 4  # commands kept per input while the node is busy: all of a burs
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The mux's own flags: --timeout, --params, --car-params."""
     parser.add_argument("--timeout", type=float, help="seconds every input stays valid (default: each input's, "
                                                       "from mux.yaml)")
     parser.add_argument("--params", help="mux parameter file (default: packaged mux.yaml)")
@@ -28,16 +30,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 @dataclass(frozen=True)
 class MuxConfig:
+    """The mux's configuration: its parameters (mux.yaml) and the car whose limits it holds commands to."""
+
     params: MuxParams
     car: CarParams  # whose limits every forwarded command is held to
 
 
 def configure(args: argparse.Namespace) -> MuxConfig:
+    """mux.yaml (with every input's timeout set by --timeout, if given) and car.yaml, validated before the bus is
+    touched."""
     params = load(MuxParams, args.params, load(MuxParams, args.params).with_timeout(args.timeout))
     return MuxConfig(params, load(CarParams, args.car_params))
 
 
 class MuxService:
+    """The mux node: hears the clock, every input and every lock's key, and sends the arbiter's selection on drive/out
+    with a status on mux/status; its parameters change at run time (mux/params/set)."""
+
     def __init__(self, node: Node, config: MuxConfig) -> None:
         params = config.params
         self.params = params
@@ -51,12 +60,12 @@ class MuxService:
         self.node = node
         node.subscribe(keys.CLOCK, Clock, self.on_clock)
         for mux_input in self.arbiter.inputs:
-            node.subscribe(mux_input.key, DriveCommand,
-                           lambda command, i=mux_input: self.on_input(i, command), depth=INPUT_DEPTH)
+            node.subscribe(mux_input.key, DriveCommand, partial(self.on_input, mux_input), depth=INPUT_DEPTH)
         for lock in self.arbiter.locks:
-            node.subscribe(lock.key, keys.message_type(lock.key),
-                           lambda _message, name=lock.name: self.on_heartbeat(name))
-        ParamServer(node, lambda: self.params, self.retune)
+            node.subscribe(lock.key, keys.message_type(lock.key), partial(self.on_heartbeat, lock.name))
+        # ParamServer's `apply` is typed for any Params (runtime/param_server.py); it hands back what
+        # `current` gave, a MuxParams.
+        ParamServer(node, lambda: self.params, self.retune)  # type: ignore[arg-type]
 
     def retune(self, params: MuxParams) -> None:
         """New parameters at run time; the keys it listens on are fixed at start."""
@@ -68,11 +77,14 @@ class MuxService:
         self.params = params
 
     def on_clock(self, clock: Clock) -> None:
+        """Take the sim's time (jumped back: a new sim, everything heard forgotten), and publish if due."""
         if self.time.update(clock.stamp):
             self.node.log.warning("sim time jumped back to %.3f s: a new sim, forgetting every input", clock.stamp)
             self.arbiter.forget()
             self.last_output = None
-        self.update(self.now)
+        now = self.now
+        assert now is not None  # set by the update above
+        self.update(now)
 
     def update(self, now: float) -> None:
         """Publish if the selection changed input or limit (an input timed out, a lock engaged or
@@ -89,12 +101,15 @@ class MuxService:
         """The latest sim time (None before the first clock tick)."""
         return self.time.now
 
-    def on_heartbeat(self, lock: str) -> None:
+    def on_heartbeat(self, lock: str, _message: object) -> None:
+        """A message on a lock's key: the lock heard now."""
         if self.now is not None:  # the locks count sim time; before the first tick they stay engaged
             self.arbiter.heard(lock, self.now)
             self.update(self.now)  # a lock released: what it masked drives now, not at the next tick
 
     def on_input(self, mux_input: MuxInput, command: DriveCommand) -> None:
+        """A command of `mux_input`: offered to the arbiter from its stamp, and forwarded at once if it wins; a moving
+        command older than the input's timeout is ignored and counted."""
         now = self.now if self.now is not None else command.stamp  # before the first clock tick
         if command.speed != 0.0 and now - command.stamp > mux_input.timeout:
             # Held up (across an outage, say): never move the car on it. A late stop is still a stop.
@@ -111,6 +126,8 @@ class MuxService:
             self.publish(selection)
 
     def publish(self, selection: Selection) -> None:
+        """Send `selection` on drive/out with the forwarded command's stamp (the stop: now's), then the status; a
+        command held to the car's limits is counted and warned of."""
         now = self.now if self.now is not None else 0.0
         if selection.clamped:
             self.clamped += 1
@@ -134,6 +151,7 @@ class MuxService:
 
 
 def run(node: Node, config: MuxConfig) -> None:
+    """Serve as the mux until shutdown."""
     MuxService(node, config)
     node.announce()
     node.spin()
