@@ -1,3 +1,4 @@
+"""`python -m services.perception`: perception as a process."""
 from runtime.bus import service_main
 from services.perception.node import DESCRIPTION, add_arguments, configure, run
 

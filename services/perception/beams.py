@@ -29,6 +29,8 @@ def masked_points(raw, range_min, range_max, cos, sin):  # pragma: no cover - co
 
 @dataclass(frozen=True)
 class Beams:
+    """One scan's beams: angles (rad), ranges (m, NaN: no return) and their points in the laser frame."""
+
     angles: np.ndarray
     ranges: np.ndarray  # NaN: no return
     x: np.ndarray  # laser frame: x forward, y left; NaN where the range is
@@ -36,11 +38,13 @@ class Beams:
 
     @classmethod
     def on(cls, fan: BeamFan, ranges: np.ndarray) -> Beams:
+        """The beams of `ranges` (NaN: no return) on `fan`'s angles, the ranges as contiguous float64."""
         ranges = np.ascontiguousarray(ranges, dtype=np.float64)
         return cls(fan.angles, ranges, *fan.points(ranges))
 
     @classmethod
     def of(cls, angles: np.ndarray, ranges: np.ndarray) -> Beams:
+        """The beams of `ranges` at `angles`, on a fan worked out for them alone."""
         return cls.on(BeamFan(angles), ranges)
 
     @classmethod

@@ -19,6 +19,7 @@ K = kernels
 
 
 def settings(params: PerceptionParams) -> np.ndarray:
+    """The settings array `kernels.scan_features` takes, from `params`: the fits' windows, ranges and tolerances."""
     s = np.empty(K.SETTINGS)
     (s[K.S_SEED_LEFT_LO], s[K.S_SEED_LEFT_HI]), (s[K.S_SEED_RIGHT_LO], s[K.S_SEED_RIGHT_HI]) = window(1, params), \
         window(-1, params)
@@ -42,23 +43,28 @@ class Features:
         self.row = K.scan_features(beams.angles, beams.ranges, beams.x, beams.y, settings).tolist()
 
     def seed(self, side: int) -> WallLine | None:
+        """The seed's least-squares wall on `side` (+1 left); None if it was not fitted."""
         at = K.F_SEED_LEFT if side > 0 else K.F_SEED_RIGHT
         ok, slope, intercept, rms, points = self.row[at:at + K.SEED_FIELDS]
         return wall_line(slope, intercept, rms, int(points)) if ok == 1.0 else None
 
     def line(self, at: int) -> Line | None:
+        """The robust line whose fields start at index `at` of the row; None if none was fitted."""
         ok, nx, ny, c, inliers, along_min, along_max, rms = self.row[at:at + K.LINE_FIELDS]
         return Line(nx, ny, c, int(inliers), along_min, along_max, rms) if ok == 1.0 else None
 
     def opening(self, side: int) -> Opening | None:
+        """The opening past the forward end of the robust side wall on `side` (+1 left); None if none."""
         at = (K.F_ROBUST_LEFT if side > 0 else K.F_ROBUST_RIGHT) + K.LINE_FIELDS
         seen, end, far_side, depth = self.row[at:at + K.OPENING_FIELDS]
         return opening(end, far_side, depth) if seen == 1.0 else None
 
     def side(self, side: int) -> tuple[Line | None, Opening | None]:
+        """The robust side wall on `side` (+1 left) and the opening past its end, each None if not found."""
         return self.line(K.F_ROBUST_LEFT if side > 0 else K.F_ROBUST_RIGHT), self.opening(side)
 
     def front(self) -> Line | None:
+        """The robust wall across the path ahead; None if none."""
         return self.line(K.F_FRONT)
 
     def nearest(self) -> tuple[float | None, float | None]:
@@ -68,6 +74,7 @@ class Features:
 
 
 def line_feature(line: Line | None, opening: Opening | None = None) -> LineFeature | None:
+    """`line`, with the opening past it, as a WallEstimate carries it; None for no line."""
     if line is None:
         return None
     return LineFeature(normal=(line.nx, line.ny), distance=line.c, angle=line.angle, inliers=line.inliers,

@@ -25,6 +25,8 @@ from services.perception import local_map_kernels
 
 @dataclass(frozen=True)
 class Keyframe:
+    """A scan kept where it was taken: the LiDAR's pose in the odometry frame (m, rad) and its ranges."""
+
     x: float  # the LiDAR's pose in the odometry frame
     y: float
     yaw: float
@@ -45,6 +47,9 @@ def outline(car: CarParams, margin: float, spacing: float) -> np.ndarray:
 
 
 class LocalMap:
+    """The last scans as keyframes at their dead-reckoned poses, and how far the car's grown footprint can go along each
+    steering arc through the space they show free."""
+
     def __init__(self, params: LocalMapParams, car: CarParams, angles: np.ndarray) -> None:
         self.params = params
         self.car = car
@@ -59,6 +64,7 @@ class LocalMap:
         self.curvatures = np.linspace(-max_curvature, max_curvature, params.arcs)
 
     def reset(self) -> None:
+        """Forget the keyframes, the pose and the motion (a new run)."""
         self.pose, self.stamp, self.motion = (0.0, 0.0, 0.0), None, (0.0, 0.0)
         self.keyframes.clear()
 

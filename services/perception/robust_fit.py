@@ -1,18 +1,5 @@
-"""A robust wall fit that is fast enough for every scan: deterministic,
-exhaustive RANSAC over local point pairs, then least squares on the inliers.
-
-The seed rejected RANSAC because its iterations made the car slow to react.
-Here the hypotheses are not random draws but lines through pairs of points a
-fixed number of beams apart along the scan (walls are continuous in beam
-order, so local pairs sample every wall segment the window sees), and every
-one of them is scored. On a 1081-beam scan this costs tens of microseconds,
-compiled (services/perception/kernels.py;
-benchmarks/control.py measures it).
-
-Two fits per side: the *side* wall (direction within `max_side_angle` of the
-heading) and, in the front window, the *front* wall (more across the path
-than along it) that a concave corner brings into view.
-"""
+"""A robust wall fit fast enough for every scan: deterministic, exhaustive RANSAC over local point pairs,
+then least squares on the inliers, for the side walls and the wall ahead. Why and how: docs/services/perception.md."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -57,5 +44,6 @@ def largest_run(inliers: np.ndarray, normal: np.ndarray, gap: float) -> np.ndarr
 
 
 def side_window(side: int, params: PerceptionParams) -> tuple[float, float]:
+    """The robust side wall's window of beam angles on `side` (+1 left), rad; the right's mirrors the left's."""
     lo, hi = params.robust_side_window
     return (lo, hi) if side > 0 else (-hi, -lo)
