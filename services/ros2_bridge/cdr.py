@@ -55,6 +55,7 @@ class Codec:
         self.types = self.store.types
 
     def new(self, typename: str, **fields: Any) -> Any:
+        """A message object of type `typename` (e.g. `sensor_msgs/msg/LaserScan`) with `fields`."""
         return self.types[typename](**fields)
 
     def encode(self, message: Any, typename: str) -> bytes:

@@ -35,6 +35,7 @@ def ros_time(codec: Codec, t: float) -> Any:
 
 
 def header(codec: Codec, t: float, frame_id: str) -> Any:
+    """A std_msgs/Header stamped `t` (s) in `frame_id`."""
     return codec.new("std_msgs/msg/Header", stamp=ros_time(codec, t), frame_id=frame_id)
 
 
@@ -87,6 +88,8 @@ class SteeringEstimate:
     angle: float = 0.0
 
     def update(self, speed: float, yaw_rate: float) -> float:
+        """The steering angle (rad) behind `yaw_rate` (rad/s) at `speed` (m/s), clamped to the car's; below `min_speed`,
+        the last one."""
         if abs(speed) >= self.min_speed:
             angle = math.atan(self.wheelbase * yaw_rate / speed)
             self.angle = max(-self.max_angle, min(self.max_angle, angle))
@@ -158,10 +161,12 @@ def drive_from_ros(msg: Any, source: str = "mux") -> DriveCommand:
 
 # ------------------------------------------------------------------ clock
 def clock_from_ros(msg: Any) -> Clock:
+    """rosgraph_msgs/Clock -> ours."""
     return Clock(stamp=seconds(msg.clock))
 
 
 def clock_to_ros(codec: Codec, clock: Clock) -> Any:
+    """Ours -> rosgraph_msgs/Clock."""
     return codec.new(CLOCK, clock=ros_time(codec, clock.stamp))
 
 
@@ -180,12 +185,15 @@ class CarClock:
         self._published: float | None = None
 
     def observe(self, stamp: float, arrival: float) -> None:
+        """A message stamped `stamp` (the car's clock, s) arrived at local time `arrival` (s)."""
         offset = stamp - arrival
         while self._offsets and self._offsets[-1][1] <= offset:
             self._offsets.pop()  # never the max again: this one is newer and at least as large
         self._offsets.append((arrival, offset))
 
     def now(self, local: float) -> float | None:
+        """The car's time at local time `local`: `local` plus the largest offset seen in the last `window` s (the newest
+        offset if all are older); None before any message."""
         while len(self._offsets) > 1 and self._offsets[0][0] < local - self.window:
             self._offsets.popleft()
         return local + self._offsets[0][1] if self._offsets else None

@@ -1,20 +1,7 @@
 """The bridge on ROS 2's graph: the liveliness tokens rmw_zenoh declares for a node and for each of its
 publishers and subscriptions, so that `ros2 node list` and `ros2 topic list` on an rmw_zenoh machine show
-the bridge. Pure: keys built and parsed here, declared by node.py.
-
-The format is rmw_zenoh_cpp's of the Jazzy branch (0.2.x, on zenoh-cpp; the Humble branch 0.1.x keys the
-same with `TypeHashNotSupported` for the hash), the same version whose topic keys layout.py builds
-(ros2/rmw_zenoh docs/design.md "Graph Cache", rmw_zenoh_cpp/src/detail/liveliness_utils.cpp):
-
-    @ros2_lv/<domain_id>/<session_id>/<node_id>/<node_id>/NN/<enclave>/<namespace>/<node_name>
-    @ros2_lv/<domain_id>/<session_id>/<node_id>/<entity_id>/<MP|MS|SS|SC>/<enclave>/<namespace>/<node_name>
-        /<qualified topic name>/<DDS type name>/<type hash>/<qos>
-
-every `/` inside a part mangled to `%` (an unset enclave or the root namespace, `/`, is then `%`), and the
-QoS as `qos_to_keyexpr` writes it: `<reliability>:<durability>:<history>,<depth>:<deadline s>,<deadline ns>:
-<lifespan s>,<lifespan ns>:<liveliness>,<lease s>,<lease ns>`, each field empty where it equals
-rmw_zenoh's default (rmw_zenoh_cpp/src/detail/qos.cpp), so ROS 2's default profile with depth 10 is
-`::,10:,:,:,,` (the design doc's listener)."""
+the bridge. Pure: keys built and parsed here, declared by node.py. The tokens' format, rmw_zenoh_cpp's of
+the Jazzy branch: docs/operating/real-car.md."""
 from __future__ import annotations
 
 import enum

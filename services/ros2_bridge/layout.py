@@ -23,6 +23,8 @@ def dds_type_name(typename: str) -> str:
 
 
 def topic_key(params: Ros2Params, codec: Codec, topic: str, typename: str) -> str:
+    """The relative Zenoh key of ROS 2 `topic` of type `typename` in the car's layout: under the bridge's prefix, or
+    rmw_zenoh's domain, DDS type name and type hash."""
     name = topic.strip("/")
     if params.layout == "bridge":
         return f"{params.bridge_prefix}/{name}" if params.bridge_prefix else name
@@ -31,16 +33,20 @@ def topic_key(params: Ros2Params, codec: Codec, topic: str, typename: str) -> st
 
 @dataclass(frozen=True)
 class RosKeys:
+    """The relative Zenoh keys of the car's topics: scan, odometry, drive, and the clock when configured."""
+
     scan: str
     odom: str
     drive: str
     clock: str | None
 
     def all(self) -> tuple[str, ...]:
+        """The keys there are, the clock's left out when there is none."""
         return tuple(k for k in (self.scan, self.odom, self.drive, self.clock) if k is not None)
 
 
 def ros_keys(params: Ros2Params, codec: Codec) -> RosKeys:
+    """The keys of the car's topics that `params` names, in its layout."""
     clock = topic_key(params, codec, params.clock_topic, CLOCK) if params.clock_topic else None
     return RosKeys(scan=topic_key(params, codec, params.scan_topic, LASER_SCAN),
                    odom=topic_key(params, codec, params.odom_topic, ODOMETRY),

@@ -10,6 +10,7 @@ import os
 import threading
 import time
 from dataclasses import dataclass
+from functools import partial
 
 import zenoh
 import zenoh.ext
@@ -35,6 +36,9 @@ LOOP_WAIT_S = 0.005  # longest wait for input between clock ticks (the clock per
 
 @dataclass(frozen=True)
 class BridgeConfig:
+    """The bridge's configuration: the car's figures and ROS 2 settings, the codec of its distribution, and its topics'
+    keys."""
+
     car: CarParams
     ros2: Ros2Params
     codec: Codec
@@ -42,6 +46,8 @@ class BridgeConfig:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The bridge's own flags: --car, and overrides of its ROS 2 settings (--layout, --bridge-prefix, --domain-id,
+    --distro, --clock-topic)."""
     parser.add_argument("--car", help="a car file or packaged car (runtime/params/cars: mit_racecar, f1tenth): "
                                       "its topics and figures (default: the packaged ros2.yaml and car.yaml)")
     parser.add_argument("--layout", choices=("bridge", "rmw_zenoh"), help="the car's ROS 2 keys: zenoh-bridge-ros2dds "
@@ -54,6 +60,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def configure(args: argparse.Namespace) -> BridgeConfig:
+    """The car's figures and ROS 2 settings (from --car, or the packaged files) with the flags' overrides; ValueError if
+    the car's keys would share ours."""
     if args.car:
         profile = load_car(args.car)
         car, ros2 = profile.car, profile.ros2
@@ -83,9 +91,10 @@ class CollisionGuard:
         self.found = threading.Event()
         self.first: str | None = None
         for key in GUARDED:
-            node.tap(key, lambda payload, key=key: self.check(key, payload))
+            node.tap(key, partial(self.check, key))
 
     def check(self, key: str, payload: bytes) -> None:
+        """If `payload` on our `key` is CDR: count and warn of it, and remember the first key it came on."""
         if not looks_like_cdr(payload):
             return
         self.first = self.first or key
@@ -96,6 +105,9 @@ class CollisionGuard:
 
 
 class BridgeService:
+    """The bridge node: the car's CDR scan, odometry and clock in as our scan, odom and clock (a clock from the car's
+    stamps when it has none), our drive/out to the car's drive topic as CDR."""
+
     def __init__(self, node: Node, config: BridgeConfig) -> None:
         self.node = node
         self.config = config
@@ -127,30 +139,40 @@ class BridgeService:
 
     # ------------------------------------------- Zenoh's threads: decode and validate
     def decode_scan(self, payload: bytes) -> tuple[LaserScan, float]:
+        """A CDR LaserScan payload as ours, with its arrival (monotonic s); on Zenoh's thread."""
         return convert.scan_from_ros(self.codec.decode(payload, LASER_SCAN)), time.monotonic()
 
     def decode_odometry(self, payload: bytes) -> tuple[convert.RosMotion, float]:
+        """A CDR Odometry payload as a RosMotion (its steering estimated on the node's thread), with its arrival
+        (monotonic s)."""
         return convert.motion_from_ros(self.codec.decode(payload, ODOMETRY)), time.monotonic()
 
     def decode_clock(self, payload: bytes) -> Clock:
+        """A CDR Clock payload as ours."""
         return convert.clock_from_ros(self.codec.decode(payload, CLOCK))
 
     # ------------------------------------------------------- the node's thread
     def on_scan(self, item: tuple[LaserScan, float]) -> None:
+        """Publish the scan on `scan`; its stamp and arrival tell the car's clock."""
         scan, arrival = item
         self.car_clock.observe(scan.stamp, arrival)
         self.scan_pub.put(scan)
 
     def on_odometry(self, item: tuple[convert.RosMotion, float]) -> None:
+        """Publish the odometry on `odom`, its steering angle estimated from its yaw rate; its stamp and arrival tell
+        the car's clock."""
         motion, arrival = item
         odometry = convert.with_steering(motion, self.steering)  # the estimate's state: the node's thread
         self.car_clock.observe(odometry.stamp, arrival)
         self.odom_pub.put(odometry)
 
     def on_clock(self, clock: Clock) -> None:
+        """Forward the car's /clock on `clock`."""
         self.clock_pub.put(clock)
 
     def on_drive(self, command: DriveCommand) -> None:
+        """Send `command` to the car's drive topic as a CDR AckermannDriveStamped (with rmw_zenoh's attachment in that
+        layout)."""
         payload = self.codec.encode(convert.drive_to_ros(self.codec, command, self.config.ros2.drive_frame_id),
                                     ACKERMANN_DRIVE_STAMPED)
         self.sequence += 1
@@ -176,6 +198,8 @@ class BridgeService:
             self.clock_pub.put(Clock(stamp=stamp))
 
     def run(self) -> None:
+        """Announce the node, then handle input and tick the clock until shutdown; the graph tokens are undeclared on
+        the way out."""
         self.node.announce()
         self.node.log.info("the car's keys: scan %s, odom %s, drive %s%s", self.config.ros.scan, self.config.ros.odom,
                            self.config.ros.drive, f", clock {self.config.ros.clock}" if self.config.ros.clock else "")
@@ -199,6 +223,8 @@ class BridgeService:
 
 
 def run(node: Node, config: BridgeConfig) -> None:
+    """Refuse to run (exit 2) if CDR arrives on our keys within the guard window; else serve as the bridge until
+    shutdown."""
     guard = CollisionGuard(node)
     node.log.info("listening %.1f s on %s for a ROS 2 publisher sharing our keys", config.ros2.guard_window,
                   ", ".join(node.key(k) for k in GUARDED))
