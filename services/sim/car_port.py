@@ -30,6 +30,9 @@ from services.sim.simulator import Simulator
 
 
 class CarPort:
+    """One simulated car's side of the bus: its keys under `prefix`, its scans in flight (the LiDAR's latency), its
+    late-command count, its trajectory hash and, in lockstep, its barrier."""
+
     def __init__(self, node: Node, prefix: str, sim: Simulator, lockstep: LockstepParams | None,
                  truth_fan_beams: int) -> None:
         self.node, self.prefix, self.sim = node, prefix, sim
@@ -57,6 +60,7 @@ class CarPort:
             node.subscribe(self.key(keys.LOOP_ACK.format(service="*")), LoopAck, self.barrier.on_ack, depth=64)
 
     def key(self, relative: str) -> str:
+        """`relative` under this car's prefix."""
         return self.prefix + relative
 
     def publisher(self, relative: str, model: type):
@@ -65,10 +69,13 @@ class CarPort:
                                    priority=CONTROL_PRIORITY if relative in keys.CONTROL_LOOP else None)
 
     def queryable(self, relative: str, request: type | None, handler: Callable, refuse: Callable) -> None:
+        """Answer queries on this car's `relative` key (Node.queryable)."""
         self.node.queryable(self.key(relative), request, handler, refuse)
 
     # ---------------------------------------------------------- inputs
     def on_drive(self, command: DriveCommand) -> None:
+        """Obey a command from drive/out; one that would move the car but is older than the watchdog's timeout is
+        ignored and counted. One stamped at or after the last scan answers it."""
         if not self.sim.set_command(command.speed, command.steering_angle, command.stamp):
             age = self.sim.time - command.stamp
             kind = f"{self.key(keys.DRIVE_OUT)}.stale"
@@ -90,14 +97,25 @@ class CarPort:
         return ({k[n:]: v for k, v in sent.items() if k.startswith(self.prefix)},
                 {k[n:]: v for k, v in consumed.items() if k.startswith(self.prefix)})
 
+    @property
+    def lockstep_barrier(self) -> LoopBarrier:
+        """The car's barrier; only a lockstep sim's ports have one."""
+        if self.barrier is None:
+            raise RuntimeError("not a lockstep run: no barrier")
+        return self.barrier
+
     def shortfall(self) -> Shortfall | None:
-        return self.barrier.shortfall(*self.own_counts())
+        """What this car's control loop has not yet consumed (its barrier, with the sim's own counts); None once it is
+        quiet."""
+        return self.lockstep_barrier.shortfall(*self.own_counts())
 
     def begin_barrier(self) -> None:
-        self.barrier.begin(*self.own_counts())
+        """Start this car's next barrier from the accounts as they are now."""
+        self.lockstep_barrier.begin(*self.own_counts())
 
     # ----------------------------------------------------------- scans
     def scan_due(self) -> bool:
+        """Whether the oldest scan in flight is due out now."""
         return bool(self.pending_scans) and self.pending_scans[0][0] <= self.sim.time + TIME_EPS
 
     def take_scan(self, paused: bool) -> None:
@@ -117,6 +135,7 @@ class CarPort:
         self.publish_due_scans()
 
     def laser_scan(self, stamp: float, ranges: np.ndarray) -> LaserScan:
+        """The LaserScan of `ranges` taken at `stamp`, with this car's LiDAR geometry."""
         lidar = self.lidar
         return LaserScan(
             stamp=stamp, frame_id="laser", angle_min=lidar.angle_min,

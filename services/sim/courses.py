@@ -3,6 +3,7 @@ start poses (rear axle, map frame) and may carry obstacles."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -12,6 +13,9 @@ from services.sim.world import World
 
 @dataclass(frozen=True)
 class Course:
+    """A built-in course: exact wall segments (rows x0, y0, x1, y1, m), named starts (rear axle), a description, the
+    obstacles it comes with (x, y, radius) and, for some starts, an end zone (x, y, radius)."""
+
     name: str
     walls: np.ndarray
     starts: dict[str, Pose]
@@ -21,6 +25,7 @@ class Course:
     ends: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
     def world(self) -> World:
+        """A new world of the course: a copy of its walls, and its obstacles."""
         return World(self.walls.copy(), list(self.obstacles))
 
 
@@ -124,10 +129,10 @@ def building(width: float = 35.0, height: float = 32.0) -> Course:
         offices += [[x, 0.0, x, 7.0], [x, height - 7.0, x, height]]
     for y in np.arange(5.0, height, 5.0):  # and along the sides
         offices += [[0.0, y, 7.0, y], [width - 7.0, y, width, y]]
-    walls = np.array(walls + offices, dtype=float)
+    plan = np.array(walls + offices, dtype=float)
     # Doorways: cut 1 m openings in the corridor's outer face every 5 m.
     cut = []
-    for x0, y0, x1, y1 in walls:
+    for x0, y0, x1, y1 in plan:
         if (x0, y0, x1, y1) in [tuple(s) for s in _box(7.0, 7.0, width - 7.0, height - 7.0)]:
             length = np.hypot(x1 - x0, y1 - y0)
             d = np.array([x1 - x0, y1 - y0]) / length
@@ -154,11 +159,13 @@ def junction(length: float = 30.0, width: float = 2.5, side_x: float = 12.0, sid
                   f"{length:g} m corridor, {w:g} m wide, a side corridor joining it from the left at {x0:g} m")
 
 
-COURSES = {"u_course": u_course, "straight_wall": straight_wall, "corridor": corridor, "loop": loop,
-           "dead_end": dead_end, "open_room": open_room, "building": building, "junction": junction}
+COURSES: dict[str, Callable[[], Course]] = {
+    "u_course": u_course, "straight_wall": straight_wall, "corridor": corridor, "loop": loop,
+    "dead_end": dead_end, "open_room": open_room, "building": building, "junction": junction}
 
 
 def get_course(name: str) -> Course:
+    """The built-in course `name` at its default size; ValueError naming the known ones."""
     try:
         return COURSES[name]()
     except KeyError:

@@ -1,17 +1,6 @@
-"""The single-track model with slipping tires (pure): CommonRoad's vehicle_dynamics_st, as f1tenth_gym
-integrates it, written with the tire forces explicit so that each axle's lateral force can be held to
-the friction limit (mu times its normal load) where the linear tire would ask for more: past mu g of
-lateral acceleration the car slides instead of turning tighter.
-
-State at the centre of gravity: position, yaw, slip angle beta (between the heading and the velocity)
-and yaw rate; inputs over a step: the steering angle (held, as the servo sets it) and the speed at the
-step's start and end (the motor's profile, services/sim/vehicle.py Actuators), whose slope is the
-longitudinal acceleration that shifts load between the axles. Below `kinematic_below` (and reversing)
-the model is the kinematic bicycle at the centre of gravity, beta and yaw rate following the steering,
-as CommonRoad and f1tenth_gym switch: the tire model divides by the speed.
-
-Integrated with the classic fourth-order Runge-Kutta step at the physics rate; its error against a
-tight reference integration is measured in tests/unit/test_single_track.py."""
+"""The single-track model with slipping tires (pure): CommonRoad's vehicle_dynamics_st as f1tenth_gym
+integrates it, each axle's lateral force held to the friction limit, so past mu g the car slides; the
+kinematic bicycle at low speed. The model and its integration: docs/services/sim.md."""
 from __future__ import annotations
 
 import math
@@ -49,6 +38,7 @@ def kinematic_slip(p: SingleTrackParams, steering: float) -> float:
 
 
 def is_kinematic(p: SingleTrackParams, speed: float) -> bool:
+    """Whether the car moves as the kinematic bicycle at `speed` (m/s): below `kinematic_below`, reversing included."""
     return speed < p.kinematic_below  # reversing too: the recovery's slow legs
 
 

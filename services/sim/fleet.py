@@ -64,23 +64,29 @@ class CarView:
 
     def cast(self, origin: tuple[float, float], angles: np.ndarray, max_range: float = math.inf,
              include_obstacles: bool = True) -> np.ndarray:
+        """The shared world's `cast`, shortened where another car's body is nearer (when obstacles count)."""
         ranges = self.shared.cast(origin, angles, max_range, include_obstacles)
         return self._nearer_cars(ranges, origin, angles, max_range) if include_obstacles else ranges
 
     def cast_fan(self, origin: tuple[float, float], yaw: float, fan: BeamFan, max_range: float = math.inf,
                  include_obstacles: bool = True) -> np.ndarray:
+        """The shared world's `cast_fan`, shortened where another car's body is nearer (when obstacles count)."""
         ranges = self.shared.cast_fan(origin, yaw, fan, max_range, include_obstacles)
         return self._nearer_cars(ranges, origin, fan.at(yaw), max_range) if include_obstacles else ranges
 
     def contact(self, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
+        """Contact with the shared world's map and obstacles only: the fleet checks the cars against each other."""
         return self.shared.contact(pose, fp)  # another car's: the fleet's check, once every car has stepped
 
     def obstacle_clearance(self, pose: Pose, fp: Footprint) -> float | None:
+        """The shared world's obstacle clearance (the other cars do not count)."""
         return self.shared.obstacle_clearance(pose, fp)
 
 
 @dataclass(frozen=True)
 class CarSpec:
+    """A car of a fleet: its name (its keys' prefix), its car and LiDAR parameters, and its start (rear axle)."""
+
     name: str
     car: CarParams
     lidar: LidarParams
@@ -89,12 +95,17 @@ class CarSpec:
 
 @dataclass(frozen=True)
 class Contact:
+    """Two cars coming into touch: the sim time, their names in order, and the point of contact (m)."""
+
     time: float
     cars: tuple[str, str]  # in name order
     point: tuple[float, float]
 
 
 class Fleet:
+    """Several cars in one world, each a Simulator whose LiDAR sees the others' bodies; stepped together, with every
+    contact and each pair's closest approach kept."""
+
     def __init__(self, world: World, cars: list[CarSpec], seed: int = 0) -> None:
         names = [c.name for c in cars]
         if not names or len(set(names)) != len(names):
@@ -102,9 +113,11 @@ class Fleet:
         self.world = world
         # Each car's LiDAR noise from its own stream, by name, so adding a car changes no other's draws.
         self.cars: dict[str, Simulator] = {}
+        self._views: dict[str, CarView] = {}  # each car's world, whose `others` the fleet sets
         for c in cars:
+            view = self._views[c.name] = CarView(world)
             try:
-                self.cars[c.name] = Simulator(CarView(world), c.car, c.lidar, c.start,
+                self.cars[c.name] = Simulator(view, c.car, c.lidar, c.start,
                                               seed=seed + sorted(names).index(c.name))
             except ValueError as exc:
                 raise ValueError(f"car {c.name}: {exc}") from None
@@ -119,19 +132,23 @@ class Fleet:
         self._share_bodies()
 
     def pairs(self) -> list[tuple[str, str]]:
+        """Every pair of cars' names, each pair in name order."""
         return list(itertools.combinations(sorted(self.cars), 2))
 
     def gap(self, a: str, b: str) -> float:
+        """Distance between the bodies of cars `a` and `b` now, m (0: touching)."""
         sa, sb = self.cars[a], self.cars[b]
         return footprint_gap(sa.truth.pose, sa.footprint, sb.truth.pose, sb.footprint)
 
     def _share_bodies(self) -> None:
         edges = {name: body_edges(sim.truth.pose, sim.footprint) for name, sim in self.cars.items()}
-        for name, sim in self.cars.items():
+        for name in self.cars:
             others = [edges[other] for other in sorted(edges) if other != name]
-            sim.world.others = np.concatenate(others) if others else np.zeros((0, 4))
+            self._views[name].others = np.concatenate(others) if others else np.zeros((0, 4))
 
     def step(self, dt: float) -> None:
+        """Step every car `dt` s against the others' bodies of the step's start,
+        then check every pair where both ended."""
         for name in sorted(self.cars):
             self.cars[name].step(dt)  # its LiDAR sees the others' bodies of the step's start (_share_bodies)
         for a, b in self.pairs():
@@ -149,6 +166,7 @@ class Fleet:
         sa, sb = self.cars[a], self.cars[b]
         point = (segments_contact(body_edges(sb.truth.pose, sb.footprint), sa.truth.pose, sa.footprint)
                  or segments_contact(body_edges(sa.truth.pose, sa.footprint), sb.truth.pose, sb.footprint))
+        assert point is not None  # they touch (gap 0): an edge of one body meets the other's footprint
         for sim in (sa, sb):
             sim.crash(point)
         self._touching.add((a, b))

@@ -16,6 +16,7 @@ from services.sim.world import World
 
 
 def add_fleet_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add --fleet-car NAME:X,Y,YAW[:CAR], once per car."""
     parser.add_argument("--fleet-car", action="append", default=[], metavar="NAME:X,Y,YAW[:CAR]",
                         help="a car of a fleet, its keys under NAME/ (its stack's --namespace), starting at X,Y,YAW "
                              "(rear axle), CAR a car parameter file (default: --car-params); repeatable, "
@@ -23,6 +24,8 @@ def add_fleet_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def parse_fleet_car(text: str, default_car: CarParams, lidar: LidarParams) -> CarSpec:
+    """One --fleet-car value as a CarSpec, CAR's car parameter file or else `default_car`; ValueError saying what is
+    wrong."""
     parts = text.split(":", 2)
     if len(parts) < 2:
         raise ValueError(f"--fleet-car {text!r}: NAME:X,Y,YAW[:CAR]")

@@ -14,6 +14,8 @@ PARALLEL_EPS = 1e-12  # |cross| below this: ray and segment are parallel, no hit
 
 @dataclass(frozen=True)
 class Pose:
+    """A pose in the world frame: x, y (m) and yaw (rad, counter-clockwise from x)."""
+
     x: float
     y: float
     yaw: float

@@ -26,6 +26,9 @@ RASTER_THICKNESS_CELLS = 1.42
 
 @dataclass
 class GridMap:
+    """An occupancy grid as the sim's static map: bool cells, row 0 at the bottom, `resolution` m a cell, its frame at
+    `origin` in the world; it casts rays and checks footprints."""
+
     occupied: np.ndarray  # bool (rows, cols), row 0 at the bottom
     resolution: float  # m per cell
     origin: Pose  # world pose of the grid frame (the lower-left corner of cell 0, 0)
@@ -40,13 +43,16 @@ class GridMap:
 
     @property
     def size_m(self) -> tuple[float, float]:
+        """The grid's width and height, m."""
         rows, cols = self.occupied.shape
         return cols * self.resolution, rows * self.resolution
 
     def to_grid(self, x: np.ndarray | float, y: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """World (x, y) in the grid's frame, m."""
         return to_frame(np.asarray(x), np.asarray(y), self.origin.x, self.origin.y, self.origin.yaw)
 
     def to_world(self, gx: float, gy: float) -> tuple[float, float]:
+        """The grid frame's (gx, gy) in the world, m."""
         return from_frame(gx, gy, self.origin.x, self.origin.y, self.origin.yaw)
 
     def cast(self, origin: tuple[float, float], angles: np.ndarray, max_range: float) -> np.ndarray:
@@ -64,6 +70,7 @@ class GridMap:
         return out
 
     def contact(self, pose: Pose, fp: Footprint) -> tuple[float, float] | None:
+        """A world point of the footprint at `pose` that is in an occupied cell or off the grid; None if none."""
         step = self.resolution * FOOTPRINT_SAMPLE_CELLS
         along = max(2, int(math.ceil((fp.front - fp.back) / step)) + 1)
         across = max(2, int(math.ceil(2 * fp.half_width / step)) + 1)

@@ -1,18 +1,5 @@
-"""LiDAR ray casting on an occupancy grid, as exact as walking every cell the
-ray passes through (Amanatides-Woo) but leaping over free space.
-
-Each step from a point p in a free cell advances by the larger of two safe
-distances: the cell's leap-field value (no occupied cell lies nearer than
-that to any point of the cell) and the distance to where the ray leaves the
-cell. So no occupied cell is ever stepped over, not even one a ray only
-clips at a corner, and a hit is the ray's entry into the first occupied cell.
-
-Work is in cell units on a field padded by one free cell all round (so a
-cell index is never out of bounds and the grid's edge is checked once per
-beam, as the range at which the ray leaves the grid). A scan's beams are
-stepped together, one step of every unfinished beam per pass, so the memory
-loads of different beams overlap instead of each waiting for the last.
-"""
+"""LiDAR ray casting on an occupancy grid, as exact as walking every cell the ray passes through
+(Amanatides-Woo) but leaping over free space on a distance field, compiled. How: docs/services/sim.md."""
 from __future__ import annotations
 
 import math

@@ -13,13 +13,16 @@ from runtime.params import LidarParams
 from runtime.scan_geometry import BeamFan, scan_points
 from services.sim.geometry import Pose
 from services.sim.lidar_artifacts import incidence, lost_returns, mixed_pixels
-from services.sim.world import World
+from services.sim.world import WorldView
 
 SWEEP_GROUP_S = 0.001  # s of a sweep cast from one pose: 57 beams of the UST-10LX's 17.4 us each
 MIT_BOX_AHEAD_M = 1.5  # the MIT wall_follower test scores beams with 0 < x < 1.5 m in the laser frame
 
 
 class Lidar:
+    """The simulated LiDAR, mounted `mount_x` m ahead of the rear axle: casts its beams in a world and measures them as
+    the sensor would, its randomness drawn from `rng`."""
+
     def __init__(self, params: LidarParams, mount_x: float, rng: np.random.Generator) -> None:
         self.params = params
         self.mount_x = mount_x
@@ -34,12 +37,14 @@ class Lidar:
         self._sweep_fans = [BeamFan(self.beam_angles[i:j]) for i, j in self._sweep_groups]
 
     def origin(self, pose: Pose) -> tuple[float, float]:
+        """Where the LiDAR is when the rear axle is at `pose`."""
         return pose.x + self.mount_x * np.cos(pose.yaw), pose.y + self.mount_x * np.sin(pose.yaw)
 
-    def true_ranges(self, world: World, pose: Pose) -> np.ndarray:
+    def true_ranges(self, world: WorldView, pose: Pose) -> np.ndarray:
+        """The noise-free range of every beam from `pose` (inf: nothing within range_max)."""
         return world.cast_fan(self.origin(pose), pose.yaw, self.fan, self.params.range_max)
 
-    def swept_ranges(self, world: World, pose_at: Callable[[float], Pose], start: float) -> np.ndarray:
+    def swept_ranges(self, world: WorldView, pose_at: Callable[[float], Pose], start: float) -> np.ndarray:
         """True ranges of a sweep begun at `start`: beam i taken at start + i * time_increment, from the
         pose `pose_at` gives for that time, as a spinning head takes them while the car moves."""
         out = np.empty(self.params.beams)
@@ -65,10 +70,11 @@ class Lidar:
         ranges[ranges > p.range_max] = np.inf
         return np.maximum(ranges, 0.0)
 
-    def scan(self, world: World, pose: Pose) -> np.ndarray:
+    def scan(self, world: WorldView, pose: Pose) -> np.ndarray:
+        """A measured scan from `pose`, all beams from that one pose."""
         return self.measure(self.true_ranges(world, pose))
 
-    def wall_distances(self, world: World, pose: Pose, fan_beams: int) -> tuple[float | None, float | None]:
+    def wall_distances(self, world: WorldView, pose: Pose, fan_beams: int) -> tuple[float | None, float | None]:
         """True distance from the LiDAR to the nearest wall in the left and the
         right half-plane of the laser frame (walls only: obstacles are not
         walls), noise-free; None if no wall within range_max."""

@@ -1,19 +1,5 @@
-"""What a real 2-D LiDAR does that ray casting does not (pure, seeded by the
-caller's generator):
-
-- mixed pixels: a beam that straddles a depth edge returns a blend of the
-  near and the far range (the main error of the Hokuyo UST-20LX in Cooper et
-  al., "Range Information Characterization of the Hokuyo UST-20LX LIDAR
-  Sensor", Photonics 5(2) 12, 2018);
-- lost returns: some beams return nothing at all, more of them the more
-  obliquely they meet the surface (Kneip et al., "Characterization of the
-  compact Hokuyo URG-04LX 2D laser range scanner", ICRA 2009: faulty or no
-  measurements at high incidence on shiny surfaces and on dark ones).
-
-The incidence angle comes from the true ranges themselves: along the scan,
-tan(incidence) = |dr/dphi| / r, so it needs no surface normals from the map
-and works on segment maps and occupancy grids alike.
-"""
+"""What a real 2-D LiDAR does that ray casting does not (pure, seeded by the caller's generator): mixed
+pixels at depth edges, and returns lost, more of them at grazing incidence. The sources: docs/services/sim.md."""
 from __future__ import annotations
 
 import numpy as np

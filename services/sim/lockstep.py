@@ -39,6 +39,9 @@ def _zero(service: str, incarnation: str) -> LoopAck:
 
 
 class LoopBarrier:
+    """One car's lockstep barrier: the latest LoopAck of each service of the loop, and the counts at the last barrier,
+    from which `shortfall` says who has not yet consumed what was sent since."""
+
     def __init__(self, services: tuple[str, ...]) -> None:
         self.services = services
         self.latest: dict[str, LoopAck] = {}
@@ -46,6 +49,8 @@ class LoopBarrier:
         self._own_base: tuple[dict[str, int], dict[str, int]] = ({}, {})
 
     def on_ack(self, ack: LoopAck) -> None:
+        """Keep a loop service's account (restarted: its counting starts from zero
+        again); others' accounts are ignored."""
         if ack.service not in self.services:
             return  # not part of the loop: a bridge or a tool
         previous = self.latest.get(ack.service)
@@ -80,9 +85,9 @@ class LoopBarrier:
                 sent[key] += count - base.sent.get(key, 0)
             accounts.append((service, ack.consumed, base.consumed))
         accounts.append((SIM, own_consumed, base_consumed))
-        for service, consumed, base in accounts:
+        for service, consumed, base_consumed in accounts:
             for key, count in consumed.items():
-                missing = sent[key] - (count - base.get(key, 0))
+                missing = sent[key] - (count - base_consumed.get(key, 0))
                 if missing > 0:
                     return Shortfall(service, key, missing, sent[key])
         return None

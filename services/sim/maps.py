@@ -38,6 +38,9 @@ class MapError(ValueError):
 
 
 class MapYaml(BaseModel):
+    """A map_server map YAML file: the image, m per pixel, the lower-left pixel's pose, and how pixel values read as
+    occupancy."""
+
     model_config = ConfigDict(extra="ignore")  # map_server files often carry extra keys
     image: str
     resolution: float = Field(gt=0, allow_inf_nan=False)
@@ -112,12 +115,15 @@ def load_map_file(path: str | Path, free_thresh: float | None = None) -> GridMap
 
 @dataclass(frozen=True)
 class LoadedMap:
+    """A map ready to drive in: its name, its static map, its named starts and the obstacles it comes with."""
+
     name: str
     static: StaticMap
     starts: dict[str, Pose]
     obstacles: tuple[tuple[float, float, float], ...]
 
     def world(self) -> World:
+        """A new world on this map, with its obstacles."""
         return World(self.static, list(self.obstacles))
 
 

@@ -42,6 +42,9 @@ LOCKSTEP_FAILED = 3  # the exit code of a lockstep run the loop stopped answerin
 
 @dataclass(frozen=True)
 class SimConfig:
+    """The sim's configuration, validated before the bus opens: car, LiDAR and sim parameters, the map, the simulator
+    built on it, the lockstep parameters, the run's end and its appearing cones, and a fleet if any."""
+
     car: CarParams
     lidar: LidarParams
     sim: SimParams
@@ -56,6 +59,8 @@ class SimConfig:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The sim's own flags: map, start, obstacles, time scale, seed, parameter files, clock, the run's end, and a
+    fleet's cars."""
     parser.add_argument("--map", help=f"builtin:NAME ({', '.join(COURSES)}) "
                                       "or a ROS map_server YAML file (default from sim.yaml)")
     parser.add_argument("--start", default="right",
@@ -87,6 +92,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def parse_floats(text: str, count: int, what: str) -> tuple[float, ...]:
+    """`count` comma-separated finite numbers from `text`; ValueError naming `what` otherwise."""
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
@@ -109,6 +115,8 @@ def start_pose(spec: str, loaded: LoadedMap) -> Pose:
 
 
 def configure(args: argparse.Namespace) -> SimConfig:
+    """The sim's world, car (or fleet) and run from the flags and parameter files; ValueError or ParamError naming what
+    is wrong, before the bus opens."""
     sim = load(SimParams, args.sim_params, {"map": args.map, "time_scale": args.time_scale, "clock": args.clock})
     loaded = load_map(sim.map, Path.cwd())
     start = None if args.fleet_car else start_pose(args.start, loaded)  # a fleet's cars carry their own
@@ -122,11 +130,15 @@ def configure(args: argparse.Namespace) -> SimConfig:
     for name, value in (("--end-time", args.end_time), ("--end-at-rest", args.end_at_rest)):
         if value is not None and not value > 0:
             raise ValueError(f"{name} must be a positive number of seconds, got {value}")
-    zone = parse_floats(args.end_zone, 3, "--end-zone") if args.end_zone else None
+    zone: tuple[float, float, float] | None = None
+    if args.end_zone:
+        x, y, radius = parse_floats(args.end_zone, 3, "--end-zone")
+        zone = (x, y, radius)
     if zone is not None and not zone[2] > 0:
         raise ValueError(f"--end-zone: the radius must be positive, got {zone[2]}")
     end = RunEnd(args.end_time, zone, args.end_on_collision, args.end_at_rest)
-    appearing = tuple(parse_floats(text, 4, "--appearing-obstacle") for text in args.appearing_obstacle)
+    parsed = [parse_floats(text, 4, "--appearing-obstacle") for text in args.appearing_obstacle]
+    appearing = tuple((x, y, radius, gap) for x, y, radius, gap in parsed)
     for x, y, radius, gap in appearing:
         if not (radius > 0 and gap >= 0):
             raise ValueError(f"--appearing-obstacle {x:g},{y:g},{radius:g},{gap:g}: the radius must be positive "
@@ -137,6 +149,7 @@ def configure(args: argparse.Namespace) -> SimConfig:
             raise ValueError("--appearing-obstacle and --end-zone are one car's: not for a fleet (--fleet-car)")
         simulator = fleet.cars[min(fleet.cars)]
     else:
+        assert start is not None  # no fleet: the one car's start
         simulator = Simulator(world, car, lidar, start, args.seed)
         simulator.check_start(start)
     return SimConfig(car, lidar, sim, loaded.name, simulator, args.paused,
@@ -145,6 +158,9 @@ def configure(args: argparse.Namespace) -> SimConfig:
 
 
 class SimService:
+    """The sim node: steps the world in real time or lockstep, sends each car's clock, scans, odometry, ground truth and
+    status, obeys drive/out, and answers the sim's queries."""
+
     def __init__(self, node: Node, config: SimConfig) -> None:
         self.node = node
         self.config = config
@@ -196,13 +212,16 @@ class SimService:
 
     # ---------------------------------------------------------- inputs
     def reply(self, message: str, ok: bool = True, obstacle_id: int | None = None) -> SimControlReply:
+        """A SimControlReply saying `message`, with the sim time and whether the sim is paused."""
         return SimControlReply(ok=ok, message=message, stamp=self.sim.time, paused=self.paused,
                                obstacle_id=obstacle_id)
 
     def refuse(self, reason: str) -> SimControlReply:
+        """The reply to a refused query, saying why."""
         return self.reply(reason, ok=False)
 
     def set_paused(self, paused: bool) -> SimControlReply:
+        """Pause or resume the world; every car's state goes out at once."""
         changed = paused != self.paused
         self.paused = paused
         self._anchor()
@@ -211,6 +230,8 @@ class SimService:
         return self.reply(verb if changed else f"already {verb}")
 
     def reset(self, port: CarPort, pose: Pose2D) -> SimControlReply:
+        """Place `port`'s car at rest at `pose`; a pose on a wall, an obstacle or (in a fleet) another car raises
+        ValueError, so the query is refused."""
         place = Pose(pose.x, pose.y, pose.yaw)
         if self.config.fleet is None:
             self.sim.reset(place)  # ValueError (overlap) -> refused
@@ -220,10 +241,12 @@ class SimService:
         return self.reply(f"car placed at ({pose.x:g}, {pose.y:g}, {pose.yaw:g})")
 
     def add_obstacle(self, obstacle: Obstacle) -> SimControlReply:
+        """Add a round obstacle to the world; the reply carries its id."""
         obstacle_id = self.sim.world.add_obstacle(obstacle.x, obstacle.y, obstacle.radius)
         return self.reply(f"obstacle {obstacle_id} added", obstacle_id=obstacle_id)
 
     def remove_obstacle(self, request: ObstacleId) -> SimControlReply:
+        """Remove obstacle `request.id`; a KeyError (no such id) is refused."""
         self.sim.world.remove_obstacle(request.id)  # KeyError (no such id) -> refused
         return self.reply(f"obstacle {request.id} removed", obstacle_id=request.id)
 
@@ -232,6 +255,8 @@ class SimService:
         self.anchor_wall, self.anchor_step = time.monotonic(), self.step_count
 
     def run(self) -> None:
+        """Announce, then step until shutdown: in real time or lockstep (after every loop service's first account), idle
+        while paused."""
         self.publish_states()
         self.node.announce()
         for port in self.ports if self.config.fleet is not None else ():
@@ -261,6 +286,7 @@ class SimService:
             self.run_wall_s += time.monotonic() - started
 
     def put_clock(self) -> None:
+        """Send every car the clock of this instant."""
         clock = Clock(stamp=self.sim.time, time_scale=self.time_scale)
         for port in self.ports:
             port.clock_pub.put(clock)
@@ -376,7 +402,7 @@ class SimService:
         knows where each one's counting starts."""
         deadline = time.monotonic() + self.config.lockstep.start_timeout
         while self.node.running:
-            absent = [port.prefix + name for port in self.ports for name in port.barrier.absent()]
+            absent = [port.prefix + name for port in self.ports for name in port.lockstep_barrier.absent()]
             if not absent:
                 break
             if time.monotonic() >= deadline:
@@ -387,6 +413,8 @@ class SimService:
             port.begin_barrier()
 
     def await_loop(self) -> None:
+        """Handle input until every car's control loop has consumed what this scan set off, then start the next barrier;
+        a loop that has not within `answer_timeout` s fails the run."""
         timeout = self.config.lockstep.answer_timeout
         started = time.perf_counter_ns()
         deadline = time.monotonic() + timeout
@@ -420,10 +448,12 @@ class SimService:
         raise ServiceFailed(LOCKSTEP_FAILED, message)
 
     def publish_states(self, hashed: bool = False) -> None:
+        """Every car's ground truth now (`hashed`: a state of the run, into its trajectory hash)."""
         for port in self.ports:
             port.publish_state(self.paused, hashed)
 
     def publish_status(self) -> None:
+        """Every car's SimStatus (and a fleet's FleetStatus), at most once every STATUS_PERIOD_S of wall time."""
         now = time.monotonic()
         if now < self.next_status:
             return
@@ -443,4 +473,5 @@ class SimService:
 
 
 def run(node: Node, config: SimConfig) -> None:
+    """Serve as the sim until shutdown."""
     SimService(node, config).run()

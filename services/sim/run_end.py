@@ -11,6 +11,9 @@ from services.sim.simulator import Truth
 
 @dataclass(frozen=True)
 class RunEnd:
+    """When a run is over: a time limit (sim s), an end zone (x, y, radius, m) reached, a collision, or the car at rest
+    for a while after it moved; None (or False) leaves that reason out."""
+
     time_limit: float | None = None  # sim s
     zone: tuple[float, float, float] | None = None  # (x, y, radius) of the end zone, m
     on_collision: bool = False

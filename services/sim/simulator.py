@@ -16,7 +16,7 @@ from services.sim.geometry import Footprint, Pose
 from services.sim.lidar import Lidar
 from services.sim.vehicle import Actuators, advance_arc
 from services.sim.watchdog import CommandWatchdog
-from services.sim.world import World
+from services.sim.world import WorldView
 
 POSE_HISTORY_STEPS = 64  # steps of poses kept for a sweeping LiDAR (0.32 s at 200 Hz, a 25 ms sweep's many times)
 TIME_DECIMALS = 9  # sim time is kept to the nanosecond, so 4000 steps of 5 ms are exactly 20 s
@@ -24,6 +24,9 @@ TIME_DECIMALS = 9  # sim time is kept to the nanosecond, so 4000 steps of 5 ms a
 
 @dataclass
 class Truth:
+    """The car's ground truth: pose (rear axle), speed, steering, collision, distance driven, the body's motion, the
+    smallest obstacle clearance since last read, and its last stops."""
+
     pose: Pose
     speed: float = 0.0
     steering: float = 0.0
@@ -46,11 +49,15 @@ class Truth:
         return self.rests[-1] if self.rests else None
 
     def rest(self, time: float, distance: float) -> None:
+        """Note a stop at sim time `time`, `distance` m driven."""
         self.rests.append((time, distance))
 
 
 class Simulator:
-    def __init__(self, world: World, car: CarParams, lidar: LidarParams, start: Pose, seed: int = 0) -> None:
+    """One car in its world: actuators, kinematic or single-track dynamics, a collision check at every physics step,
+    LiDAR and watchdog; time advances only in `step`."""
+
+    def __init__(self, world: WorldView, car: CarParams, lidar: LidarParams, start: Pose, seed: int = 0) -> None:
         self.world = world
         self.car = car
         self.lidar = Lidar(lidar, car.lidar_x, np.random.default_rng(seed))
@@ -64,6 +71,7 @@ class Simulator:
         self.check_pose(start)
 
     def check_pose(self, pose: Pose) -> None:
+        """ValueError if `pose` is not finite, or the footprint there touches the map or an obstacle."""
         if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
             raise ValueError(f"pose must be finite, got {pose}")
         contact = self.world.contact(pose, self.footprint)
@@ -103,7 +111,11 @@ class Simulator:
 
     def _body_at(self, pose: Pose) -> dynamics.BodyState | None:
         """The single-track model's state, at rest with its rear axle at `pose` (None: kinematic)."""
-        return dynamics.at_rear_axle(self.car.single_track, pose) if self.car.model == "single_track" else None
+        if self.car.model != "single_track":
+            return None
+        params = self.car.single_track
+        assert params is not None  # CarParams requires the section of a single-track car
+        return dynamics.at_rear_axle(params, pose)
 
     def _move(self, t: Truth, v0: float, distance: float, steering: float, speed: float, dt: float) -> Pose:
         """Where the step takes the rear axle, the body's motion noted in `t`."""
@@ -112,6 +124,7 @@ class Simulator:
             t.yaw_rate, t.lateral_acceleration = speed * curvature, speed * speed * curvature
             return advance_arc(t.pose, distance, curvature)
         params = self.car.single_track
+        assert params is not None  # a body is kept only for a single-track car (_body_at)
         body, motion = dynamics.step(params, self.body, v0, speed, steering, dt)
         self.body = body
         t.slip_angle, t.yaw_rate = body.slip_angle, body.yaw_rate
@@ -119,6 +132,8 @@ class Simulator:
         return dynamics.rear_axle(params, body)
 
     def step(self, dt: float) -> None:
+        """Advance `dt` s: the watchdog, the actuators, the move, then the collision check; a crashed car stays where it
+        hit."""
         t = self.truth
         now = self.time
         self.time = round(now + dt, TIME_DECIMALS)
@@ -178,7 +193,10 @@ class Simulator:
         return self.lidar.swept_ranges(self.world, self.pose_at, start)
 
     def scan(self) -> np.ndarray:
+        """A measured scan from the car's pose now, every beam from that pose (no sweep)."""
         return self.lidar.scan(self.world, self.truth.pose)
 
     def wall_distances(self, fan_beams: int) -> tuple[float | None, float | None]:
+        """The true distance to the nearest wall on the left and on the right (obstacles ignored), over `fan_beams`
+        beams a side; None beyond range_max."""
         return self.lidar.wall_distances(self.world, self.truth.pose, fan_beams)

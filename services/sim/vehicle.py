@@ -24,6 +24,7 @@ def wrap_angle(angle: float) -> float:
 
 
 def advance_arc(pose: Pose, distance: float, curvature: float) -> Pose:
+    """`pose` after `distance` m (negative: backwards) along an arc of `curvature` (1/m), its yaw in (-pi, pi]."""
     if abs(curvature) < STRAIGHT_EPS:
         return Pose(pose.x + distance * math.cos(pose.yaw), pose.y + distance * math.sin(pose.yaw),
                     wrap_angle(pose.yaw))
@@ -64,6 +65,7 @@ class Actuators:
         self.last_command = (0.0, self.target[1])
 
     def stop_now(self) -> None:
+        """Stop dead: speed, steering, the servo and every pending command cleared (a reset, a crash)."""
         self.speed, self.steering, self.target, self.last_command = 0.0, 0.0, (0.0, 0.0), (0.0, 0.0)
         self.servo_setpoint, self._servo_frame = 0.0, None
         self._pending.clear()

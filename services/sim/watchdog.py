@@ -8,6 +8,9 @@ from runtime.sim_time import TIME_EPS
 
 
 class CommandWatchdog:
+    """The VESC's command watchdog: engaged (braking) until the first command and again once `timeout` s pass without
+    one; it counts its trips."""
+
     def __init__(self, timeout: float) -> None:
         self.timeout = timeout
         self.last_command_at: float | None = None  # None: no command yet, the car stays at rest
@@ -22,6 +25,7 @@ class CommandWatchdog:
         return -TIME_EPS <= now - stamp <= self.timeout + TIME_EPS
 
     def feed(self, now: float) -> None:
+        """A command obeyed at `now`: the watchdog is fed and lets go."""
         self.last_command_at = now
         self.engaged = False
 
