@@ -1,20 +1,6 @@
-"""What a process of the car asks of the machine it runs on (host.yaml), for
-the control loop's latency: the CPUs' wake-up latency held down, and real-time
-scheduling.
-
-Wake-up latency (Linux PM QoS): writing a 32-bit microsecond figure to
-/dev/cpu_dma_latency asks the kernel to use no idle state slower to leave than
-that, for as long as the file stays open: the request ends when the holder
-closes it or dies, so a crashed service never leaves the machine polling.
-Every service holds its own (the kernel takes the smallest).
-
-Real-time scheduling (SCHED_FIFO, sched(7)): a process of the control loop
-runs the moment a message reaches it, ahead of every normally scheduled one
-(the sim, a tool, a build), in the order of the priorities. Set before the
-Zenoh session opens, so its threads, started then, inherit it.
-
-Where either is refused (a container without the device or CAP_SYS_NICE, a
-user without the right) the process runs on without it, with a warning."""
+"""What a process of the car asks of the machine it runs on (host.yaml), for the control loop's latency:
+the CPUs' wake-up latency held down, and real-time scheduling; where either is refused the process runs
+on without it, with a warning. How each works: docs/operating/real-car.md."""
 from __future__ import annotations
 
 import logging

@@ -3,15 +3,16 @@ from __future__ import annotations
 
 import threading
 from collections import deque
-from typing import Callable
+from typing import Any, Callable
 
 from runtime.bus.counters import Counters
 
 
 class Source:
-    """One subscription's or queryable's pending items, newest `depth` kept."""
+    """One subscription's or queryable's pending items, newest `depth` kept; `dispatch` handles one (each source
+    its own kind of item: a decoded message, a query)."""
 
-    def __init__(self, label: str, depth: int, dispatch: Callable[[object], None]) -> None:
+    def __init__(self, label: str, depth: int, dispatch: Callable[[Any], None]) -> None:
         self.label = label
         self.depth = depth
         self.pending: deque[list] = deque()  # its live entries [item, live], oldest first
