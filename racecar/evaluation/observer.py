@@ -9,6 +9,7 @@ from typing import Callable, TypeVar
 
 from pydantic import BaseModel
 
+from racecar.evaluation.deadline import Deadline
 from runtime import keys
 from runtime.bus import BusConfig, Node, Shutdown
 from runtime.params import MuxParams, load
@@ -69,17 +70,23 @@ class Observer:
             self._cond.notify_all()
 
     # ------------------------------------------------------------ waiting
-    def wait_for(self, predicate: Callable[[], T], timeout_s: float, what: str) -> T:
-        """Wait until `predicate()` (evaluated under the monitor's lock) is truthy."""
-        deadline = time.monotonic() + timeout_s
+    def wait_for(self, predicate: Callable[[], T], timeout_s: float, what: str,
+                 progress: Callable[[], object] | None = None, stall_s: float | None = None) -> T:
+        """Wait until `predicate()` (evaluated under the monitor's lock) is truthy, for `timeout_s`; with
+        `progress` and `stall_s`, for as long as progress's value keeps changing, and `stall_s` after
+        its last change (evaluation/deadline.py)."""
+        deadline = Deadline(time.monotonic(), timeout_s, stall_s, progress() if progress is not None else None)
         with self._cond:
             while True:
                 value = predicate()
                 if value:
                     return value
-                remaining = deadline - time.monotonic()
+                now = time.monotonic()
+                if progress is not None:
+                    deadline.watch(now, progress())
+                remaining = deadline.remaining(now)
                 if remaining <= 0:
-                    raise TimeoutError(f"timed out after {timeout_s} s waiting for {what}")
+                    raise TimeoutError(deadline.expired_message(what))
                 self._cond.wait(min(remaining, 0.1))
 
     def heard(self, key: str) -> int:

@@ -19,7 +19,7 @@ from racecar.stack.preflight import check_sim
 from runtime import keys
 from runtime.bus import Shutdown
 from runtime.host_tuning import LOCKSTEP_PROFILE
-from runtime.params import CarParams, load
+from runtime.params import CarParams, LockstepParams, load
 from schemas import FollowerStatus, MuxStatus, SafetyStatus, VehicleState
 from services.wall_follower.limits import check_speeds
 
@@ -44,6 +44,13 @@ class Clocking:
 
     def sim_flags(self) -> list[str]:
         return flags(clock=self.name, time_scale=None if self.lockstep else self.time_scale)
+
+    @property
+    def stall_s(self) -> float | None:
+        """Wall seconds a lockstep run may stand still before it has failed: twice the sim's own wait for
+        one answer (lockstep.yaml answer_timeout), after which the sim itself gives up and names who did
+        not answer; None in real time, where the wall budget alone bounds a run."""
+        return 2.0 * load(LockstepParams).answer_timeout if self.lockstep else None
 
     def wall_budget(self, sim_s: float) -> float:
         """Wall seconds a run of `sim_s` sim seconds may take; lockstep goes as fast as the loop answers,
@@ -150,7 +157,9 @@ def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_d
                                          or (end is not None and reached(last, end))
                                          or (until is not None and until(monitor)))
 
-        monitor.wait_for(finished, wall_budget, f"the end of {loaded.path.name}")
+        monitor.wait_for(finished, wall_budget, f"the end of {loaded.path.name}",
+                         progress=lambda: monitor.states[-1].stamp if monitor.states else None,
+                         stall_s=clocking.stall_s)
         ended_at = time.time()
         monitor.sim_control(keys.SIM_PAUSE)
         final_scans = monitor.states[-1].stamp

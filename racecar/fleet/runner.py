@@ -169,7 +169,9 @@ def run_fleet(loaded: LoadedFleet, clocking: Clocking | None = None, log_dir: Pa
             return all(m.sim_status is not None and m.sim_status.end_reason is not None
                        for m in fleet.cars.values())
 
-        world.wait_for(finished, clocking.wall_budget(s.time_limit), f"the end of {loaded.path.name}")
+        world.wait_for(finished, clocking.wall_budget(s.time_limit), f"the end of {loaded.path.name}",
+                       progress=lambda: tuple(m.states[-1].stamp if m.states else None for m in fleet.cars.values()),
+                       stall_s=clocking.stall_s)
         ended_at = time.time()
         end_stamp = max(m.sim_status.stamp for m in fleet.cars.values())
         for m in fleet.cars.values():
