@@ -54,6 +54,8 @@ from pathlib import Path
 
 import numpy as np
 
+import services.safety  # noqa: F401  (registers the safety policies safety.yaml names)
+import services.wall_follower  # noqa: F401  (registers the wall followers wall_follower.yaml names)
 from benchmarks.bare_relay import HALT, RUN
 from racecar.stack.launch import ALIVE_TIMEOUT_S, Stack, StackSpec
 from runtime import keys
@@ -86,7 +88,7 @@ WARM_UP_S = 3.0  # driving before the first block: caches, the pursuit's state, 
 PERCENTILES = (50, 90, 99)
 # The safety controller switched to the seed's rule with a threshold past the LiDAR's range: every scan
 # of a walled course has a return within it, so every scan is answered by a stop on drive/safety.
-STOP_ALWAYS = {"controller": "seed", "threshold": 2 * load(LidarParams).range_max}
+STOP_ALWAYS = {"controller": "seed", "seed": {"threshold": 2 * load(LidarParams).range_max}}
 # The chains, as (published key, the key it answers): each hop the probe times.
 NAV_CHAIN = (keys.SCAN, keys.WALL, keys.DRIVE_NAV, keys.DRIVE_OUT)
 SAFETY_CHAIN = (keys.SCAN, keys.DRIVE_SAFETY)

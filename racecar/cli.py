@@ -48,6 +48,7 @@ from runtime.bus import Shutdown, setup_logging
 from runtime.host_tuning import LOCKSTEP_PROFILE
 from runtime.params import CarParams, SafetyParams, SimParams, ViewParams, WallFollowerParams, load, load_car
 from schemas import MuxStatus, SafetyStatus, VehicleState
+from services.wall_follower.followers import FOLLOWERS
 from services.wall_follower.limits import check_speeds
 
 CAR_PARAMS_HELP = ("a car parameter file for every service (e.g. `model: single_track`, the car whose tires slip, "
@@ -89,7 +90,7 @@ def _add_up(sub: argparse._SubParsersAction) -> None:
     up.add_argument("--desired-distance", type=float,
                     help=f"m (default {follower.desired_distance:g}, wall_follower.yaml)")
     up.add_argument("--threshold", type=float, help=f"safety stop threshold, m (default "
-                                                    f"{load(SafetyParams).threshold:g}, safety.yaml)")
+                                                    f"{load(SafetyParams).seed.threshold:g}, safety.yaml)")
     up.add_argument("--log-dir", type=Path, help="where each process writes its log (default: a temp dir)")
     up.add_argument("--car", help="a real car's figures for every service (runtime/params/cars: mit_racecar, f1tenth, "
                                   "or a car file): wheelbase, limits, LiDAR, and its ROS 2 topics for --ros2")
@@ -358,7 +359,8 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     t1.add_argument("--out", type=Path, help="write table1.csv, table1.md and the Fig. 4 / Fig. 5 PNGs here")
     add_clock_arguments(t1)
     t1.add_argument("--velocities", type=float, nargs="+", help="instead of 1.0 1.25 1.5 1.75 2.0 2.5 3.0 3.5 4.0")
-    t1.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
+    t1.add_argument("--controllers", nargs="+", choices=FOLLOWERS.names(),
+                    help="instead of every registered wall follower (seed, pursuit)")
     t1.add_argument("--car-params", type=Path, help=CAR_PARAMS_HELP)
     t1.add_argument("--lidar-params", default=DEFAULT_LIDAR, help=LIDAR_HELP)
     t1.set_defaults(func=cmd_experiment)
@@ -383,7 +385,8 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
     bd.add_argument("--maps", nargs="+", choices=buildings_maps(), help="instead of all of them")
     bd.add_argument("--velocities", type=float, nargs="+", help="instead of 1 2 3 4")
     bd.add_argument("--car-params", type=Path, help=CAR_PARAMS_HELP)
-    bd.add_argument("--controllers", nargs="+", choices=("seed", "pursuit"), help="instead of both")
+    bd.add_argument("--controllers", nargs="+", choices=FOLLOWERS.names(),
+                    help="instead of every registered wall follower (seed, pursuit)")
     bd.add_argument("--follower-params", type=Path, metavar="FILE",
                     help="a wall_follower.yaml over the packaged one (e.g. a sweep's best/wall_follower.yaml)")
     bd.add_argument("--ray", action="store_true", help="run the rows as Ray tasks on this machine's cores "

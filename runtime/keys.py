@@ -117,7 +117,8 @@ KEYS: tuple[KeyInfo, ...] = (
     KeyInfo(WALL, WallEstimate, "perception", "fitted left and right walls and the front-cone minimum range, per scan"),
     KeyInfo(FOLLOWER_STATUS, FollowerStatus, "wall_follower", "estimate, command and mode, per scan"),
     KeyInfo(FOLLOWER_PARAMS, FollowerParamsUpdate, "wall_follower (queryable)",
-            "change side, velocity, desired distance, gains or controller at run time; empty payload: read them",
+            "change any of its parameters at run time (names as in wall_follower.yaml, nested or dotted: side, "
+            "velocity, the controller, pursuit.lookahead_min); empty payload: read them",
             ParamsReply),
     KeyInfo(PARAMS_GET, None, "wall_follower, safety, mux (queryable)",
             "read the service's parameters (like ros2 param get; the monitor role may)", ParamsReply),

@@ -6,10 +6,11 @@ except `NodeHealth`.
 """
 from __future__ import annotations
 
-from typing import Annotated, Any, ClassVar, Literal, Optional
+from enum import StrEnum
+from typing import Annotated, Any, ClassVar, Literal, Optional, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, StrictBool, StrictInt, StrictStr, model_validator
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Stamp = Annotated[float, Field(ge=0.0, allow_inf_nan=False, description="simulated time, s")]
@@ -315,17 +316,35 @@ class WallEstimate(Message):
         return self.left_robust if side > 0 else self.right_robust
 
 
+class FollowerMode(StrEnum):
+    """What the wall follower is doing (FollowerStatus.mode, the `Plan` of services/wall_follower/plan.py);
+    on the wire, the value."""
+
+    SEED = "seed"  # the seed's PD law (services/wall_follower/controller.py)
+    # pursuit's (services/wall_follower/pursuit.py):
+    FOLLOW = "follow"  # along the followed wall, desired_distance off it
+    CORNER = "corner"  # round a concave corner, onto the wall ahead
+    WRAP = "wrap"  # round the end of the followed wall, into an opening (the left-hand rule)
+    DEAD_END = "dead_end"  # a corner with no way out: no turn planned, braking
+    CENTRE = "centre"  # a corridor narrower than twice desired_distance: its middle
+    OTHER_WALL = "other_wall"  # the followed wall lost: the lane held against the other wall
+    BLIND = "blind"  # no wall seen: straight ahead, at blind_speed
+    # the supervisor's, round any follower (services/wall_follower/recovery.py):
+    TURN_ROUND = "turn_round"  # stuck: a multi-point turn
+    TRAPPED = "trapped"  # stuck, and no leg can move the car: waiting
+
+
 class FollowerStatus(Message):
     """What the wall follower estimated and decided, per scan."""
 
     stamp: Stamp
-    controller: str
+    controller: str = Field(description="the wall follower that decided (wall_follower.yaml `controller`)")
     side: int
     desired_distance: Finite
     estimated_distance: Optional[Finite] = Field(None, description="the controller's own wall distance estimate, m")
     speed: Finite
     steering_angle: Finite
-    mode: str = Field(description="seed; or pursuit's follow, corner, centre, other_wall, blind")
+    mode: FollowerMode
     path: Optional[list[tuple[Finite, Finite]]] = Field(
         None, max_length=MAX_PATH_POINTS,
         description="pursuit: the planned path, a point every few decimetres from the car's foot point on, in the "
@@ -333,18 +352,28 @@ class FollowerStatus(Message):
                     "a manoeuvre)")
 
 
-class FollowerParamsUpdate(Message):
-    """A change of the wall follower's parameters (wall_follower/params); fields left out stay as they are."""
+# A parameter's value in a run-time change: a scalar, or a section's mapping of them, which may hold
+# sections of its own, one level (no lists: the parameters changed this way have none; NaN and the
+# infinities are no parameter's value).
+ParamScalar = Union[StrictBool, StrictInt, Finite, StrictStr]
+ParamValue = Union[ParamScalar, dict[str, Union[ParamScalar, dict[str, ParamScalar]]]]
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    controller: Optional[Literal["pursuit", "seed"]] = None
-    side: Optional[Literal[-1, 1]] = None
-    velocity: Optional[Finite] = None
-    desired_distance: Optional[Annotated[float, Field(gt=0.0, allow_inf_nan=False)]] = None
-    kp: Optional[Finite] = None
-    kd: Optional[Finite] = None
-    ki: Optional[Finite] = None
-    pursuit: Optional[dict[str, Finite]] = None
+
+class FollowerParamsUpdate(Message):
+    """A change of the wall follower's parameters (wall_follower/params), as `ros2 param set` does them:
+    each name as in wall_follower.yaml, at the top (`{"velocity": 1.5}`), as a section's mapping
+    (`{"pursuit": {"lookahead_min": 0.6}}`) or dotted (`{"pursuit.lookahead_min": 0.6}`); names left
+    out stay as they are. Which names there are depends on the controllers the follower has
+    registered (each with its section), so the follower checks them: it validates the result as a
+    whole and refuses an unknown name or a bad value with the reason (ParamsReply)."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+    __pydantic_extra__: dict[str, ParamValue] = Field(init=False)
+
+    @property
+    def values(self) -> dict[str, Any]:
+        """The names to change and their new values, as given."""
+        return dict(self.__pydantic_extra__ or {})
 
 
 class ParamsUpdate(Message):

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from runtime.params import CarParams, LidarParams, PerceptionParams, SimParams, WallFollowerParams, load, whole_steps
-from schemas import Odometry, VehicleState
+from schemas import FollowerMode, Odometry, VehicleState
 from services.perception.estimate import Perception
 from services.sim.geometry import Pose
 from services.sim.simulator import Simulator
@@ -20,7 +20,7 @@ from services.wall_follower.followers import make_follower
 @dataclass
 class LoopResult:
     states: list[VehicleState]
-    modes: list[str]
+    modes: list[FollowerMode]
 
 
 def run_loop(world: World, start: Pose, follower: WallFollowerParams, duration: float,

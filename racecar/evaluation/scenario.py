@@ -3,7 +3,7 @@ safety parameters, obstacles, end zone, time limit, seed).
 
     map: path/to/map.yaml          # relative to the scenario file, or builtin:NAME
     start: {x: -4.0, y: -5.4, yaw: 0.0}
-    follower: {side: -1, velocity: 2.0, desired_distance: 1.0}   # also controller: seed | pursuit
+    follower: {side: -1, velocity: 2.0, desired_distance: 1.0}   # also controller: seed | pursuit | ...
     safety: {}                     # optional parameters of the safety controller (e.g. controller: seed)
     obstacles: [{x: 3.0, y: -5.0, radius: 0.15}]   # optional
     end: {x: 5.0, y: -5.0, radius: 1.0}             # optional
@@ -13,7 +13,10 @@ safety parameters, obstacles, end zone, time limit, seed).
                                    #   clean sensor; or a LiDAR parameter file of your own
     clock: lockstep                # optional, the default (deterministic); realtime: on the wall clock
 
-A built-in course's own obstacles are used unless `obstacles` is given.
+A built-in course's own obstacles are used unless `obstacles` is given. `follower` and `safety` take
+any name of wall_follower.yaml and safety.yaml, each section of a registered controller's tuning
+among them (`follower: {controller: seed}`, `safety: {controller: seed, seed: {threshold: 0.7}}`),
+validated as those files are.
 """
 from __future__ import annotations
 
@@ -22,6 +25,8 @@ from typing import Annotated, Any, Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+import services.safety  # noqa: F401  (registers the safety policies `safety` may name)
+import services.wall_follower  # noqa: F401  (registers the wall followers `follower` may name)
 from runtime.params import LidarParams, ParamError, SafetyParams, WallFollowerParams, load, names_a_file, read_mapping
 from schemas.validation import first_error
 from services.sim.courses import COURSES
@@ -48,7 +53,11 @@ class Start(_Strict):
 
 
 class Follower(_Strict):
-    controller: Optional[Literal["pursuit", "seed"]] = None  # beyond the issue's format: which wall follower
+    """The follower's parameters the run asks for; any other name of wall_follower.yaml (a
+    controller's section) is taken too, and validated with them (`load_scenario`)."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+    controller: Optional[str] = None  # beyond the issue's format: which wall follower
     side: Optional[Literal[-1, 1]] = None
     velocity: Optional[Finite] = None
     desired_distance: Optional[Positive] = None

@@ -37,11 +37,12 @@ from runtime.params import SafetyParams, WallFollowerParams, load
 from schemas import VehicleState
 from services.sim.courses import get_course
 from services.sim.maps import builtin, builtin_name, load_map
+from services.wall_follower.followers import FOLLOWERS
 
 FLOOR_SEEDS = (1, 2)  # generated floors in the set
 LEVINE = Path(__file__).resolve().parents[2] / "maps" / "levine.yaml"
 VELOCITIES = (1.0, 2.0, 3.0, 4.0)
-CONTROLLERS = ("seed", "pursuit")
+CONTROLLERS = FOLLOWERS.names()  # every registered wall follower: the seed's PD and pursuit
 LIDAR = DEFAULT_LIDAR
 DESIRED_M = 1.0
 STUCK_WINDOW_S = 5.0  # the bound: no progress for more than 5 s is stuck

@@ -22,12 +22,13 @@ from racecar.tables import cell, clock_note, markdown_table
 from runtime.params import CarParams, SafetyParams, WallFollowerParams, load
 from services.sim.courses import u_course
 from services.sim.maps import builtin
+from services.wall_follower.followers import FOLLOWERS
 
 # The seed's Table 1 (velocity: maximum, minimum, average error, m), real car, Stata basement.
 SEED_TABLE1 = {1.0: (0.54, 0.0, -0.1348875), 1.25: (0.52, 0.0, -0.0384424), 1.5: (0.52, 0.0, -0.0319718),
                1.75: (0.76, 0.0, -0.1408474), 2.0: (0.91, 0.0, -0.0723125)}
 VELOCITIES = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 3.5, 4.0)
-CONTROLLERS = ("seed", "pursuit")
+CONTROLLERS = FOLLOWERS.names()  # every registered wall follower: the seed's PD and pursuit
 SKIP_S = 3.0  # errors are counted after the first 3 s of a run (the targets' convention)
 SETTLE_BAND_M = 0.1
 COURSE_LENGTH_M = 26.0  # one pass of the U-course, for the time limit

@@ -26,12 +26,13 @@ import itertools
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from racecar.evaluation.scenario import ScenarioError, load_scenario
-from racecar.experiments.buildings import CONTROLLERS, MAPS
+from racecar.experiments.buildings import MAPS
 from runtime.params import ParamError, SafetyParams, WallFollowerParams, load, read_mapping
 from schemas.validation import first_error
+from services.wall_follower.followers import FOLLOWERS
 
 SERVICES = {"wall_follower": WallFollowerParams, "safety": SafetyParams}  # whose parameters a trial may set
 METRICS = ("mean_abs_error_m", "max_abs_error_m", "mit_loss_m", "time_s", "safety_stops", "distance_m")
@@ -52,7 +53,14 @@ class _Strict(BaseModel):
 class Buildings(_Strict):
     """The buildings experiment's routes (racecar/experiments/buildings.py): both walls of each map."""
     maps: Optional[list[str]] = Field(None, min_length=1)
-    controller: Literal[CONTROLLERS] = "pursuit"  # type: ignore[valid-type]
+    controller: str = "pursuit"  # a registered wall follower
+
+    @field_validator("controller")
+    @classmethod
+    def registered(cls, name: str) -> str:
+        if name not in FOLLOWERS:
+            raise ValueError(WallFollowerParams.unknown(name))
+        return name
 
     @model_validator(mode="after")
     def known_maps(self) -> "Buildings":

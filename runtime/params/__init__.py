@@ -10,11 +10,20 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal, Optional, TypeVar
+from typing import Annotated, Any, ClassVar, Literal, Optional, TypeVar
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ModelWrapValidatorHandler,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from schemas import DriveInput
 from schemas.messages import beam_angles
@@ -32,6 +41,94 @@ class ParamError(ValueError):
 
 class Params(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _role_schema(schema: dict[str, Any], model: type[RoleParams]) -> None:
+    """A role's JSON Schema as its registry has it now: the controllers' names, each section's model."""
+    schema["properties"]["controller"]["enum"] = list(model.controllers())
+    for section, tuning in model.tuning_models().items():
+        schema["properties"][section] = tuning.model_json_schema()
+    schema["additionalProperties"] = False
+
+
+class RoleParams(Params):
+    """The parameters of a role whose controller is chosen by name (a wall follower, a safety
+    policy): `controller` names one, and each controller registered with a tuning model has a
+    section of the file, named for it, that its model validates (the chosen one's may be left out
+    where its model has a default for every value). The names, the models and the sections are the
+    role's registry's (runtime/registry.py), filled where the controllers are (services/<role>/,
+    whose package registers them when it is imported): nothing here names a controller. Any other
+    name is refused, as in every parameter file."""
+
+    model_config = ConfigDict(extra="allow", frozen=True, json_schema_extra=_role_schema)
+    role: ClassVar[str] = "controller"  # what a controller of the role is called, in messages
+    registered_in: ClassVar[str] = "its service"  # the package whose import registers them, in messages
+    registry: ClassVar[Any] = None  # the role's Registry (runtime/registry.py); it sets itself here
+
+    controller: str
+
+    @classmethod
+    def controllers(cls) -> tuple[str, ...]:
+        """The names `controller` may take: the registered controllers, in registration order."""
+        return cls.registry.names() if cls.registry is not None else ()
+
+    @classmethod
+    def tuning_models(cls) -> dict[str, type[Params]]:
+        """The sections a file may have beyond the role's own fields, each with its tuning model."""
+        return cls.registry.sections() if cls.registry is not None else {}
+
+    @classmethod
+    def unknown(cls, name: str) -> str:
+        """Why `name` is refused as a controller."""
+        known = cls.controllers()
+        if not known:
+            return f"{name!r}: no {cls.role} is registered (importing {cls.registered_in} registers them)"
+        return f"{name!r} is not a registered {cls.role}: one of {', '.join(known)}"
+
+    def sections(self) -> dict[str, Params]:
+        """The tuning sections of these parameters, validated, by name."""
+        return dict(self.__pydantic_extra__ or {})
+
+    @property
+    def tuning(self) -> Params | None:
+        """The chosen controller's tuning (its section); None if it has no tuning model."""
+        section = self.registry.controller(self.controller).section if self.registry is not None else None
+        if section is None:
+            return None
+        tuning = self.sections().get(section)
+        if tuning is None:
+            raise ParamError(f"{self.controller}: no section {section!r} in these parameters")
+        return tuning
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _registered(cls, data: Any, handler: ModelWrapValidatorHandler[RoleParams]) -> RoleParams:
+        """The role's own fields by their types, then the controller's name and each section by the
+        registry; every problem found is raised at once, each at its place (`pursuit.lookahead_min`)."""
+        if not isinstance(data, dict):
+            return handler(data)
+        params = handler({k: v for k, v in data.items() if k in cls.model_fields})
+        models, errors, tunings = cls.tuning_models(), [], {}
+        chosen = cls.registry.controller(params.controller) if params.controller in cls.controllers() else None
+        if chosen is None:
+            unknown = PydanticCustomError("unknown_controller", cls.unknown(params.controller))
+            errors.append(InitErrorDetails(type=unknown, loc=("controller",), input=params.controller))
+        given = {k: v for k, v in data.items() if k not in cls.model_fields}
+        if chosen is not None and chosen.section is not None and chosen.section not in given:
+            given[chosen.section] = {}  # its model's defaults, or the names it needs
+        for name, value in given.items():
+            if name not in models:
+                errors.append(InitErrorDetails(type="extra_forbidden", loc=(name,), input=value))
+                continue
+            try:
+                tunings[name] = models[name].model_validate(value)
+            except ValidationError as exc:
+                errors.extend(InitErrorDetails(type=e["type"], loc=(name, *e["loc"]), input=e["input"],
+                                               **({"ctx": e["ctx"]} if "ctx" in e else {})) for e in exc.errors())
+        if errors:
+            raise ValidationError.from_exception_data(cls.__name__, errors)
+        params.__pydantic_extra__.update(tunings)
+        return params
 
 
 WHEELBASE_TOLERANCE_M = 1e-3  # the single-track model's lf + lr against the wheelbase: a millimetre
@@ -226,6 +323,9 @@ class LocalMapParams(Params):
 
 
 class PursuitParams(Params):
+    """The pursuit follower's tuning (services/wall_follower/pursuit.py): wall_follower.yaml's `pursuit`."""
+
+    commanded_speeds: ClassVar[tuple[str, ...]] = ("min_speed", "blind_speed")  # held to the car's (limits.py)
     lookahead_min: Positive
     lookahead_time: Positive
     processing_latency: NonNegative
@@ -268,28 +368,39 @@ class RecoveryParams(Params):
     max_legs: Annotated[int, Field(ge=1)]
 
 
-class WallFollowerParams(Params):
-    controller: Literal["pursuit", "seed"]
+class WallFollowerParams(RoleParams):
+    """wall_follower.yaml: `controller` names a wall follower registered in
+    services/wall_follower/followers.py, whose tuning is the section of its name (`pursuit`). The
+    seed's gains stay at the top, as the seed had them (they change at run time, as side and
+    velocity do, without starting the follower over); the supervisor's `recovery` is every
+    follower's."""
+
+    role: ClassVar[str] = "wall follower"
+    registered_in: ClassVar[str] = "services.wall_follower"
     side: Literal[-1, 1]
     velocity: float = Field(allow_inf_nan=False)
     desired_distance: Positive
     kp: float = Field(allow_inf_nan=False)
     kd: float = Field(allow_inf_nan=False)
     ki: float = Field(allow_inf_nan=False)
-    pursuit: PursuitParams
     recovery: RecoveryParams
 
 
-class SafetyParams(Params):
-    controller: Literal["predictive", "seed"]
+class ThresholdParams(Params):
+    """The seed's stop rule (services/safety/policy.py): safety.yaml's `seed`."""
+
     threshold: Positive
     front_half_angle: Annotated[float, Field(gt=0.0, le=math.pi)]
+
+
+class PredictiveParams(Params):
+    """The predictive stop (services/safety/predictive.py, moving.py): safety.yaml's `predictive`."""
+
     margin: NonNegative
     latency: NonNegative
     sweep_step: Positive
     release_margin: NonNegative
     min_hold: NonNegative
-    stale_timeout: Positive
     max_check_distance: Positive
     track_moving: bool
     moving_baseline: Positive
@@ -301,6 +412,16 @@ class SafetyParams(Params):
     moving_extent_change: NonNegative
     moving_sample_step: Positive
     moving_may_hold_speed: bool
+
+
+class SafetyParams(RoleParams):
+    """safety.yaml: `controller` names a safety policy registered in services/safety/policies.py,
+    whose tuning is the section of its name (`seed`, `predictive`); the fail-safe's `stale_timeout`
+    is every policy's (services/safety/core.py)."""
+
+    role: ClassVar[str] = "safety policy"
+    registered_in: ClassVar[str] = "services.safety"
+    stale_timeout: Positive
 
 
 class MuxInputParams(Params):
@@ -480,11 +601,24 @@ def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def nested(values: dict[str, Any]) -> dict[str, Any]:
+    """`values` with each dotted name (`pursuit.lookahead_min`) as the nesting it stands for
+    ({"pursuit": {"lookahead_min": ...}}), merged with what is given nested."""
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        *parents, leaf = name.split(".")
+        tree = {leaf: nested(value) if isinstance(value, dict) else value}
+        for part in reversed(parents):
+            tree = {part: tree}
+        out = _merge(out, tree)
+    return out
+
+
 def revised(params: P, values: dict[str, Any]) -> P:
-    """`params` with `values` (nested as in its file) merged in, validated as a whole;
-    ParamError naming the first bad field, or an unknown name."""
+    """`params` with `values` (nested as in its file, or dotted: `pursuit.lookahead_min`) merged
+    in, validated as a whole; ParamError naming the first bad field, or an unknown name."""
     try:
-        return type(params).model_validate(_merge(params.model_dump(), values))
+        return type(params).model_validate(_merge(params.model_dump(), nested(values)))
     except ValidationError as exc:
         raise ParamError(first_error(exc)) from None
 

@@ -32,7 +32,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from runtime.frames import arc_pose, to_frame
-from runtime.params import CarParams, SafetyParams
+from runtime.params import CarParams, PredictiveParams
 
 TRIM_PASSES = 2  # alignment fits: on every match, then on the matches the first fit explains
 MIN_OBJECT_POINTS = 3  # fewer returns than this are a speck (a mixed pixel), not an object
@@ -108,8 +108,10 @@ def along_line(line: np.ndarray, along: np.ndarray) -> np.ndarray:
 
 
 class MovingReturns:
-    def __init__(self, params: SafetyParams, car: CarParams, scan_period: float) -> None:
-        self.params, self.car, self.scan_period = params, car, scan_period
+    def __init__(self, params: PredictiveParams, car: CarParams, scan_period: float, stale_timeout: float) -> None:
+        """`stale_timeout`: a longer gap between two scans (the fail-safe's: the car is being stopped)
+        forgets what was seen moving."""
+        self.params, self.car, self.scan_period, self.stale_timeout = params, car, scan_period, stale_timeout
         # The recent scans' points, each carried into the frame of the latest scan, with their stamps.
         self.history: deque[tuple[float, np.ndarray]] = deque()
         self.last: tuple[float, float, float] | None = None  # (stamp, speed, curvature) of the latest scan
@@ -136,7 +138,7 @@ class MovingReturns:
         if not finite.all():
             velocity[finite] = self.velocities(stamp, points[finite], speed, curvature)
             return velocity
-        if self.last is not None and not 0.0 < stamp - self.last[0] <= p.stale_timeout:
+        if self.last is not None and not 0.0 < stamp - self.last[0] <= self.stale_timeout:
             self.reset()  # a gap (or time going back: a replay restarted): the car's motion is unknown
         if self.last is not None:
             self._carry(stamp)

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass, replace
-from typing import get_args
 
 from runtime import keys
 from runtime.bus import Node
@@ -15,8 +14,8 @@ from runtime.param_server import ParamServer
 from runtime.params import CarParams, LidarParams, SafetyParams, load
 from schemas import Clock, DriveCommand, Odometry, SafetyStatus, ScanFrame, decode_scan_frame
 from services.safety.core import SafetyCore
+from services.safety.policies import POLICIES
 
-CONTROLLERS = get_args(SafetyParams.model_fields["controller"].annotation)
 DESCRIPTION = "Safety controller: publishes a stop on drive/safety while the car could not stop in time."
 
 
@@ -28,15 +27,19 @@ class SafetyConfig:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--controller", choices=CONTROLLERS, help="predictive (ours) or seed (threshold)")
-    parser.add_argument("--threshold", type=float, help="the seed controller's stop distance T from the LiDAR, m")
+    parser.add_argument("--controller", choices=POLICIES.names(),
+                        help="the safety policy (default: safety.yaml's): predictive (ours), seed (threshold) or "
+                             "another registered in services/safety/policies.py")
+    parser.add_argument("--threshold", type=float,
+                        help="the seed policy's stop distance T from the LiDAR, m (safety.yaml seed.threshold)")
     parser.add_argument("--params", help="safety parameter file (default: packaged safety.yaml)")
     parser.add_argument("--car-params", help="car parameter file (default: packaged car.yaml)")
     parser.add_argument("--lidar-params", help="LiDAR parameter file (default: packaged lidar.yaml)")
 
 
 def configure(args: argparse.Namespace) -> SafetyConfig:
-    params = load(SafetyParams, args.params, {"controller": args.controller, "threshold": args.threshold})
+    seed = {"seed": {"threshold": args.threshold}} if args.threshold is not None else {}
+    params = load(SafetyParams, args.params, {"controller": args.controller, **seed})
     return SafetyConfig(params, load(CarParams, args.car_params), 1.0 / load(LidarParams, args.lidar_params).rate_hz)
 
 

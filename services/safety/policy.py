@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from runtime.params import SafetyParams
+from runtime.params import CarParams, SafetyParams, ThresholdParams
 from services.safety.assessment import Assessment, Motion
 from services.safety.beams import PerBeams
 
@@ -27,12 +27,12 @@ class FrontCone:
         return None if np.isnan(nearest) else float(nearest)
 
 
-def threshold_stop(angles: np.ndarray, ranges: np.ndarray, params: SafetyParams) -> Assessment:
+def threshold_stop(angles: np.ndarray, ranges: np.ndarray, params: ThresholdParams) -> Assessment:
     """`ranges` has NaN for invalid beams (no return is not an obstacle)."""
     return _verdict(FrontCone(angles, params.front_half_angle).nearest(ranges), params)
 
 
-def _verdict(nearest: float | None, params: SafetyParams) -> Assessment:
+def _verdict(nearest: float | None, params: ThresholdParams) -> Assessment:
     if nearest is not None and nearest < params.threshold:
         return Assessment(True, f"obstacle at {nearest:.2f} m < threshold {params.threshold:.2f} m", nearest,
                           params.threshold)
@@ -42,9 +42,9 @@ def _verdict(nearest: float | None, params: SafetyParams) -> Assessment:
 class ThresholdSafety:
     """The seed's rule as a safety policy: memoryless, blind to the car's motion."""
 
-    def __init__(self, params: SafetyParams) -> None:
-        self.params = params
-        self._cone = PerBeams(lambda angles: FrontCone(angles, params.front_half_angle))
+    def __init__(self, params: SafetyParams, _car: CarParams | None = None, _scan_period: float = 0.0) -> None:
+        self.params = tuning = params.seed  # safety.yaml's section `seed`
+        self._cone = PerBeams(lambda angles: FrontCone(angles, tuning.front_half_angle))
 
     def assess(self, _stamp: float, angles: np.ndarray, ranges: np.ndarray, _moving: Motion,
                _time_increment: float = 0.0) -> Assessment:

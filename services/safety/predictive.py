@@ -33,7 +33,7 @@ import math
 import numpy as np
 
 from runtime.frames import to_frame
-from runtime.params import CarParams, SafetyParams
+from runtime.params import CarParams, PredictiveParams, SafetyParams
 from runtime.scan_geometry import BeamFan, deskew
 from services.safety.assessment import Assessment, Motion
 from services.safety.beams import PerBeams
@@ -46,7 +46,7 @@ FOOTPRINT_PAD_M = 0.0  # the footprint is the car's own: the margin is in d_stop
 PRUNE_SLACK_M = 1e-6
 
 
-def stopping_distance(speed: float, car: CarParams, params: SafetyParams) -> float:
+def stopping_distance(speed: float, car: CarParams, params: PredictiveParams) -> float:
     return car.braking_distance(speed, car.command_delay + params.latency) + params.margin
 
 
@@ -105,12 +105,12 @@ def swept_contact(points: np.ndarray, curvature: float, car: CarParams, max_dist
 
 class PredictiveSafety:
     def __init__(self, params: SafetyParams, car: CarParams, scan_period: float) -> None:
-        self.params = params
+        self.params = tuning = params.predictive  # safety.yaml's section `predictive`
         self.car = car
         self.scan_period = scan_period
         self.engaged_since: float | None = None
         self._trig = PerBeams(BeamFan)
-        self.moving = MovingReturns(params, car, scan_period) if params.track_moving else None
+        self.moving = MovingReturns(tuning, car, scan_period, params.stale_timeout) if tuning.track_moving else None
 
     @property
     def engaged(self) -> bool:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from runtime.params import CarParams, WallFollowerParams
-from schemas import WallEstimate
+from schemas import FollowerMode, WallEstimate
 from services.wall_follower.plan import Plan
 
 
@@ -29,11 +29,11 @@ class SeedPD:
         wall = estimate.wall(p.side)
         if wall is None:  # nothing to follow: hold the wheel straight, keep going
             self.last_stamp = stamp
-            return Plan(p.velocity, 0.0, None, None, "seed")
+            return Plan(p.velocity, 0.0, None, None, FollowerMode.SEED)
         error = p.desired_distance - wall.distance
         if self.last_stamp is not None and stamp > self.last_stamp:
             self.integral += error * (stamp - self.last_stamp)
         self.last_stamp = stamp
         steering = -p.side * (p.kp * error + p.ki * self.integral) + p.kd * wall.slope
         steering = float(np.clip(steering, -self.max_steering_angle, self.max_steering_angle))
-        return Plan(p.velocity, steering, error, wall.distance, "seed")
+        return Plan(p.velocity, steering, error, wall.distance, FollowerMode.SEED)

@@ -8,9 +8,11 @@ from runtime.params import CarParams, ParamError, WallFollowerParams
 
 
 def commanded_speeds(params: WallFollowerParams) -> dict[str, float]:
-    """Every speed the follower may command, by its parameter's dotted name."""
-    return {"velocity": params.velocity, "pursuit.min_speed": params.pursuit.min_speed,
-            "pursuit.blind_speed": params.pursuit.blind_speed, "recovery.speed": params.recovery.speed}
+    """Every speed the follower may command, by its parameter's dotted name: a tuning model names
+    its speeds in `commanded_speeds`."""
+    tuned = {f"{section}.{name}": getattr(tuning, name) for section, tuning in params.sections().items()
+             for name in getattr(tuning, "commanded_speeds", ())}
+    return {"velocity": params.velocity, **tuned, "recovery.speed": params.recovery.speed}
 
 
 def check_speeds(params: WallFollowerParams, car: CarParams) -> WallFollowerParams:

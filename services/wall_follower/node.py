@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
-from typing import get_args
 
 from runtime import keys
 from runtime.bus import Node
@@ -14,13 +13,12 @@ from runtime.params import CarParams, WallFollowerParams, load
 from runtime.sim_time import SimTime
 from schemas import DriveCommand, FollowerParamsUpdate, FollowerStatus, MuxStatus, ParamsReply, WallEstimate
 from services.wall_follower import path_kernels
-from services.wall_follower.followers import make_follower
+from services.wall_follower.followers import FOLLOWERS, make_follower
 from services.wall_follower.limits import check_speeds
 from services.wall_follower.updates import updated
 
 DESCRIPTION = "Wall follower: steers along a wall from perception/wall, publishes drive/nav_0."
 TELEOP = "teleop"  # the mux input a human drives on (mux.yaml)
-CONTROLLERS = get_args(WallFollowerParams.model_fields["controller"].annotation)
 
 
 @dataclass(frozen=True)
@@ -30,7 +28,9 @@ class FollowerConfig:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--controller", choices=CONTROLLERS, help="pursuit (ours) or seed (the report's PD)")
+    parser.add_argument("--controller", choices=FOLLOWERS.names(),
+                        help="the wall follower (default: wall_follower.yaml's): pursuit (ours), seed (the report's "
+                             "PD) or another registered in services/wall_follower/followers.py")
     parser.add_argument("--side", type=int, choices=(-1, 1), help="+1 follow the left wall, -1 the right")
     parser.add_argument("--velocity", type=float, help="m/s")
     parser.add_argument("--desired-distance", type=float, help="m from the wall")
@@ -79,7 +79,7 @@ class FollowerService:
         if update is None:
             return self.param_server.get()
         self.put_in_force(updated(self.params, update))
-        changed = ", ".join(f"{k}={v}" for k, v in update.model_dump(exclude_none=True).items())
+        changed = ", ".join(f"{k}={v}" for k, v in update.values.items())
         self.node.log.info("parameters changed: %s", changed)
         return ParamsReply(ok=True, message=f"changed {changed}", params=self.params.model_dump())
 
@@ -87,9 +87,9 @@ class FollowerService:
         """New parameters, from the next scan on; ParamError (refused, nothing changed) for a speed
         beyond the car's."""
         check_speeds(params, self.car)
-        if (params.controller, params.pursuit, params.recovery) != (self.params.controller, self.params.pursuit,
-                                                                     self.params.recovery):
-            self.follower = make_follower(params, self.car)  # a new controller starts from a clean state
+        if (params.controller, params.sections(), params.recovery) != (self.params.controller, self.params.sections(),
+                                                                         self.params.recovery):
+            self.follower = make_follower(params, self.car)  # a new controller or tuning starts from a clean state
         else:
             self.follower.params = params  # same controller: it keeps its state (integral, last command)
         self.params = params

@@ -1,7 +1,7 @@
 """The one interface every wall follower implements: it takes perception's
 wall estimate and returns a `Plan`. The controller is chosen once, by
-`controller` in wall_follower.yaml (`make_follower`), for the node and the
-in-process closed loop alike."""
+`controller` in wall_follower.yaml among the registered ones (followers.py,
+`make_follower`), for the node and the in-process closed loop alike."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,7 +12,7 @@ import numpy as np
 
 from runtime.frames import from_frame
 from runtime.params import WallFollowerParams
-from schemas import FollowerStatus, WallEstimate
+from schemas import FollowerMode, FollowerStatus, WallEstimate
 
 # The path as reported on wall_follower/status (for views, not for control): a point every 25 cm
 # draws the 1 m fillet round a corner in 6 segments, and 6 m of path is 25 points, about 1 KB of JSON.
@@ -47,8 +47,7 @@ class Plan:
     steering_angle: float
     error: float | None  # desired minus estimated distance to the followed wall; None when it is not seen
     estimated_distance: float | None  # the controller's own estimate of that distance, m
-    mode: str  # "seed"; or pursuit's "follow", "corner", "wrap", "dead_end", "centre", "other_wall",
-    # "blind"; the supervisor's "turn_round", "trapped"
+    mode: FollowerMode
     target: tuple[float, float] | None = None  # pursuit: look-ahead point in the predicted rear-axle frame
     curvature: float = 0.0  # of the arc steered, 1/m
     planned: PlannedPath | None = None  # pursuit's

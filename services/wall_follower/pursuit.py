@@ -30,7 +30,7 @@ import numpy as np
 from runtime.frames import arc_pose, rotate
 from runtime.lines import forward_direction, forward_end, line_angle
 from runtime.params import CarParams, PursuitParams, WallFollowerParams
-from schemas import LineFeature, WallEstimate
+from schemas import FollowerMode, LineFeature, WallEstimate
 from services.wall_follower import path_kernels
 from services.wall_follower.plan import Plan, PlannedPath
 
@@ -129,19 +129,19 @@ class Pursuit:
         p, k, car = self.params, self.tuning, self.car
         side = p.side
         ours, other = self._held(estimate), estimate.robust(-side)
-        offset, mode, wall = p.desired_distance, "follow", ours
+        offset, mode, wall = p.desired_distance, FollowerMode.FOLLOW, ours
         if ours is not None and other is not None:
             width = ours.distance + other.distance
             self.lane_to_other = other.distance
             parallel = abs(ours.angle - other.angle) < k.parallel_tolerance
             if parallel and width < 2 * p.desired_distance:  # too narrow to keep the distance: centre
-                offset, mode = width / 2, "centre"
+                offset, mode = width / 2, FollowerMode.CENTRE
         elif ours is None and other is not None and self.lane_to_other is not None:
-            wall, offset, mode = other, self.lane_to_other, "other_wall"
+            wall, offset, mode = other, self.lane_to_other, FollowerMode.OTHER_WALL
         if wall is None:
             speed = self._speed(0.0, estimate, blind=True)
             self.last = (speed, 0.0)
-            return Plan(speed, 0.0, None, None, "blind")
+            return Plan(speed, 0.0, None, None, FollowerMode.BLIND)
 
         point, direction = offset_line(wall, offset, car.lidar_x)
         corner = None
@@ -154,16 +154,16 @@ class Pursuit:
         self.wrap_offset = offset if corner is not None else None
         if corner is not None:
             self.bridge = None  # the wall ends here after all: past its end, its line is no wall to hold
-            mode = "wrap"  # the followed wall ends: round its end, before any wall ahead (the left-hand rule)
+            mode = FollowerMode.WRAP  # the followed wall ends: round its end, before any wall ahead (left-hand rule)
         front = estimate.front
         turn = -side if wall is ours else side  # a concave corner turns away from the followed wall
         if corner is None and front is not None and front.distance < k.corner_range:
             corner = self._corner(point, direction, front, offset, turn)
             opens = wall.opening is not None and wall.opening.start < front.distance  # our side may open first
             if corner is not None and not opens and self._closed(front, other if wall is ours else ours, turn):
-                corner, mode = None, "dead_end"  # the turn runs into the other wall: brake, then turn round
-            elif corner is not None and mode == "follow":
-                mode = "corner"
+                corner, mode = None, FollowerMode.DEAD_END  # the turn runs into the other wall: brake, then turn round
+            elif corner is not None and mode == FollowerMode.FOLLOW:
+                mode = FollowerMode.CORNER
 
         # Plan from where the car will be when this command takes effect.
         v0, steering0 = self.last

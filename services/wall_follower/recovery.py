@@ -6,7 +6,7 @@ car makes no progress and gets it out by itself, reported as its own modes.
   the safety controller, its own braking for a wall right ahead), or it has
   stopped with no forward arc open wider than `dead_end_clearance` (a dead
   end: no need to wait).
-- *Turning round* ("turn_round"): a multi-point turn. Legs alternate,
+- *Turning round* (`FollowerMode.TURN_ROUND`): a multi-point turn. Legs alternate,
   forward steering toward the turn and reverse steering away from it, so each
   leg turns the car the same way; each takes the free arc (forward: from the
   scan and the local map; reverse: only through space the local map has seen
@@ -15,7 +15,7 @@ car makes no progress and gets it out by itself, reported as its own modes.
   followed wall (the left-hand rule: a dead end's walls are one wall), and it
   ends when the car has turned `min_turn` and the way straight ahead is open
   for `escape_clearance`, or after `max_legs` legs.
-- *Trapped* ("trapped"): no leg can move the car either way; it waits,
+- *Trapped* (`FollowerMode.TRAPPED`): no leg can move the car either way; it waits,
   stopped, and tries again every scan.
 Teleop holding the car is not being stuck (`hold`)."""
 from __future__ import annotations
@@ -25,7 +25,7 @@ from collections import deque
 
 from runtime.params import CarParams, RecoveryParams, WallFollowerParams
 from runtime.sim_time import TIME_EPS
-from schemas import ArcClearance, WallEstimate
+from schemas import ArcClearance, FollowerMode, WallEstimate
 from services.wall_follower.plan import Plan, WallFollower
 
 
@@ -124,12 +124,12 @@ class _Turn:
         self.leg_start: float | None = None
         self.legs = 0
 
-    def step(self, estimate: WallEstimate, yaw: float, odometer: float) -> tuple[float, float, str] | None:
+    def step(self, estimate: WallEstimate, yaw: float, odometer: float) -> tuple[float, float, FollowerMode] | None:
         p = self.params
         clearance = estimate.clearance
         turned = (yaw - self.start_yaw) * self.direction
         if clearance is None:  # too fast for the map: slow down first
-            return 0.0, 0.0, "turn_round"
+            return 0.0, 0.0, FollowerMode.TURN_ROUND
         if turned >= p.min_turn and arc(clearance, 0.0).forward >= p.escape_clearance:
             return None
         if self.legs >= p.max_legs:
@@ -147,8 +147,8 @@ class _Turn:
                     self.direction, self.leg, self.start_yaw = -self.direction, leg, yaw
                     break
             else:
-                return 0.0, 0.0, "trapped"
-        return p.speed * self.leg, math.atan(choice.curvature * self.wheelbase), "turn_round"
+                return 0.0, 0.0, FollowerMode.TRAPPED
+        return p.speed * self.leg, math.atan(choice.curvature * self.wheelbase), FollowerMode.TURN_ROUND
 
     def _arc(self, clearance: list[ArcClearance], leg: int, direction: int | None = None) -> ArcClearance | None:
         """The leg's arc: of those with room, the one that turns the car most the

@@ -6,6 +6,7 @@ from schemas import FollowerParamsUpdate
 
 
 def updated(params: WallFollowerParams, update: FollowerParamsUpdate) -> WallFollowerParams:
-    """`params` with the fields of `update` applied; ValueError (a ParamError) naming the field if the
-    result is invalid. The typed form of a `<service>/params/set` revision."""
-    return revised(params, update.model_dump(exclude_none=True))
+    """`params` with the names of `update` (nested or dotted) applied; ValueError (a ParamError)
+    naming the name if it is unknown or the result is invalid: each section validated by its
+    follower's tuning model. The typed form of a `<service>/params/set` revision."""
+    return revised(params, update.values)

@@ -21,7 +21,9 @@ from schemas.export import stale_files
 from services.safety.policies import make_policy
 from services.safety.policy import ThresholdSafety
 from services.safety.predictive import PredictiveSafety
-from services.wall_follower.followers import FOLLOWERS
+from services.wall_follower.controller import SeedPD
+from services.wall_follower.followers import FOLLOWERS, make_follower
+from services.wall_follower.pursuit import Pursuit
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -108,8 +110,11 @@ def test_mux_inputs_listen_where_the_services_publish():
 
 
 def test_every_controller_a_parameter_file_may_name_exists():
-    assert set(FOLLOWERS) == set(get_args(WallFollowerParams.model_fields["controller"].annotation))
+    assert WallFollowerParams.controllers() == FOLLOWERS.names() == ("seed", "pursuit")
+    followers = {name: type(make_follower(load(WallFollowerParams).model_copy(update={"controller": name}),
+                                          load(CarParams)).inner) for name in WallFollowerParams.controllers()}
+    assert followers == {"seed": SeedPD, "pursuit": Pursuit}
     policies = {name: type(make_policy(load(SafetyParams).model_copy(update={"controller": name}), load(CarParams),
                                        0.025))
-                for name in get_args(SafetyParams.model_fields["controller"].annotation)}
+                for name in SafetyParams.controllers()}
     assert policies == {"seed": ThresholdSafety, "predictive": PredictiveSafety}

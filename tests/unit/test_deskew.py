@@ -77,6 +77,6 @@ def test_safety_judges_a_sweep_as_it_judges_the_scene_at_the_stamp(turning):
                                                          SWEEPING.time_increment).path_distance
     raw = PredictiveSafety(safety, CAR, 0.025).assess(stamp, SWEEPING.beam_angles, swept, motion).path_distance
     assert at_stamp is not None and math.isfinite(at_stamp)
-    assert judged == pytest.approx(at_stamp, abs=safety.sweep_step / 2)  # on the same step of the sweep
+    assert judged == pytest.approx(at_stamp, abs=safety.predictive.sweep_step / 2)  # on the same step of the sweep
     # Without it the wall looks up to a sweep's travel nearer (4 m/s x 18.75 ms = 7.5 cm at the last beam).
-    assert raw <= at_stamp - safety.sweep_step + 1e-9
+    assert raw <= at_stamp - safety.predictive.sweep_step + 1e-9

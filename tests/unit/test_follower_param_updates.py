@@ -78,15 +78,36 @@ def test_update_from_json_payload():
 # ------------------------------------------------------------------ invalid
 
 
+def test_dotted_names_are_the_sections_they_name():
+    new = updated(WF, FollowerParamsUpdate(**{"pursuit.lookahead_min": 0.8, "recovery.speed": 0.4}))
+    assert (new.pursuit.lookahead_min, new.recovery.speed) == (0.8, 0.4)
+    assert changed_fields(WF, new) == {"top": {"recovery"}, "pursuit": {"lookahead_min"}}
+
+
 @pytest.mark.parametrize("value", [0.0, -0.5])
-def test_non_positive_desired_distance_is_rejected_by_the_update_message(value):
-    with pytest.raises(ValidationError, match="desired_distance"):
-        FollowerParamsUpdate(desired_distance=value)
+def test_non_positive_desired_distance_is_refused_naming_it(value):
+    with pytest.raises(ValueError, match=r"^desired_distance:"):
+        updated(WF, FollowerParamsUpdate(desired_distance=value))
 
 
-def test_unknown_top_level_key_is_rejected_by_the_update_message():
-    with pytest.raises(ValidationError, match="gain"):
-        FollowerParamsUpdate(gain=1.0)
+@pytest.mark.parametrize("name", ["gain", "pursuit.gain", "seed"])
+def test_an_unknown_name_is_refused_naming_it(name):
+    """The message carries any names (the registered followers decide which there are); the
+    follower refuses what its parameters do not have."""
+    with pytest.raises(ValueError, match=rf"^{name}: Extra inputs are not permitted"):
+        updated(WF, FollowerParamsUpdate(**{name: 1.0}))
+
+
+def test_an_unregistered_controller_is_refused_naming_the_registered_ones():
+    with pytest.raises(ValueError, match=r"^controller: 'pd' is not a registered wall follower: one of seed, pursuit"):
+        updated(WF, FollowerParamsUpdate(controller="pd"))
+
+
+@pytest.mark.parametrize("payload", ['{"velocity": [1.0]}', '{"velocity": null}', '[{"velocity": 1.0}]',
+                                     '{"pursuit": {"lookahead_min": {"a": {"b": 1}}}}'])
+def test_what_is_no_parameter_value_is_refused_by_the_message(payload):
+    with pytest.raises(ValidationError):
+        FollowerParamsUpdate.model_validate_json(payload)
 
 
 def test_unknown_pursuit_key_raises_naming_it():

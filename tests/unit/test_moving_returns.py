@@ -17,7 +17,8 @@ from services.sim.courses import COURSES
 from services.sim.fleet import CarSpec, Fleet
 from services.sim.geometry import Pose
 
-CAR, SAFETY = load(CarParams), load(SafetyParams)
+CAR, PARAMS = load(CarParams), load(SafetyParams)
+SAFETY, STALE = PARAMS.predictive, PARAMS.stale_timeout  # the predictive policy's tuning, the fail-safe's gap
 LIDAR = load(LidarParams, "realistic").model_copy(update={"sweep": False})  # the sweep has tests of its own
 DT, SCAN = 0.005, 0.025
 STEPS_PER_SCAN = round(SCAN / DT)
@@ -46,7 +47,7 @@ def scans(fleet: Fleet, speeds: dict[str, float], seconds: float):
 
 def test_an_oncoming_car_is_measured_at_its_speed_and_the_walls_never_move():
     fleet, speeds = two_cars(Pose(14.0, 1.0, math.pi), 2.0)
-    tracker = MovingReturns(SAFETY, CAR, SCAN)
+    tracker = MovingReturns(SAFETY, CAR, SCAN, STALE)
     measured = []
     for stamp, points, speed in scans(fleet, speeds, 2.5):
         v = tracker.velocities(stamp, points, speed, 0.0)
@@ -64,14 +65,14 @@ def test_an_oncoming_car_is_measured_at_its_speed_and_the_walls_never_move():
 
 def test_a_still_car_ahead_is_still():
     fleet, speeds = two_cars(Pose(14.0, 1.0, math.pi), 0.0)
-    tracker = MovingReturns(SAFETY, CAR, SCAN)
+    tracker = MovingReturns(SAFETY, CAR, SCAN, STALE)
     for stamp, points, speed in scans(fleet, speeds, 2.5):
         v = tracker.velocities(stamp, points, speed, 0.0)
         assert not (np.hypot(*v.T) > SAFETY.moving_min_speed).any(), stamp
 
 
 def test_the_reach_of_an_oncoming_return_runs_to_where_it_would_rest_and_a_receding_one_only_there():
-    tracker = MovingReturns(SAFETY, CAR, SCAN)
+    tracker = MovingReturns(SAFETY, CAR, SCAN, STALE)
     points = np.array([[5.0, 0.0], [5.0, 3.0]])
     rest = CAR.braking_distance(2.0, CAR.command_delay + SAFETY.latency + SCAN)
     coming = tracker.reach(points, np.array([[-2.0, 0.0], [0.0, 0.0]]))
@@ -88,8 +89,8 @@ def test_the_reach_of_an_oncoming_return_runs_to_where_it_would_rest_and_a_reced
     going_held = tracker.reach(points, np.array([[2.0, 0.0], [0.0, 0.0]]), our_stop_time=1.0)
     assert np.array_equal(going_held, going)  # driving away: only where it would come to rest
     brakes = SAFETY.model_copy(update={"moving_may_hold_speed": False})
-    assert np.array_equal(MovingReturns(brakes, CAR, SCAN).reach(points, np.array([[-2.0, 0.0], [0.0, 0.0]]), 1.0),
-                          coming)
+    braking = MovingReturns(brakes, CAR, SCAN, STALE).reach(points, np.array([[-2.0, 0.0], [0.0, 0.0]]), 1.0)
+    assert np.array_equal(braking, coming)
 
 
 def test_a_line_of_returns_shows_only_its_motion_across_it():
@@ -118,7 +119,7 @@ def test_a_car_pulling_out_side_on_is_measured_at_its_speed_as_it_turns():
     fleet = Fleet(world, [CarSpec("ego", CAR, LIDAR, Pose(2.0, 1.0, 0.0)),
                           CarSpec("other", CAR, LIDAR, Pose(13.5, 7.0, -math.pi / 2))])
     ego, other = fleet.cars["ego"], fleet.cars["other"]
-    tracker = MovingReturns(SAFETY, CAR, SCAN)
+    tracker = MovingReturns(SAFETY, CAR, SCAN, STALE)
     measured = []
     for step in range(1, round(5.5 / DT) + 1):
         ego.set_command(2.0, 0.0)
@@ -139,7 +140,7 @@ def test_a_car_pulling_out_side_on_is_measured_at_its_speed_as_it_turns():
 
 
 def test_a_gap_in_the_scans_or_returns_at_infinity_forget_or_skip_safely():
-    tracker = MovingReturns(SAFETY, CAR, SCAN)
+    tracker = MovingReturns(SAFETY, CAR, SCAN, STALE)
     points = np.array([[3.0, 0.0], [3.0, 0.01], [np.inf, 0.0], [3.0, 0.02]])
     for k in range(6):
         assert not tracker.velocities(k * SCAN, points, 0.0, 0.0).any()
@@ -161,12 +162,12 @@ def judge(safety: PredictiveSafety, fleet: Fleet, speeds: dict[str, float], seco
 
 def test_the_stop_for_an_oncoming_car_leaves_room_for_both_to_stop():
     fleet, speeds = two_cars(Pose(14.0, 1.0, math.pi), 2.0)
-    gap = judge(PredictiveSafety(SAFETY, CAR, SCAN), fleet, speeds, 4.0)
+    gap = judge(PredictiveSafety(PARAMS, CAR, SCAN), fleet, speeds, 4.0)
     static = stopping_distance(2.0, CAR, SAFETY) + 2.0 * SCAN
     both = static + CAR.braking_distance(2.0, CAR.command_delay + SAFETY.latency + SCAN)
     print(f"\nstopped at a gap of {gap:.2f} m (static world: {static:.2f}, both stopping: {both:.2f})")
     assert gap is not None and gap >= both - 0.15  # the other's stop too, to within its measured speed
-    still = SAFETY.model_copy(update={"track_moving": False})
+    still = PARAMS.model_copy(update={"predictive": SAFETY.model_copy(update={"track_moving": False})})
     fleet, speeds = two_cars(Pose(14.0, 1.0, math.pi), 2.0)
     assert judge(PredictiveSafety(still, CAR, SCAN), fleet, speeds, 4.0) < gap - 0.4  # the static world: too late
 
@@ -174,4 +175,4 @@ def test_the_stop_for_an_oncoming_car_leaves_room_for_both_to_stop():
 def test_a_car_driving_away_faster_does_not_stop_ours():
     # 1.2 m ahead, bumper to bumper: inside the static stopping distance at 2 m/s (0.95 m + its front).
     fleet, speeds = two_cars(Pose(2.0 + 1.2 + CAR.length, 1.0, 0.0), 3.0, speed=2.0)
-    assert judge(PredictiveSafety(SAFETY, CAR, SCAN), fleet, speeds, 2.0) is None
+    assert judge(PredictiveSafety(PARAMS, CAR, SCAN), fleet, speeds, 2.0) is None

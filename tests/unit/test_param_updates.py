@@ -6,6 +6,8 @@ import math
 
 import pytest
 
+import services.safety  # noqa: F401  (registers the policies safety.yaml names)
+import services.wall_follower  # noqa: F401  (registers the followers wall_follower.yaml names)
 from racecar.operate.param import UsageError, assignments_to_values, pick
 from runtime.params import MuxParams, ParamError, SafetyParams, WallFollowerParams, load, revised
 from schemas import ParamsUpdate, WireError, decode
@@ -17,12 +19,20 @@ def test_a_revision_changes_only_what_it_names_nested_included():
     new = revised(WF, {"velocity": 1.5, "pursuit": {"lookahead_min": 0.6}})
     assert (new.velocity, new.pursuit.lookahead_min) == (1.5, 0.6)
     assert new.pursuit.lookahead_time == WF.pursuit.lookahead_time and new.side == WF.side
-    assert revised(load(SafetyParams), {"threshold": 0.4}).threshold == 0.4
+    assert revised(load(SafetyParams), {"seed": {"threshold": 0.4}}).seed.threshold == 0.4
+
+
+def test_a_dotted_name_is_the_nesting_it_names():
+    new = revised(WF, {"pursuit.lookahead_min": 0.6, "pursuit": {"lookahead_time": 0.4}, "recovery.speed": 0.4})
+    assert (new.pursuit.lookahead_min, new.pursuit.lookahead_time, new.recovery.speed) == (0.6, 0.4, 0.4)
+    assert revised(load(SafetyParams), {"seed.threshold": 0.4}) == revised(load(SafetyParams),
+                                                                           {"seed": {"threshold": 0.4}})
 
 
 @pytest.mark.parametrize("values, field", [({"velocty": 1.0}, "velocty"), ({"velocity": math.nan}, "velocity"),
                                            ({"velocity": "fast"}, "velocity"), ({"side": 0}, "side"),
-                                           ({"pursuit": 3}, "pursuit"),
+                                           ({"pursuit": 3}, "pursuit"), ({"controller": "pd"}, "controller"),
+                                           ({"pursuit.lookahead": 1.0}, "pursuit.lookahead"),
                                            ({"pursuit": {"lookahead_min": -1}}, "pursuit.lookahead_min")])
 def test_a_bad_revision_names_the_field_and_leaves_the_parameters_as_they_were(values, field):
     with pytest.raises(ParamError, match=field.replace(".", r"\.")):

@@ -8,6 +8,8 @@ import pytest
 import yaml
 from pydantic import ValidationError
 
+import services.safety  # noqa: F401  (registers the policies safety.yaml names)
+import services.wall_follower  # noqa: F401  (registers the followers wall_follower.yaml names)
 from runtime.params import (
     FILES,
     PARAM_DIR,
@@ -80,7 +82,7 @@ def test_packaged_values_hang_together():
     assert load(WallFollowerParams).side in (-1, 1)
     pp = load(PerceptionParams)
     assert pp.window_near < pp.window_far
-    assert load(SafetyParams).front_half_angle == pytest.approx(pp.front_half_angle)
+    assert load(SafetyParams).seed.front_half_angle == pytest.approx(pp.front_half_angle)
 
 
 def test_params_are_frozen():
@@ -128,7 +130,11 @@ def test_bad_override_names_file_and_field():
         (PerceptionParams, "min_points", 1),
         (WallFollowerParams, "side", 0),
         (WallFollowerParams, "kp", float("nan")),
-        (SafetyParams, "threshold", 0.0),
+        (SafetyParams, "stale_timeout", 0.0),
+        (SafetyParams, "seed", {"threshold": 0.0, "front_half_angle": 0.5}),
+        (SafetyParams, "controller", "threshold"),
+        (WallFollowerParams, "controller", "seed_pd"),
+        (WallFollowerParams, "pursuit", {"lookahead_min": -0.5}),
         (MuxParams, "inputs", [{"name": "teleop", "key": "a", "priority": 1, "timeout": 0.2},
                                {"name": "teleop", "key": "b", "priority": 2, "timeout": 0.2}]),
         (MuxParams, "inputs", [{"name": "autopilot", "key": "a", "priority": 1, "timeout": 0.2}]),
@@ -233,8 +239,9 @@ def test_empty_file_means_the_packaged_values(tmp_path):
 
 def test_empty_file_with_overrides_loads(tmp_path):
     path = write(tmp_path, "empty.yaml", "")
-    params = load(SafetyParams, path, overrides={"threshold": 0.7, "front_half_angle": 0.4})
-    assert params == load(SafetyParams).model_copy(update={"threshold": 0.7, "front_half_angle": 0.4})
+    params = load(SafetyParams, path, overrides={"seed": {"threshold": 0.7, "front_half_angle": 0.4}})
+    seed = load(SafetyParams).seed.model_copy(update={"threshold": 0.7, "front_half_angle": 0.4})
+    assert params == load(SafetyParams).model_copy(update={"seed": seed})
 
 
 def test_own_file_is_used(tmp_path):

@@ -10,7 +10,7 @@ from runtime.params import LidarParams, SafetyParams, load
 from services.safety.assessment import Assessment
 from services.safety.policy import threshold_stop
 
-PARAMS = load(SafetyParams)
+PARAMS = load(SafetyParams).seed  # the seed policy's tuning
 LIDAR = load(LidarParams)
 ANGLES = LIDAR.beam_angles
 CLEAR = 5.0

@@ -15,7 +15,8 @@ from services.sim.geometry import cast_circles, cast_segments
 
 CAR = load(CarParams)
 LIDAR = load(LidarParams)
-PARAMS = load(SafetyParams)
+SAFETY = load(SafetyParams)
+PARAMS = SAFETY.predictive  # the predictive policy's tuning
 ANGLES = LIDAR.beam_angles
 PERIOD = 1.0 / LIDAR.rate_hz
 
@@ -82,7 +83,7 @@ def test_ittc_is_range_over_closing_speed():
 
 
 def make() -> PredictiveSafety:
-    return PredictiveSafety(PARAMS, CAR, PERIOD)
+    return PredictiveSafety(SAFETY, CAR, PERIOD)
 
 
 @pytest.mark.parametrize("v", [1.0, 2.0, 4.0])
@@ -99,7 +100,7 @@ def test_a_wall_beside_the_path_never_stops_it():
     assert not make().assess(0.0, ANGLES, scan(walls=corridor), Motion(4.0, 0.0, 4.0)).engaged
     # while the seed's +-30 degree rule at its 0.5 m threshold sees the walls and would not
     # (and at 1.0 m it would stop needlessly)
-    assert threshold_stop(ANGLES, scan(walls=corridor), PARAMS.model_copy(update={"threshold": 1.1})).engaged
+    assert threshold_stop(ANGLES, scan(walls=corridor), SAFETY.seed.model_copy(update={"threshold": 1.1})).engaged
 
 
 def test_cone_just_inside_the_path_off_axis_is_caught():

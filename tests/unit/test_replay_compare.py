@@ -38,7 +38,7 @@ def test_the_pure_cores_recording_compares_equal(core_recording, capsys):
 
 def test_a_changed_parameter_shows_as_differences(core_recording, tmp_path, capsys):
     changed = tmp_path / "safety.yaml"
-    changed.write_text("margin: 0.4\n")  # 0.25 recorded: every stopping distance 0.15 m longer
+    changed.write_text("predictive: {margin: 0.4}\n")  # 0.25 recorded: every stopping distance 0.15 m longer
     assert main(["replay", str(core_recording), "--compare", f"--safety-params={changed}"]) == 1
     out = capsys.readouterr().out
     assert "safety/status: 120 compared, 0 equal, 120 different" in out

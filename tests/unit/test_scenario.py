@@ -24,7 +24,7 @@ VALID = """\
 map: builtin:u_course
 start: {x: 1.5, y: 1.0, yaw: 0.1}
 follower: {side: 1, velocity: 2.0, desired_distance: 0.8}
-safety: {threshold: 0.7}
+safety: {seed: {threshold: 0.7}}
 obstacles: [{x: 3.0, y: 1.0, radius: 0.15}, {x: 5.0, y: 1.2, radius: 0.2}]
 end: {x: 2.5, y: 5.0, radius: 1.0}
 time_limit: 120
@@ -66,8 +66,9 @@ def test_valid_scenario_loads_and_resolves_params(tmp_path):
     assert isinstance(loaded.follower, WallFollowerParams) and isinstance(loaded.safety, SafetyParams)
     assert (loaded.follower.side, loaded.follower.velocity, loaded.follower.desired_distance) == (1, 2.0, 0.8)
     assert loaded.follower.kp == defaults_f.kp and loaded.follower.kd == defaults_f.kd
-    assert loaded.safety.threshold == 0.7
-    assert loaded.safety.front_half_angle == defaults_s.front_half_angle
+    assert loaded.safety.seed.threshold == 0.7
+    assert loaded.safety.seed.front_half_angle == defaults_s.seed.front_half_angle
+    assert loaded.safety.predictive == defaults_s.predictive
     assert loaded.map_spec == "builtin:u_course"
     assert loaded.path == tmp_path / "run.yaml"
 
@@ -226,8 +227,21 @@ def test_safety_unknown_parameter(tmp_path):
 
 @pytest.mark.parametrize("value", ["-0.5", "0"])
 def test_safety_threshold_must_be_positive(tmp_path, value):
-    message = expect_error(tmp_path, MINIMAL + f"safety: {{threshold: {value}}}\n", "safety.threshold")
+    message = expect_error(tmp_path, MINIMAL + f"safety: {{seed: {{threshold: {value}}}}}\n", "safety.seed.threshold")
     assert "safety.yaml" not in message  # reported against the scenario, not the packaged file
+
+
+@pytest.mark.parametrize("section, controller", [("follower", "pd"), ("safety", "threshold")])
+def test_an_unknown_controller_is_refused_naming_the_registered_ones(tmp_path, section, controller):
+    message = expect_error(tmp_path, MINIMAL + f"{section}: {{controller: {controller}}}\n",
+                           f"{section}.controller: '{controller}' is not a registered")
+    assert ("seed, pursuit" if section == "follower" else "seed, predictive") in message
+
+
+def test_a_follower_section_may_set_its_controller_tuning(tmp_path):
+    loaded = load_scenario(write(tmp_path, MINIMAL + "follower: {controller: seed, pursuit: {lookahead_min: 0.7}}\n"))
+    assert loaded.follower.controller == "seed" and loaded.follower.pursuit.lookahead_min == 0.7
+    expect_error(tmp_path, MINIMAL + "follower: {pursuit: {lookahead: 0.7}}\n", "follower.pursuit.lookahead: Extra")
 
 
 def test_safety_not_a_mapping(tmp_path):

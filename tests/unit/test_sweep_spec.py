@@ -19,7 +19,7 @@ GOOD = """
 scenarios: {files: [SCENARIO], velocities: [3.0, 4.0]}
 parameters:
   wall_follower.pursuit.lookahead_min: {values: [0.45, 0.56]}
-  safety.margin: {values: [0.2, 0.3]}
+  safety.predictive.margin: {values: [0.2, 0.3]}
 objective: {metric: mean_abs_error_m}
 """
 
@@ -39,7 +39,7 @@ def test_the_example_specs_load(tmp_path):
 def test_a_grid_is_every_combination_and_a_trial_runs_each_file_at_each_speed(tmp_path):
     loaded = load_spec(spec(tmp_path, GOOD))
     assert len(loaded.grid()) == 4
-    assert {"wall_follower.pursuit.lookahead_min": 0.45, "safety.margin": 0.3} in loaded.grid()
+    assert {"wall_follower.pursuit.lookahead_min": 0.45, "safety.predictive.margin": 0.3} in loaded.grid()
     assert [(r.file.stem, r.velocity) for r in runs(loaded)] == [("u_course_right", 3.0), ("u_course_right", 4.0)]
 
 
@@ -57,7 +57,7 @@ def test_the_buildings_suite_as_a_specs_scenarios_is_both_walls_of_each_map_at_e
 @pytest.mark.parametrize("change, message", [
     (("wall_follower.pursuit.lookahead_min", "wall_follower.pursuit.lookahed_min"), "no such parameter"),
     (("wall_follower.pursuit.lookahead_min", "planner.lookahead"), "wall_follower.NAME or safety.NAME"),
-    (("{values: [0.2, 0.3]}", "{values: [-1.0]}"), "safety.margin = -1.0"),
+    (("{values: [0.2, 0.3]}", "{values: [-1.0]}"), "safety.predictive.margin = -1.0"),
     (("{values: [0.2, 0.3]}", "{range: [0.2, 0.3]}"), "search: grid needs values"),
     (("{values: [0.2, 0.3]}", "{range: [0.3, 0.2]}"), "must be below high"),
     (("mean_abs_error_m", "happiness"), "objective.metric"),
@@ -76,8 +76,8 @@ def test_a_bad_spec_is_refused_naming_the_field(tmp_path, change, message):
 def test_a_trials_parameters_are_set_in_the_services_model_and_validated_whole():
     params = apply("wall_follower", load(WallFollowerParams), {"pursuit.lookahead_min": 0.7, "velocity": 3.0})
     assert params.pursuit.lookahead_min == 0.7 and params.velocity == 3.0
-    assert split({"wall_follower.pursuit.x": 1, "safety.margin": 2}) == {"wall_follower": {"pursuit.x": 1},
-                                                                       "safety": {"margin": 2}}
+    assert split({"wall_follower.pursuit.x": 1, "safety.predictive.margin": 2}) == {
+        "wall_follower": {"pursuit.x": 1}, "safety": {"predictive.margin": 2}}
     with pytest.raises(KeyError):
         apply("wall_follower", load(WallFollowerParams), {"pursuit": 1.0})  # a section, not a parameter
 
@@ -93,9 +93,8 @@ def test_the_objective_adds_a_penalty_per_collided_or_stuck_run_and_keys_name_th
 
 def test_the_best_trial_is_written_as_a_ready_parameter_file(tmp_path):
     loaded = load_spec(spec(tmp_path, GOOD))
-    rows = [{"trial": "b", "wall_follower.pursuit.lookahead_min": 0.45, "safety.margin": 0.3, "objective": 0.04},
-            {"trial": "a", "wall_follower.pursuit.lookahead_min": 0.56, "safety.margin": 0.2, "objective": 0.04},
-            {"trial": "c", "wall_follower.pursuit.lookahead_min": 0.45, "safety.margin": 0.2, "objective": 0.09}]
+    rows = [{"trial": t, "wall_follower.pursuit.lookahead_min": a, "safety.predictive.margin": m, "objective": o}
+            for t, a, m, o in (("b", 0.45, 0.3, 0.04), ("a", 0.56, 0.2, 0.04), ("c", 0.45, 0.2, 0.09))]
     top = best(loaded, rows)
     assert top["trial"] == "a"  # a tie goes to the smaller key: the same rows, the same answer
     written = write_best(loaded, top, tmp_path / "best")
@@ -105,15 +104,16 @@ def test_the_best_trial_is_written_as_a_ready_parameter_file(tmp_path):
 
 def test_racecar_sweep_refuses_a_bad_spec_by_name_before_starting_ray(tmp_path, capsys):
     from racecar.cli import main
-    assert main(["sweep", str(spec(tmp_path, GOOD.replace("safety.margin", "safety.marg")))]) == 2
-    assert "spec.yaml: parameters: safety.marg: no such parameter" in capsys.readouterr().err
+    bad = GOOD.replace("safety.predictive.margin", "safety.predictive.marg")
+    assert main(["sweep", str(spec(tmp_path, bad))]) == 2
+    assert "spec.yaml: parameters: safety.predictive.marg: no such parameter" in capsys.readouterr().err
     assert main(["sweep", str(tmp_path / "missing.yaml")]) == 2
 
 
 def test_the_plots_show_each_parameter_the_surface_and_error_against_speed_beside_the_defaults(tmp_path):
-    today = load(SafetyParams).margin
+    today = load(SafetyParams).predictive.margin
     loaded = load_spec(spec(tmp_path, GOOD.replace("[0.2, 0.3]", f"[0.2, {today}]")))  # and lookahead_min 0.56
-    rows = [{"trial": f"t{i}", "wall_follower.pursuit.lookahead_min": a, "safety.margin": m,
+    rows = [{"trial": f"t{i}", "wall_follower.pursuit.lookahead_min": a, "safety.predictive.margin": m,
              "objective": 0.05 + i / 100,
              "u_course_right@3:mean_abs_error_m": 0.04 + i / 100, "u_course_right@4:mean_abs_error_m": 0.06 + i / 100}
             for i, (a, m) in enumerate([(0.45, 0.2), (0.45, today), (0.56, 0.2), (0.56, today)])]
@@ -127,7 +127,8 @@ def test_the_plots_show_each_parameter_the_surface_and_error_against_speed_besid
 def test_a_table_of_many_runs_sums_them_up_per_speed(tmp_path):
     loaded = load_spec(spec(tmp_path, GOOD))
     runs = [f"route_{i}@{v}" for i in range(3) for v in (3, 4)]
-    row = {"trial": "t", "wall_follower.pursuit.lookahead_min": 0.45, "safety.margin": 0.2, "objective": 0.05,
+    row = {"trial": "t", "wall_follower.pursuit.lookahead_min": 0.45, "safety.predictive.margin": 0.2,
+           "objective": 0.05,
            **{f"{r}:mean_abs_error_m": 0.01 * (i + 1) for i, r in enumerate(runs)},
            **{f"{r}:collided": r == "route_1@4" for r in runs}, **{f"{r}:stuck": False for r in runs},
            **{f"{r}:safety_stops": 2 for r in runs}}
