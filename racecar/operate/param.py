@@ -4,7 +4,7 @@ file (`pursuit.lookahead_min`); values are YAML scalars (`1.5`, `-1`, `seed`).
 
     racecar param get wall_follower velocity side
     racecar param set wall_follower velocity=1.5 pursuit.lookahead_min=0.6
-    racecar param set safety threshold=0.4
+    racecar param set safety seed.threshold=0.4
 
 `get` needs the monitor role, `set` the operator's. A refused change (an
 unknown name, a value out of range) changes nothing and exits 1 with the reason."""

@@ -1,5 +1,6 @@
 # Wall follower. `controller: seed` is the seed report's PD law, unchanged (section 2.2);
-# `controller: pursuit` is ours (services/wall_follower/pursuit.py).
+# `controller: pursuit` is ours (services/wall_follower/pursuit.py). A follower's tuning is the
+# section of its name (services/wall_follower/followers.py registers them).
 controller: pursuit
 side: -1                # +1 follow the left wall, -1 the right (MIT wall_follower params.yaml default -1)
 velocity: 1.0           # m/s, MIT wall_follower default; the seed tested 1.0..2.0

@@ -121,7 +121,7 @@ def test_a_tool_with_a_wrong_password_says_so_in_one_line(secured, tmp_path):
 def test_a_tool_names_the_role_of_the_credential_it_used(secured):
     """`--credentials monitor.json5` is the monitor, whatever --role says."""
     stack, _, credentials = secured
-    refused = racecar(stack, credentials / "monitor.json5", "param", "set", "safety", "threshold=2.0")
+    refused = racecar(stack, credentials / "monitor.json5", "param", "set", "safety", "seed.threshold=2.0")
     assert refused.returncode == 1 and "may role 'monitor' ask it?" in refused.stderr, refused.stderr
 
 
@@ -166,17 +166,19 @@ def racecar(stack, credentials: Path, *argv: str) -> subprocess.CompletedProcess
 
 def test_the_monitor_reads_parameters_but_cannot_set_them(secured):
     stack, _, credentials = secured
-    read = racecar(stack, credentials, "param", "get", "safety", "threshold", "controller", "--role=monitor")
+    read = racecar(stack, credentials, "param", "get", "safety", "seed.threshold", "controller", "--role=monitor")
     assert read.returncode == 0, read.stderr
-    assert json.loads(read.stdout) == {"threshold": 0.5, "controller": "predictive"}
-    refused = racecar(stack, credentials, "param", "set", "safety", "threshold=2.0", "--role=monitor")
+    assert json.loads(read.stdout) == {"seed.threshold": 0.5, "controller": "predictive"}
+    refused = racecar(stack, credentials, "param", "set", "safety", "seed.threshold=2.0", "--role=monitor")
     assert refused.returncode == 1 and "no answer from safety" in refused.stderr
-    assert json.loads(racecar(stack, credentials, "param", "get", "safety", "threshold").stdout) == {"threshold": 0.5}
+    assert json.loads(racecar(stack, credentials, "param", "get", "safety", "seed.threshold").stdout) == {
+        "seed.threshold": 0.5}
 
 
 def test_the_operator_sets_parameters_and_bad_ones_change_nothing(secured):
     stack, mon, credentials = secured
-    for argv, reason in ((("safety", "threshold=-1"), "threshold: Input should be greater than 0"),
+    for argv, reason in ((("safety", "seed.threshold=-1"), "seed.threshold: Input should be greater than 0"),
+                         (("safety", "controller=threshold"), "'threshold' is not a registered safety policy"),
                          (("wall_follower", "velocty=2"), "velocty: Extra inputs are not permitted"),
                          (("mux", "locks=[]"), "fixed at start"),
                          (("wall_follower", "velocity=99"), "velocity=99 m/s is above the car limit: a follower's "

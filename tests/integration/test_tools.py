@@ -124,7 +124,7 @@ def test_keys_and_nodes_show_the_running_graph(stack_factory):
 def test_record_into_a_pipe_writes_whole_lines_and_no_log_chatter(stack_factory, tmp_path):
     with stack_factory() as (stack, _mon):
         recorded = racecar(stack, "record", str(tmp_path / "run.mcap"), "--duration", "2.5")
-        read = racecar(stack, "param", "get", "safety", "threshold")
+        read = racecar(stack, "param", "get", "safety", "seed.threshold")
     assert recorded.returncode == 0, recorded.stderr
     assert "\r" not in recorded.stderr and "INFO" not in recorded.stderr, recorded.stderr
     lines = recorded.stderr.splitlines()

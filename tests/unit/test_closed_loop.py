@@ -15,6 +15,7 @@ import pytest
 from racecar.evaluation.closed_loop import LoopResult, run_loop
 from racecar.evaluation.metrics import reached, wall_errors
 from runtime.params import WallFollowerParams, load
+from schemas import FollowerMode
 from services.sim.courses import u_course
 from services.sim.geometry import Pose
 from services.sim.world import World
@@ -55,8 +56,9 @@ def test_pursuit_u_course_modes(pursuit_u):
     result, _ = pursuit_u
     assert len(result.modes) == len(result.states)
     # the return corridor ends at a wall: a dead end, braked for, not a corner turned into
-    assert set(result.modes) <= {"follow", "corner", "centre", "other_wall", "blind", "dead_end"}
-    assert "follow" in result.modes and "corner" in result.modes  # two concave turns
+    assert set(result.modes) <= {FollowerMode.FOLLOW, FollowerMode.CORNER, FollowerMode.CENTRE, FollowerMode.OTHER_WALL,
+                                 FollowerMode.BLIND, FollowerMode.DEAD_END}
+    assert FollowerMode.FOLLOW in result.modes and FollowerMode.CORNER in result.modes  # two concave turns
 
 
 def test_pursuit_u_course_wall_error(pursuit_u):

@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from racecar.evaluation.metrics import STOPPED_SPEED, reached
+from schemas import FollowerMode
 
 END = (37.0, 1.25, 1.0)
 DURATION = 60.0
@@ -34,7 +35,7 @@ def test_pursuit_reaches_the_end(pursuit_run):
 def test_pursuit_centres_in_the_narrowing(pursuit_run):
     result, _ = pursuit_run
     modes = [m for s, m in zip(result.states, result.modes) if NARROWING[0] + 1 < s.x < NARROWING[1] - 1]
-    assert modes and "centre" in modes
+    assert modes and FollowerMode.CENTRE in modes
 
 
 def test_seed_does_not_reach_the_end(seed_run):

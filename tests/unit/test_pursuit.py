@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from runtime.params import CarParams, WallFollowerParams, load
-from schemas import LineFeature, WallEstimate
+from schemas import FollowerMode, LineFeature, WallEstimate
 from services.wall_follower.pursuit import Pursuit, intersect, offset_line, predict, spans_path
 
 WF = load(WallFollowerParams)
@@ -90,7 +90,7 @@ def test_packaged_defaults_are_what_these_tests_assume():
 @pytest.mark.parametrize("side", [-1, 1])
 def test_parallel_at_the_desired_distance_goes_straight(side):
     p = plan(followed(side), follower_for(side))
-    assert p.mode == "follow"
+    assert p.mode == FollowerMode.FOLLOW
     assert p.steering_angle == pytest.approx(0.0, abs=1e-9)
     assert p.speed == pytest.approx(WF.velocity)
     assert p.error == pytest.approx(0.0, abs=1e-12)
@@ -146,7 +146,7 @@ def test_heading_toward_the_wall_steers_away(side, heading):
     at +heading comes closer ahead)."""
     wall_angle = -side * heading
     p = plan(followed(side, D, wall_angle), follower_for(side))
-    assert p.mode == "follow"
+    assert p.mode == FollowerMode.FOLLOW
     assert -side * p.steering_angle > 0  # away from the wall
     away = plan(followed(side, D, -wall_angle), follower_for(side))  # heading away: steer back toward it
     assert side * away.steering_angle > 0
@@ -169,7 +169,7 @@ def corner_plan(side: int, distance: float, follower=None):
 @pytest.mark.parametrize("side", [-1, 1])
 def test_front_wall_across_the_path_is_a_corner(side):
     p = corner_plan(side, 1.5)
-    assert p.mode == "corner"
+    assert p.mode == FollowerMode.CORNER
     assert -side * p.steering_angle > 0.1  # turns away from the followed wall
     assert -side * p.target[1] > 0
 
@@ -186,13 +186,13 @@ def test_corner_steers_more_the_closer_the_wall(side):
 
 def test_far_corner_is_planned_but_not_yet_steered():
     p = corner_plan(-1, 4.0)
-    assert p.mode == "corner"
+    assert p.mode == FollowerMode.CORNER
     assert p.steering_angle == pytest.approx(0.0, abs=1e-9)
 
 
 def test_front_wall_beyond_corner_range_is_ignored():
     p = corner_plan(-1, K.corner_range + 0.5)
-    assert p.mode == "follow"
+    assert p.mode == FollowerMode.FOLLOW
 
 
 @pytest.mark.parametrize("side", [-1, 1])
@@ -203,7 +203,7 @@ def test_corner_entry_swings_wide_only_gently(side):
     0.56 m look-ahead needs to take the 0.09 m ramp), never the full lock."""
     for c in np.arange(1.5, 2.35, 0.05):
         p = corner_plan(side, float(c))
-        assert p.mode == "corner"
+        assert p.mode == FollowerMode.CORNER
         assert -side * p.steering_angle >= -0.2, f"front wall at {c:.2f} m"
 
 
@@ -239,11 +239,11 @@ def test_front_wall_not_spanning_the_path_is_ignored(side):
     """The far wall of an alcove behind the followed wall: its extent lies entirely beyond the followed wall."""
     beyond = (-3.0, -1.5) if side < 0 else (1.5, 3.0)
     p = plan(followed(side, front=ahead(2.5, *beyond)), follower_for(side))
-    assert p.mode == "follow"
+    assert p.mode == FollowerMode.FOLLOW
     assert p.steering_angle == pytest.approx(0.0, abs=1e-9)
     spanning = plan(followed(side, front=ahead(2.5, *((-1.5, 3.0) if side < 0 else (-3.0, 1.5)))),
                     follower_for(side))
-    assert spanning.mode == "corner"  # the same wall reaching across the path is a corner
+    assert spanning.mode == FollowerMode.CORNER  # the same wall reaching across the path is a corner
 
 
 # ---------------------------------------------------------------- spans_path
@@ -431,56 +431,56 @@ def test_curvature_caps_the_speed():
 
 def test_narrow_corridor_centres():
     p = plan(estimate(right(0.7), left(0.7)))
-    assert p.mode == "centre"
+    assert p.mode == FollowerMode.CENTRE
     assert p.steering_angle == pytest.approx(0.0, abs=1e-9)
     assert p.error == pytest.approx(D - 0.7)
 
 
 def test_narrow_corridor_off_centre_steers_to_the_middle():
     toward_left = plan(estimate(right(0.5), left(0.9)))
-    assert toward_left.mode == "centre"
+    assert toward_left.mode == FollowerMode.CENTRE
     assert toward_left.steering_angle > 0
     toward_right = plan(estimate(right(0.9), left(0.5)))
-    assert toward_right.mode == "centre" and toward_right.steering_angle < 0
+    assert toward_right.mode == FollowerMode.CENTRE and toward_right.steering_angle < 0
     # A left follower centres the same way.
     assert plan(estimate(right(0.5), left(0.9)), LEFT).steering_angle > 0
 
 
 def test_wide_corridor_follows_the_wall():
     p = plan(estimate(right(1.0), left(1.5)))
-    assert p.mode == "follow"
+    assert p.mode == FollowerMode.FOLLOW
     assert p.steering_angle == pytest.approx(0.0, abs=1e-9)
 
 
 def test_narrow_but_not_parallel_walls_are_not_a_corridor():
     p = plan(estimate(right(0.7), left(0.7, 2 * K.parallel_tolerance)))
-    assert p.mode == "follow"
+    assert p.mode == FollowerMode.FOLLOW
 
 
 def test_lost_wall_holds_the_lane_against_the_other_wall():
     pursuit = Pursuit(WF, CAR)
-    assert pursuit.update(estimate(right(1.0), left(1.5))).mode == "follow"
+    assert pursuit.update(estimate(right(1.0), left(1.5))).mode == FollowerMode.FOLLOW
     held = pursuit.update(estimate(left_wall=left(1.5)))
-    assert held.mode == "other_wall"
+    assert held.mode == FollowerMode.OTHER_WALL
     assert held.error is None
     assert held.steering_angle == pytest.approx(0.0, abs=1e-9)
     drifted = pursuit.update(estimate(left_wall=left(1.3)))  # 0.2 m too close to the other wall
-    assert drifted.mode == "other_wall"
+    assert drifted.mode == FollowerMode.OTHER_WALL
     assert drifted.steering_angle < 0
     back = pursuit.update(estimate(right(1.0), left(1.5)))
-    assert back.mode == "follow"
+    assert back.mode == FollowerMode.FOLLOW
 
 
 def test_lost_wall_without_history_is_blind():
     p = plan(estimate(left_wall=left(1.5)))
-    assert p.mode == "blind"
+    assert p.mode == FollowerMode.BLIND
     assert p.steering_angle == 0.0
 
 
 @pytest.mark.parametrize("velocity", [0.5, 1.0, 2.0, 3.0])
 def test_no_walls_is_blind(velocity):
     p = plan(estimate(), params(velocity=velocity))
-    assert p.mode == "blind"
+    assert p.mode == FollowerMode.BLIND
     assert p.target is None
     assert p.steering_angle == 0.0
     assert p.error is None

@@ -10,7 +10,7 @@ import pytest
 
 from racecar.evaluation.closed_loop import run_loop
 from runtime.params import CarParams, LidarParams, WallFollowerParams, load
-from schemas import WallEstimate
+from schemas import FollowerMode, WallEstimate
 from services.sim.courses import get_course
 from services.sim.geometry import Pose
 from services.sim.maps import load_map
@@ -32,7 +32,7 @@ def test_dead_end_turns_round_and_comes_back_out_past_the_alcove(side, velocity)
     assert not any(s.collided for s in states)
     assert far > 10.0  # went to the end (12 m)
     assert back is not None  # and came back out of the corridor's mouth
-    assert "turn_round" in result.modes
+    assert FollowerMode.TURN_ROUND in result.modes
     assert min(s.y for s in states[:back]) > 0.25  # never into the 0.75 m alcove (the wall is at y = 0)
 
 
@@ -54,7 +54,8 @@ def test_levine_inner_block_laps_never_stuck_never_lost(side, velocity, duration
     states = result.states
     assert not any(s.collided for s in states)
     assert states[-1].distance_driven > distance
-    assert "wrap" in result.modes and "trapped" not in result.modes and "turn_round" not in result.modes
+    assert FollowerMode.WRAP in result.modes
+    assert FollowerMode.TRAPPED not in result.modes and FollowerMode.TURN_ROUND not in result.modes
     x_min, x_max, y_min, y_max = BLOCK_LOOP
     assert all(x_min < s.x < x_max and y_min < s.y < y_max for s in states)
     stamps = np.array([s.stamp for s in states])
@@ -71,11 +72,11 @@ def test_teleop_holding_the_car_is_not_being_stuck():
         stamp = i * 0.025
         follower.hold(stamp)
         plan = follower.update(WallEstimate(stamp=stamp, free_ahead=0.3, odometry={"stamp": stamp, **stopped}))
-        assert plan.mode not in ("turn_round", "trapped")
+        assert plan.mode not in (FollowerMode.TURN_ROUND, FollowerMode.TRAPPED)
     follower.hold(-1.0)  # teleop let go: 5 s more at rest against the wall is being stuck
     modes = [follower.update(WallEstimate(stamp=5.0 + i * 0.025, free_ahead=0.3,
                                           odometry={"stamp": 5.0 + i * 0.025, **stopped})).mode for i in range(200)]
-    assert "turn_round" in modes or "trapped" in modes
+    assert FollowerMode.TURN_ROUND in modes or FollowerMode.TRAPPED in modes
 
 
 def test_a_car_asked_to_stand_still_is_not_stuck():
@@ -85,7 +86,7 @@ def test_a_car_asked_to_stand_still_is_not_stuck():
     for i in range(400):  # 10 s at rest against a wall
         stamp = i * 0.025
         plan = follower.update(WallEstimate(stamp=stamp, free_ahead=0.3, odometry={"stamp": stamp, **stopped}))
-        assert plan.mode not in ("turn_round", "trapped") and plan.speed == 0.0
+        assert plan.mode not in (FollowerMode.TURN_ROUND, FollowerMode.TRAPPED) and plan.speed == 0.0
 
 
 def test_standing_through_a_perception_outage_is_not_being_stuck():
@@ -98,7 +99,7 @@ def test_standing_through_a_perception_outage_is_not_being_stuck():
     for stamp in (*(i * 0.025 for i in range(41)), *(2.5 + i * 0.025 for i in range(40))):
         modes.append(follower.update(WallEstimate(stamp=stamp, free_ahead=0.3,
                                                   odometry={"stamp": stamp, **stopped})).mode)
-    assert "turn_round" not in modes and "trapped" not in modes
+    assert FollowerMode.TURN_ROUND not in modes and FollowerMode.TRAPPED not in modes
     later = [follower.update(WallEstimate(stamp=3.5 + i * 0.025, free_ahead=0.3,
                                           odometry={"stamp": 3.5 + i * 0.025, **stopped})).mode for i in range(80)]
-    assert "turn_round" in later or "trapped" in later
+    assert FollowerMode.TURN_ROUND in later or FollowerMode.TRAPPED in later

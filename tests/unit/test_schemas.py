@@ -16,6 +16,7 @@ from schemas import (
     Clock,
     DriveCommand,
     FleetStatus,
+    FollowerMode,
     FollowerParamsUpdate,
     FollowerStatus,
     LaserScan,
@@ -211,6 +212,18 @@ def test_drive_command_bad_source_and_negative_stamp():
         decode(DriveCommand, payload(DRIVE, source="autopilot"))
     with pytest.raises(WireError, match="DriveCommand.*stamp"):
         decode(DriveCommand, payload(DRIVE, stamp=-0.1))
+
+
+def test_the_followers_modes_are_an_enum_whose_values_are_the_wire_s_strings():
+    status = SAMPLES[FollowerStatus]
+    for mode in FollowerMode:
+        sent = status.model_copy(update={"mode": mode})
+        assert json.loads(encode(sent))["mode"] == mode.value
+        assert decode(FollowerStatus, encode(sent)).mode is mode
+    assert [m.value for m in FollowerMode] == ["seed", "follow", "corner", "wrap", "dead_end", "centre", "other_wall",
+                                               "blind", "turn_round", "trapped"]
+    with pytest.raises(WireError, match="FollowerStatus.*mode"):
+        decode(FollowerStatus, encode(status).replace(b'"corner"', b'"cornering"'))
 
 
 def test_drive_command_constructor_rejects_nan():
