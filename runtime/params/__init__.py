@@ -122,9 +122,9 @@ class RoleParams(Params):
                 continue
             try:
                 tunings[name] = models[name].model_validate(value)
-            except ValidationError as exc:
-                errors.extend(InitErrorDetails(type=e["type"], loc=(name, *e["loc"]), input=e["input"],
-                                               **({"ctx": e["ctx"]} if "ctx" in e else {})) for e in exc.errors())
+            except ValidationError as exc:  # each of its errors as it was worded, under the section's name
+                errors.extend(InitErrorDetails(type=PydanticCustomError(e["type"], e["msg"]), loc=(name, *e["loc"]),
+                                               input=e["input"]) for e in exc.errors())
         if errors:
             raise ValidationError.from_exception_data(cls.__name__, errors)
         params.__pydantic_extra__.update(tunings)

@@ -9,7 +9,8 @@ import argparse
 
 import numpy as np
 import pytest
-from pydantic import Field
+from pydantic import Field, model_validator
+from pydantic_core import PydanticCustomError
 
 from racecar.evaluation.closed_loop import run_loop
 from racecar.evaluation.scenario import ScenarioError, load_scenario
@@ -136,6 +137,28 @@ def test_its_yaml_section_is_validated_by_its_tuning_model(tmp_path):
     assert policy.tuning == NearestParams(distance=0.4)
     with pytest.raises(ParamError, match=r"^safety.yaml: nearest.distance: Field required"):
         load(SafetyParams, overrides={"controller": "nearest"})  # no default: the file must give it
+
+
+class OrderedParams(Params):
+    """A tuning with a check of its own, of a kind pydantic does not know."""
+
+    low: float = 0.0
+    high: float = 1.0
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "OrderedParams":
+        if self.low > self.high:
+            raise PydanticCustomError("unordered", "low {low} above high {high}", {"low": self.low, "high": self.high})
+        return self
+
+
+def test_a_tuning_model_s_own_check_is_reported_under_its_section():
+    FOLLOWERS.register("ordered", Constant, OrderedParams)
+    try:
+        with pytest.raises(ParamError, match=r"^wall_follower.yaml: ordered: low 2.0 above high 1.0$"):
+            load(WallFollowerParams, overrides={"controller": "ordered", "ordered": {"low": 2.0}})
+    finally:
+        FOLLOWERS.unregister("ordered")
 
 
 @pytest.mark.usefixtures("toys")
