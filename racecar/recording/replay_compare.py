@@ -29,7 +29,9 @@ from runtime.params import (
     LidarParams,
     ParamError,
     PerceptionParams,
+    PredictiveParams,
     SafetyParams,
+    ThresholdParams,
     load,
     read_mapping,
     revised,
@@ -42,6 +44,24 @@ INPUTS = (keys.SCAN, keys.ODOM, keys.CLOCK, keys.DRIVE_NAV)
 OUTPUTS = (keys.WALL, keys.SAFETY_STATUS)
 FIRST_STAMPS = 5  # differing stamps listed per output: enough to find them in the file
 MISSING = object()  # a field one side has and the other has not
+
+
+# safety.yaml's names before each policy had a section of its own, by the section each went to: a
+# recording made then is read as it was meant.
+FLAT_SAFETY = {**{name: "seed" for name in ThresholdParams.model_fields},
+               **{name: "predictive" for name in PredictiveParams.model_fields}}
+
+
+def sectioned_safety(recorded: dict[str, object]) -> dict[str, object]:
+    """A recording's safety parameters in safety.yaml's sections (those of an older recording moved there)."""
+    out: dict[str, object] = {}
+    for name, value in recorded.items():
+        section = FLAT_SAFETY.get(name)
+        if section is None:
+            out[name] = value
+        else:
+            out.setdefault(section, {})[name] = value  # type: ignore[index]
+    return out
 
 
 @dataclass(frozen=True)
@@ -62,6 +82,8 @@ def configure(summary: bags.Summary, perception_file: Path | None = None, safety
                                      ("safety", SafetyParams, safety_file)):
         params = load(model)
         recorded = summary.params(service)
+        if recorded is not None and model is SafetyParams:
+            recorded = sectioned_safety(recorded)
         source = "packaged"
         if recorded is not None:
             try:

@@ -48,6 +48,18 @@ def test_a_changed_parameter_shows_as_differences(core_recording, tmp_path, caps
     assert "first differing stamps: 0.025 0.050 0.075 0.100 0.125" in out
 
 
+def test_a_recording_of_the_flat_safety_parameters_is_read_in_their_sections():
+    class Older:  # a recording's summary from before each policy had its section in safety.yaml
+        def params(self, service):
+            return {"controller": "seed", "threshold": 0.7, "margin": 0.3, "stale_timeout": 0.3} \
+                if service == "safety" else None
+
+    safety = configure(Older()).safety
+    assert (safety.controller, safety.stale_timeout, safety.seed.threshold, safety.predictive.margin) == (
+        "seed", 0.3, 0.7, 0.3)
+    assert safety.predictive.latency == load(SafetyParams).predictive.latency
+
+
 def test_a_recording_made_with_other_parameters_differs_from_the_packaged(tmp_path):
     path = write_core_recording(tmp_path / "other.mcap", 1.0,
                                 perception=load(PerceptionParams, overrides={"max_fit_range": 2.5}),
