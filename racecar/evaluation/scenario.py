@@ -142,7 +142,7 @@ def _params(name: str, section: str, model: type, values: dict[str, Any]):
     try:
         return load(model, overrides=values)
     except ParamError as exc:
-        # "safety.yaml: threshold: ..." -> "scenario.yaml: safety.threshold: ..."
+        # "safety.yaml: seed.threshold: ..." -> "scenario.yaml: safety.seed.threshold: ..."
         detail = str(exc).split(": ", 1)[1]
         raise ScenarioError(f"{name}: {section}.{detail}") from None
 

@@ -139,7 +139,7 @@ def run(out: Path | None, clocking: Clocking, seed_velocities, new_velocities, t
 
 def impossible(velocity: float, gap: float) -> str | None:
     """The arithmetic of a case no controller can stop in time, or None."""
-    car, p = load(CarParams), load(SafetyParams)
+    car, p = load(CarParams), load(SafetyParams).predictive
     needed = car.braking_distance(velocity, car.command_delay + p.latency)
     if needed < gap:
         return None
