@@ -1,5 +1,8 @@
 """Shared fixtures. Integration tests launch real processes: a router on a
-free loopback port and the services, each a separate OS process."""
+free loopback port and the services, each a separate OS process. The wall
+followers and safety policies are registered before any test module loads
+their parameters, as every service and tool has them (importing their package
+registers them)."""
 from __future__ import annotations
 
 import contextlib
@@ -9,6 +12,8 @@ from typing import Iterator
 
 import pytest
 
+import services.safety  # noqa: F401  (registers the policies safety.yaml names)
+import services.wall_follower  # noqa: F401  (registers the followers wall_follower.yaml names)
 from racecar.evaluation.observer import Observer
 from racecar.stack.launch import ALIVE_TIMEOUT_S, SERVICES, Stack, StackSpec
 from runtime import keys

@@ -6,8 +6,6 @@ import math
 
 import pytest
 
-import services.safety  # noqa: F401  (registers the policies safety.yaml names)
-import services.wall_follower  # noqa: F401  (registers the followers wall_follower.yaml names)
 from racecar.operate.param import UsageError, assignments_to_values, pick
 from runtime.params import MuxParams, ParamError, SafetyParams, WallFollowerParams, load, revised
 from schemas import ParamsUpdate, WireError, decode

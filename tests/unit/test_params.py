@@ -8,8 +8,6 @@ import pytest
 import yaml
 from pydantic import ValidationError
 
-import services.safety  # noqa: F401  (registers the policies safety.yaml names)
-import services.wall_follower  # noqa: F401  (registers the followers wall_follower.yaml names)
 from runtime.params import (
     FILES,
     PARAM_DIR,
