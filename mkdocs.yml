@@ -28,6 +28,7 @@ markdown_extensions:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - 'Tutorial: your own follower, graded': tutorial.md
   - Concepts:
       - Key expressions: concepts/keys.md
       - The wire: concepts/wire.md
@@ -54,6 +55,7 @@ nav:
       - Results against the seed: experiments/results.md
       - Buildings: experiments/buildings.md
       - Scenario files: experiments/scenarios.md
+      - Grading a follower: experiments/grading.md
       - Sweeps: experiments/sweeps.md
   - Benchmarks: benchmarks.md
   - Reference:

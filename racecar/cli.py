@@ -10,6 +10,8 @@
     racecar faults [--json] [--case NAME]   # kill or freeze each process: does the car come to rest?
     racecar sweep SPEC [--address ADDR]     # tune parameters over scenarios on Ray Tune
     racecar bag convert IN.mcap OUT         # a recording as a rosbag2 bag that ROS 2 tools read
+    racecar grade [--follower-cmd CMD]      # score a wall follower and the safety controller on a fixed suite
+    racecar new follower DIR                # a follower of your own, written against the wire, with its test
 """
 from __future__ import annotations
 
@@ -32,6 +34,7 @@ from racecar.evaluation.scenario import DEFAULT_LIDAR, ScenarioError, load_scena
 from racecar.fleet import up as fleet_up
 from racecar.fleet.runner import run_fleet
 from racecar.fleet.scenario import is_fleet_file, load_fleet
+from racecar.grading import command as grade_command
 from racecar.operate import echo, graph, monitor, param, teleop
 from racecar.recording import bag_command, record, replay
 from racecar.screen import LiveLine
@@ -471,7 +474,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_faults(sub)
     _add_floor(sub)
     for tool in (credentials, echo, graph, param, monitor, teleop, record, replay, bag_command, view_command,
-                 sweep_command):
+                 sweep_command, grade_command):
         tool.register(sub)
     add_verbose(parser)
     return parser
