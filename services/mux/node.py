@@ -63,9 +63,7 @@ class MuxService:
             node.subscribe(mux_input.key, DriveCommand, partial(self.on_input, mux_input), depth=INPUT_DEPTH)
         for lock in self.arbiter.locks:
             node.subscribe(lock.key, keys.message_type(lock.key), partial(self.on_heartbeat, lock.name))
-        # ParamServer's `apply` is typed for any Params (runtime/param_server.py); it hands back what
-        # `current` gave, a MuxParams.
-        ParamServer(node, lambda: self.params, self.retune)  # type: ignore[arg-type]
+        ParamServer(node, lambda: self.params, self.retune)
 
     def retune(self, params: MuxParams) -> None:
         """New parameters at run time; the keys it listens on are fixed at start."""

@@ -46,9 +46,7 @@ class PerceptionService:
         self.odometry: StampHistory[Odometry] = StampHistory()
         node.subscribe(keys.ODOM, Odometry, self.on_odometry)
         node.subscribe_decoded(keys.SCAN, decode_scan_frame, self.on_scan)  # no list of ranges: ScanFrame
-        # ParamServer's `apply` is typed for any Params (runtime/param_server.py); it hands back what
-        # `current` gave, a PerceptionParams.
-        ParamServer(node, lambda: self.config.params, self.retune)  # type: ignore[arg-type]
+        ParamServer(node, lambda: self.config.params, self.retune)
 
     def retune(self, params: PerceptionParams) -> None:
         """New parameters from the next scan on; the fits and the local map start over with them."""
