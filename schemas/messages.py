@@ -7,7 +7,7 @@ except `NodeHealth`.
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import Annotated, Any, ClassVar, Literal, Optional, Union
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, Optional, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, StrictBool, StrictInt, StrictStr, model_validator
@@ -45,8 +45,9 @@ class _Derived:
 
 
 class Message(BaseModel):
-    # Unknown fields are ignored so a newer publisher can add fields without
-    # breaking older subscribers; missing or mistyped fields are errors.
+    """Every message on the bus: frozen. Unknown fields are ignored so a newer publisher can add
+    fields without breaking older subscribers; missing or mistyped fields are errors."""
+
     model_config = ConfigDict(extra="ignore", frozen=True)
 
 
@@ -72,6 +73,8 @@ class ScanHeader(Message):
     range_min: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
     range_max: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
     _ranges_array: _Derived = PrivateAttr(default_factory=_Derived)  # ranges_array(), once computed
+    if TYPE_CHECKING:  # a model with private attributes: pydantic gives each instance a dict of them
+        __pydantic_private__: dict[str, Any]
 
     @model_validator(mode="after")
     def _ordered(self) -> "ScanHeader":
@@ -101,6 +104,7 @@ class ScanHeader(Message):
         return None if count == expected else f"ranges has {count} beams but the angles imply {expected}"
 
     def angles(self) -> np.ndarray:
+        """Each beam's angle, rad, as many as the angles imply."""
         return beam_angles(self.angle_min, self.angle_increment, self.beams())
 
     def ranges_raw(self) -> np.ndarray:
@@ -141,6 +145,8 @@ class LaserScan(ScanHeader):
         return self
 
     def ranges_raw(self) -> np.ndarray:
+        """Ranges as sent, as a fresh float64 array (null as NaN): from the binary decoder's float32
+        ranges if it kept them, else from the list."""
         source = self.__pydantic_private__["_ranges_source"].value
         return np.array(self.ranges, dtype=np.float64) if source is None else source.astype(np.float64)
 
@@ -182,9 +188,11 @@ class ScanFrame(ScanHeader):
 
     @classmethod
     def of_message(cls, scan: LaserScan) -> "ScanFrame":
+        """The frame of a LaserScan: its header, and its ranges as sent (null as NaN)."""
         return cls.of(scan.model_dump(exclude={"ranges"}), scan.ranges_raw())
 
     def ranges_raw(self) -> np.ndarray:
+        """Ranges as sent, as a fresh float64 array (NaN: no return)."""
         return self.__pydantic_private__["_ranges"].value.astype(np.float64)
 
     def message(self) -> LaserScan:
@@ -231,9 +239,11 @@ class VehicleState(Message):
     sliding: bool = Field(False, description="an axle's tires at their friction limit: the car slides")
 
     def wall_distance(self, side: int) -> Optional[float]:
+        """The true distance from the LiDAR to the nearest wall on `side` (+1 left, -1 right), m; None: none."""
         return self.wall_distance_left if side > 0 else self.wall_distance_right
 
     def mit_mean_abs_y(self, side: int) -> Optional[float]:
+        """The MIT test measure on `side` (+1 left, -1 right): mean |y| of its noise-free beams, m."""
         return self.mit_mean_abs_y_left if side > 0 else self.mit_mean_abs_y_right
 
 
@@ -310,9 +320,11 @@ class WallEstimate(Message):
         None, description="free travel along steering arcs, forward and in reverse (at low speed only)")
 
     def wall(self, side: int) -> Optional[WallLine]:
+        """The seed's fit of the wall on `side` (+1 left, -1 right)."""
         return self.left if side > 0 else self.right
 
     def robust(self, side: int) -> Optional[LineFeature]:
+        """The robust fit of the wall on `side` (+1 left, -1 right)."""
         return self.left_robust if side > 0 else self.right_robust
 
 
@@ -386,12 +398,18 @@ class ParamsUpdate(Message):
 
 
 class ParamsReply(Message):
+    """The answer to a parameter query (`<service>/params/get|set`, wall_follower/params): done or
+    refused, why, and the parameters in force after it."""
+
     ok: bool
     message: str
     params: dict
 
 
 class SafetyStatus(Message):
+    """The safety controller's verdict (safety/status): on each scan, and the fail-safe's stop
+    while no scan comes; stopping or not, why, and what it was judged on."""
+
     stamp: Stamp
     controller: str = "seed"
     engaged: bool = Field(description="True while the safety controller is publishing stops")
@@ -405,6 +423,9 @@ class SafetyStatus(Message):
 
 
 class MuxStatus(Message):
+    """What the mux forwarded and why (mux/status), with every output: the input in force, each
+    input's age, the locks engaged and the limits held to."""
+
     stamp: Stamp
     active: Optional[DriveSource] = Field(
         description="the input whose command is being forwarded; None = no valid input, stopping")
@@ -457,10 +478,15 @@ class ObstacleId(Message):
 
 
 class PlacedObstacle(Obstacle):
+    """An obstacle in the sim's world (SimStatus.obstacles), with the id that removes it."""
+
     id: int
 
 
 class SimControlReply(Message):
+    """The sim's answer to a control query (sim/pause, resume, reset, obstacles/add|remove): done or
+    refused, why, and the sim time and pause state after it; an added obstacle's id."""
+
     ok: bool
     message: str
     stamp: Stamp
