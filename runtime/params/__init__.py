@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any, ClassVar, Literal, Optional, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, Optional, TypeVar
 
 import numpy as np
 import yaml
@@ -40,7 +40,12 @@ class ParamError(ValueError):
 
 
 class Params(BaseModel):
+    """A parameter model: frozen; a name it does not declare is refused."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+P = TypeVar("P", bound=Params)
 
 
 def _role_schema(schema: dict[str, Any], model: type[RoleParams]) -> None:
@@ -66,6 +71,8 @@ class RoleParams(Params):
     registry: ClassVar[Any] = None  # the role's Registry (runtime/registry.py); it sets itself here
 
     controller: str
+    if TYPE_CHECKING:  # extra="allow": every instance has the dict; its values are the sections, validated
+        __pydantic_extra__: dict[str, Params]
 
     @classmethod
     def controllers(cls) -> tuple[str, ...]:
@@ -88,6 +95,13 @@ class RoleParams(Params):
     def sections(self) -> dict[str, Params]:
         """The tuning sections of these parameters, validated, by name."""
         return dict(self.__pydantic_extra__ or {})
+
+    def section(self, name: str, model: type[P]) -> P:
+        """The tuning section `name`, as its model `model` validated it; ParamError if there is none."""
+        tuning = self.__pydantic_extra__.get(name)
+        if not isinstance(tuning, model):
+            raise ParamError(f"no section {name!r} ({model.__name__}) in these parameters")
+        return tuning
 
     @property
     def tuning(self) -> Params | None:
@@ -151,6 +165,9 @@ class SingleTrackParams(Params):
 
 
 class CarParams(Params):
+    """car.yaml: the car's body, its limits, its speed loop and command timing, and how the sim moves
+    it (`model`); the sim drives this car and the controllers plan for it."""
+
     model: Literal["kinematic", "single_track"] = "kinematic"
     single_track: Optional[SingleTrackParams] = None
     wheelbase: Positive
@@ -244,6 +261,9 @@ class CarParams(Params):
 
 
 class LidarParams(Params):
+    """lidar.yaml: the LiDAR's beams, field of view, rate, range and noise, and the real sensor's
+    artifacts ray casting does not have (off unless a profile sets them)."""
+
     beams: Annotated[int, Field(ge=2)]
     field_of_view: Annotated[float, Field(gt=0.0, le=2 * math.pi)]
     rate_hz: Positive
@@ -274,18 +294,24 @@ class LidarParams(Params):
 
     @property
     def angle_min(self) -> float:
+        """rad, the first beam's: the field of view is centred on the heading."""
         return -self.field_of_view / 2
 
     @property
     def angle_increment(self) -> float:
+        """rad between neighbouring beams."""
         return self.field_of_view / (self.beams - 1)
 
     @property
     def beam_angles(self) -> np.ndarray:
+        """Each beam's angle, rad, as sensor_msgs/LaserScan defines them."""
         return beam_angles(self.angle_min, self.angle_increment, self.beams)
 
 
 class PerceptionParams(Params):
+    """perception.yaml: the seed's wall fit windows, the robust fits, the openings past a side wall's
+    end, the free lane ahead, and the local map (`local_map`)."""
+
     window_near: Angle = Field(description="window edge toward the front, for the left wall (mirrored for the right)")
     window_far: Angle = Field(description="window edge toward the side, for the left wall")
     max_fit_range: Positive
@@ -308,6 +334,9 @@ class PerceptionParams(Params):
 
 
 class LocalMapParams(Params):
+    """perception.yaml's `local_map` (services/perception/local_map.py): the scans it keeps and the
+    steering arcs it checks for free travel, forward and in reverse, at low speed."""
+
     keyframes: Annotated[int, Field(ge=1)]
     keyframe_spacing: Positive
     keyframe_turn: Positive
@@ -354,6 +383,9 @@ class PursuitParams(Params):
 
 
 class RecoveryParams(Params):
+    """wall_follower.yaml's `recovery`: when the car counts as stuck, and the multi-point turn that
+    gets it out (services/wall_follower/recovery.py), round every follower."""
+
     stuck_time: Positive
     progress_distance: Positive
     watch_gap: Positive
@@ -443,6 +475,9 @@ class MuxLockParams(Params):
 
 
 class MuxParams(Params):
+    """mux.yaml: the mux's inputs and heartbeat locks, the crawl speed a lock holds to, and how often
+    it re-publishes its output."""
+
     inputs: list[MuxInputParams] = Field(min_length=1)
     locks: list[MuxLockParams] = Field(default_factory=list)
     crawl_speed: NonNegative = Field(description="m/s: while a lock is engaged, what it does not mask is held to this")
@@ -462,6 +497,7 @@ class MuxParams(Params):
         return sorted(self.inputs, key=lambda i: -i.priority)
 
     def input(self, name: str) -> MuxInputParams:
+        """The input named `name`; KeyError naming the inputs otherwise."""
         for i in self.inputs:
             if i.name == name:
                 return i
@@ -475,6 +511,9 @@ class MuxParams(Params):
 
 
 class SimParams(Params):
+    """sim.yaml: the physics step, the clock (its period, realtime or lockstep, the time scale), the
+    maps, and the ground truth's beams."""
+
     physics_dt: Positive
     clock_period: Positive
     map: str
@@ -487,6 +526,9 @@ class SimParams(Params):
 
 
 class LockstepParams(Params):
+    """lockstep.yaml: the services the lockstep clock waits for after each scan, and how long (wall
+    s) it waits for an answer and for their first accounts."""
+
     services: Annotated[tuple[str, ...], Field(min_length=1)]
     answer_timeout: Positive
     start_timeout: Positive
@@ -501,6 +543,9 @@ def whole_steps(period: float, dt: float, what: str) -> int:
 
 
 class TeleopParams(Params):
+    """teleop.yaml: the keyboard teleop's steps per key press, its dead-man time and rates
+    (racecar/operate/teleop.py)."""
+
     speed_step: Positive
     steering_step: Positive
     deadman: Positive
@@ -512,6 +557,9 @@ Port = Annotated[int, Field(ge=0, le=65535)]
 
 
 class ViewParams(Params):
+    """view.yaml: where `racecar view`'s Foxglove server and web page listen, and what the page is
+    sent, how often."""
+
     host: str
     foxglove_port: Port
     web_port: Port
@@ -557,6 +605,9 @@ class CarProfile(Params):
 
 
 class HostParams(Params):
+    """host.yaml: what a process asks of the machine it runs on (runtime/host_tuning.py): the CPUs'
+    wake-up latency, and each process's SCHED_FIFO priority."""
+
     cpu_wake_latency_us: Optional[Annotated[int, Field(ge=0, le=2**31 - 1)]]
     # SCHED_FIFO priorities are 1..99 (sched(7)); a process not named runs under the normal scheduler.
     realtime_priority: dict[str, Optional[Annotated[int, Field(ge=1, le=99)]]] = Field(default_factory=dict)
@@ -577,8 +628,6 @@ FILES: dict[type[Params], str] = {
     HostParams: "host.yaml",
 }
 CARS_DIR = PARAM_DIR / "cars"  # one file per real car (CarProfile)
-
-P = TypeVar("P", bound=Params)
 
 
 def read_mapping(source: Path) -> dict[str, Any]:
