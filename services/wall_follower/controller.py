@@ -18,6 +18,9 @@ from services.wall_follower.plan import Plan
 
 
 class SeedPD:
+    """The seed's law on perception's least-squares fit of the followed wall, at `velocity`, the
+    steering clipped to the car's lock; straight ahead while that wall is not seen."""
+
     def __init__(self, params: WallFollowerParams, car: CarParams) -> None:
         self.params = params
         self.max_steering_angle = car.max_steering_angle
@@ -25,6 +28,7 @@ class SeedPD:
         self.last_stamp: float | None = None
 
     def update(self, estimate: WallEstimate) -> Plan:
+        """The steering for this scan's fit; the integral adds the error over the sim time since the last scan."""
         p, stamp = self.params, estimate.stamp
         wall = estimate.wall(p.side)
         if wall is None:  # nothing to follow: hold the wheel straight, keep going

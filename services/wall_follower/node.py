@@ -23,11 +23,15 @@ TELEOP = "teleop"  # the mux input a human drives on (mux.yaml)
 
 @dataclass(frozen=True)
 class FollowerConfig:
+    """The wall follower's configuration: its parameters (wall_follower.yaml), held to the car's limits, and the
+    car's (car.yaml)."""
+
     params: WallFollowerParams
     car: CarParams
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The follower's own flags: the controller, side, velocity and distance over the file's, and the files."""
     parser.add_argument("--controller", choices=FOLLOWERS.names(),
                         help="the wall follower (default: wall_follower.yaml's): pursuit (ours), seed (the report's "
                              "PD) or another registered in services/wall_follower/followers.py")
@@ -39,6 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def configure(args: argparse.Namespace) -> FollowerConfig:
+    """wall_follower.yaml with the flags on top, and car.yaml, validated before the bus is touched (ParamError:
+    a bad value, or a speed beyond the car's)."""
     overrides = {"controller": args.controller, "side": args.side, "velocity": args.velocity,
                  "desired_distance": args.desired_distance}
     car = load(CarParams, args.car_params)
@@ -46,6 +52,10 @@ def configure(args: argparse.Namespace) -> FollowerConfig:
 
 
 class FollowerService:
+    """The wall follower node: each WallEstimate on perception/wall to a command on drive/nav_0 and a status on
+    wall_follower/status; while teleop drives (mux/status) the car is not stuck; its parameters change at run
+    time (wall_follower/params, wall_follower/params/set)."""
+
     def __init__(self, node: Node, config: FollowerConfig) -> None:
         self.node = node
         self.car = config.car
@@ -62,6 +72,8 @@ class FollowerService:
                        optional=True)
 
     def on_wall(self, estimate: WallEstimate) -> None:
+        """Plan on this estimate and publish the command, then the status; sim time going back (a new sim)
+        starts the follower over."""
         if self.time.update(estimate.stamp):
             self.node.log.warning("sim time jumped back to %.3f s: a new sim, starting over", estimate.stamp)
             self.follower = make_follower(self.params, self.car)
@@ -71,8 +83,9 @@ class FollowerService:
         self.status_pub.put(plan.status(self.params, estimate.stamp))
 
     def on_mux(self, status: MuxStatus) -> None:
+        """While teleop is the mux's active input, the follower is held: not stuck, and no manoeuvre of ours."""
         if status.active == TELEOP:
-            self.follower.hold(status.stamp)  # a human is driving: not stuck, and no manoeuvre of ours
+            self.follower.hold(status.stamp)
 
     def on_params(self, update: FollowerParamsUpdate | None) -> ParamsReply:
         """Read (empty payload) or change the parameters; a change takes effect on the next scan."""
@@ -96,6 +109,7 @@ class FollowerService:
 
 
 def run(node: Node, config: FollowerConfig) -> None:
+    """Serve as the wall follower until shutdown."""
     FollowerService(node, config)
     node.announce()
     node.spin()

@@ -66,6 +66,10 @@ class Plan:
 
 
 class WallFollower(Protocol):
+    """What every wall follower is: built from the parameters and the car, it turns each scan's wall
+    estimate into a `Plan`."""
+
     params: WallFollowerParams  # may be replaced between scans (same controller and tuning)
 
-    def update(self, estimate: WallEstimate) -> Plan: ...
+    def update(self, estimate: WallEstimate) -> Plan:
+        """The plan for this scan's estimate: the command, and what the follower made of the walls."""

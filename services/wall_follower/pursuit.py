@@ -1,25 +1,7 @@
 """The new wall follower: pure pursuit of the path that runs `desired_distance`
 off the walls, planned from the robust wall fits, with the command delay
 compensated and the speed adapted to the curvature and the free distance.
-
-Why it beats the seed's PD on slope:
-- the path is built from robust lines (outliers, doorways and gaps do not bend
-  it), and at a concave corner it continues along the wall ahead, offset by the
-  same distance, so the look-ahead point rounds the corner and the car turns in
-  time instead of reacting once the wall is already close;
-- pure pursuit steers by the geometry of the look-ahead point: its lateral
-  offset is the distance error plus look-ahead times the heading error, and
-  the heading error is the derivative of the distance error (de/dt = v sin
-  heading), so this is a PD law on error and its rate, with the gains set by
-  the look-ahead instead of hand-tuned;
-- the car's pose is predicted over the command delay before planning, so
-  commands land where they were meant;
-- speed is capped by the path curvature (lateral acceleration) and by the
-  free distance ahead (braking);
-- both walls are seen: where the corridor is narrower than twice the desired
-  distance the car centres, and if the followed wall is lost it holds its
-  lane against the other wall until it returns.
-"""
+Why it beats the seed's PD: docs/services/wall-follower.md."""
 from __future__ import annotations
 
 import math
@@ -112,6 +94,12 @@ class Bridge:
 
 
 class Pursuit:
+    """Pure pursuit of the lane `desired_distance` off the followed wall's robust fit (centred in a
+    corridor too narrow for it, held against the other wall while ours is lost), rounding concave
+    corners and the ends of walls with openings to turn into, the line held across those it passes
+    by; it plans from the pose predicted over the command delay and its own latency, and caps the
+    speed by the path's curvature, the braking before a corner's arc and the free distance ahead."""
+
     def __init__(self, params: WallFollowerParams, car: CarParams) -> None:
         self.params = params
         self.car = car
@@ -123,9 +111,13 @@ class Pursuit:
 
     @property
     def tuning(self) -> PursuitParams:
-        return self.params.pursuit
+        """wall_follower.yaml's `pursuit` section."""
+        return self.params.section("pursuit", PursuitParams)
 
     def update(self, estimate: WallEstimate) -> Plan:
+        """This scan's plan: the wall and lane to follow, the turn ahead if any (a wrap, a corner; none
+        into a dead end), the path from the pose the command will take effect at, and its look-ahead
+        point to steer to; with no wall seen, straight ahead at no more than `blind_speed`."""
         p, k, car = self.params, self.tuning, self.car
         side = p.side
         ours, other = self._held(estimate), estimate.robust(-side)
@@ -204,7 +196,7 @@ class Pursuit:
                                                 estimate.stamp - last_stamp)
                 if self.bridge.remaining <= 0:
                     self.bridge = None
-        if ours is not None and self._passed_by(ours) and odometry is not None:
+        if ours is not None and ours.opening is not None and self._passed_by(ours) and odometry is not None:
             n = np.array(ours.normal)
             self.bridge = Bridge(n, ours.distance + float(n[0]) * car.lidar_x,
                                  ours.opening.start + ours.opening.width + car.length)
@@ -236,7 +228,7 @@ class Pursuit:
         visible = wall.distance * opening.width / opening.start if opening.start > 0 else math.inf
         return opening.depth >= k.opening_view_fraction * visible
 
-    def _corner(self, point: Vec, direction: Vec, front: LineFeature, offset: float, turn: int):
+    def _corner(self, point: Vec, direction: Vec, front: LineFeature, offset: float, turn: int) -> Turn | None:
         """The fillet of a concave corner, in the rear-axle frame; None if the
         wall ahead does not cross the path ahead."""
         k = self.tuning
@@ -262,12 +254,12 @@ class Pursuit:
         centre = start + np.array([-direction[1], direction[0]]) * turn * k.fillet_radius
         return Turn(start, centre, end, f_dir, k.fillet_radius)
 
-    def _wrap(self, wall: LineFeature, offset: float):
+    def _wrap(self, wall: LineFeature, offset: float) -> Turn | None:
         """The quarter turn round the forward end of the followed wall, from the
         lane beside it onto the lane `offset` off the wall's far side, when an
         opening the car can turn into starts there; else None."""
         k, opening = self.tuning, wall.opening
-        if not self._enterable(wall):
+        if opening is None or not self._enterable(wall):
             return None
         n = np.array(wall.normal)
         t, _ = forward_direction(*wall.normal)
@@ -297,7 +289,7 @@ class Pursuit:
             float(after[0]), float(after[1]), float(radius), float(origin[0]), float(origin[1]), yaw, k.path_step,
             k.path_length, k.apex_blend)
 
-    def _speed(self, curvature: float, estimate: WallEstimate, corner=None, origin: Vec | None = None,
+    def _speed(self, curvature: float, estimate: WallEstimate, corner: Turn | None = None, origin: Vec | None = None,
                blind: bool = False) -> float:
         p, k, car = self.params, self.tuning, self.car
         speed = p.velocity if not blind else min(p.velocity, k.blind_speed)

@@ -1,23 +1,8 @@
 """Never stuck: a supervisor round any wall follower that notices when the
-car makes no progress and gets it out by itself, reported as its own modes.
-
-- *Stuck*: the car has covered less than `progress_distance` (odometry) in
-  the last `stuck_time` s while the follower wanted to move (whatever held it:
-  the safety controller, its own braking for a wall right ahead), or it has
-  stopped with no forward arc open wider than `dead_end_clearance` (a dead
-  end: no need to wait).
-- *Turning round* (`FollowerMode.TURN_ROUND`): a multi-point turn. Legs alternate,
-  forward steering toward the turn and reverse steering away from it, so each
-  leg turns the car the same way; each takes the free arc (forward: from the
-  scan and the local map; reverse: only through space the local map has seen
-  free) that turns the car most, straight if no turning one is free, and runs
-  while it stays free, for at most `leg_length`. The turn goes away from the
-  followed wall (the left-hand rule: a dead end's walls are one wall), and it
-  ends when the car has turned `min_turn` and the way straight ahead is open
-  for `escape_clearance`, or after `max_legs` legs.
-- *Trapped* (`FollowerMode.TRAPPED`): no leg can move the car either way; it waits,
-  stopped, and tries again every scan.
-Teleop holding the car is not being stuck (`hold`)."""
+car makes no progress and gets it out by itself, reported as its own modes
+(`FollowerMode.TURN_ROUND`, `FollowerMode.TRAPPED`; when it is stuck and what
+the turn does: docs/services/wall-follower.md). Teleop holding the car is not
+being stuck (`hold`)."""
 from __future__ import annotations
 
 import math
@@ -50,6 +35,7 @@ class Recovering:
 
     @property
     def params(self) -> WallFollowerParams:
+        """The wrapped follower's parameters; set, they are its new ones."""
         return self.inner.params
 
     @params.setter
@@ -63,6 +49,8 @@ class Recovering:
         self.progress.clear()
 
     def update(self, estimate: WallEstimate) -> Plan:
+        """The wrapped follower's plan, or, once the car is stuck, the turn's command in its place until
+        the turn is done; held by teleop or asked to stand still, never a turn."""
         self._odometry(estimate)
         plan = self.inner.update(estimate)
         if estimate.stamp <= self.held_until:
