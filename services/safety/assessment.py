@@ -31,6 +31,8 @@ def motion(odom: Odometry | None, requested_speed: float, requested_steering: fl
 
 @dataclass(frozen=True)
 class Assessment:
+    """A safety policy's verdict on one scan: stop the car or not, why, and the figures it was judged on."""
+
     engaged: bool
     reason: str
     min_range: float | None  # nearest valid return, m (the seed: in its front cone)
@@ -47,6 +49,9 @@ class Assessment:
 
 
 class SafetyPolicy(Protocol):
+    """What every safety policy is: built from the parameters, the car and the scan period, it judges
+    each scan (`assess`) and is told when scans stop coming (`stale`)."""
+
     def assess(self, stamp: float, angles: np.ndarray, ranges: np.ndarray, moving: Motion,
                time_increment: float = 0.0) -> Assessment:
         """`ranges` has NaN for invalid beams; beam i was taken `i * time_increment` after `stamp`."""

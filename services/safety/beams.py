@@ -24,7 +24,9 @@ class PerBeams(Generic[T]):
         self._value: T | None = None
 
     def of(self, angles: np.ndarray) -> T:
-        if self._value is None or not (angles is self._angles or np.array_equal(angles, self._angles)):
+        """What `build` gives for `angles`: the last value, unless the angles have changed."""
+        known = self._angles
+        if self._value is None or known is None or not (angles is known or np.array_equal(angles, known)):
             self._angles = read_only(angles)
             self._value = self._build(self._angles)
         return self._value

@@ -14,6 +14,10 @@ from services.safety.policies import make_policy
 
 
 class SafetyCore:
+    """The safety controller, per message: each scan judged by the policy with the odometry of its
+    instant and navigation's last request before it; the fail-safe's stop once the clock runs on
+    `stale_timeout` past the last scan; a clock that jumps back (a new sim) starts it over."""
+
     def __init__(self, params: SafetyParams, car: CarParams, scan_period: float) -> None:
         self.params, self.car, self.scan_period = params, car, scan_period
         self.time = SimTime()
@@ -21,6 +25,7 @@ class SafetyCore:
         self.start_over()
 
     def start_over(self) -> None:
+        """A fresh policy, and nothing kept of the sim before: no odometry, no requests, no last scan."""
         self.policy = make_policy(self.params, self.car, self.scan_period)
         # By stamp (runtime/stamped.py): a scan is judged with the odometry of its instant (the policy
         # models the latency from there) and the navigation's last request before it, whatever order
@@ -36,9 +41,11 @@ class SafetyCore:
         self.policy = make_policy(params, self.car, self.scan_period)
 
     def on_odom(self, odom: Odometry) -> None:
+        """Keep the car's odometry, by its stamp."""
         self.odom.add(odom.stamp, odom)
 
     def on_nav(self, command: DriveCommand) -> None:
+        """Keep navigation's request (drive/nav_0), by its stamp."""
         self.requests.add(command.stamp, command)
 
     def assess(self, scan: ScanHeader) -> Assessment:
@@ -54,6 +61,7 @@ class SafetyCore:
         return self.policy.assess(scan.stamp, self.angles.of(scan), scan.ranges_array(), moving, scan.time_increment)
 
     def status(self, verdict: Assessment, stamp: float) -> SafetyStatus:
+        """The verdict as the status on safety/status, at `stamp`."""
         return verdict.status(stamp, self.params.controller)
 
     def on_scan(self, scan: ScanHeader) -> SafetyStatus:

@@ -1,28 +1,6 @@
 """Returns that move (another car), for the predictive stop (services/safety/predictive.py), which
 otherwise takes the world as static: which LiDAR returns belong to something moving, how fast, and
-where it can be until it has stopped.
-
-A scan's points (in the car's frame at its stamp, de-skewed) fall into clusters, broken where two
-neighbouring returns are more than `moving_cluster_gap` apart; a cluster no larger than a car
-(`moving_max_extent`) is an object, a larger one is a wall, and walls do not move. Each object is
-matched to the nearest object of the scan `moving_baseline` earlier, carried into this frame by the
-car's own motion: dead reckoning from the odometry (speed and steering), then a rotation fitted to
-the whole scan (trimmed least squares; most of what a LiDAR sees is walls), which takes up the yaw
-rate a slipping car's steering does not tell. Its velocity is its centroid's displacement over that
-time, if its size is the same (an object half revealed from behind a corner grows: that is not
-motion), and only across it if it is a line of returns (observable) unless both its ends are its
-own (free_ends: a car seen side-on, whose motion is along its side; less what its ends' beams
-explain, along_line); it moves if that speed is above
-`moving_min_speed`.
-
-Where it can be: another car reacts as ours does, so it comes to rest within the stopping distance
-ours would need at its speed; but it may not have seen ours yet (a car pulling out of a side corridor
-sees the car in the main one late), so for as long as our own stop takes it may also hold its speed
-(`moving_may_hold_speed`). Our stop must keep our car off every place the other can be until then:
-the segment from where it is to the farther of the two; for something drawing away along our
-heading, only where it would come to rest, so a car that drives away does not stop ours (as the
-longitudinal rule of responsibility-sensitive safety: each car keeps its own stop short of the
-other's)."""
+where it can be until it has stopped (how, and why: docs/services/safety.md)."""
 from __future__ import annotations
 
 import math
@@ -108,6 +86,9 @@ def along_line(line: np.ndarray, along: np.ndarray) -> np.ndarray:
 
 
 class MovingReturns:
+    """Returns that move, tracked from scan to scan: each point's ground velocity (`velocities`), and
+    the places a moving one can be until it has stopped, for the swept footprint to keep off (`reach`)."""
+
     def __init__(self, params: PredictiveParams, car: CarParams, scan_period: float, stale_timeout: float) -> None:
         """`stale_timeout`: a longer gap between two scans (the fail-safe's: the car is being stopped)
         forgets what was seen moving."""
@@ -117,13 +98,15 @@ class MovingReturns:
         self.last: tuple[float, float, float] | None = None  # (stamp, speed, curvature) of the latest scan
 
     def reset(self) -> None:
+        """Forget every scan seen: the car's motion since them is unknown."""
         self.history.clear()
         self.last = None
 
-    def _carry(self, stamp: float) -> None:
+    def _carry(self, stamp: float, latest: tuple[float, float, float]) -> None:
         """Carry the history into the frame of `stamp` by the car's own motion since the latest scan
-        (dead reckoning at that scan's speed and curvature); forget what is older than the baseline."""
-        last_stamp, speed, curvature = self.last
+        (dead reckoning at that scan's speed and curvature, `latest`: its stamp, speed and curvature);
+        forget what is older than the baseline."""
+        last_stamp, speed, curvature = latest
         ox, oy, oyaw = arc_pose(curvature, speed * (stamp - last_stamp))  # this frame's pose in the last one
         self.history = deque((t, np.column_stack(to_frame(q[:, 0], q[:, 1], ox, oy, oyaw)))
                              for t, q in self.history if stamp - t <= self.params.moving_baseline + TIME_SLACK_S)
@@ -141,7 +124,7 @@ class MovingReturns:
         if self.last is not None and not 0.0 < stamp - self.last[0] <= self.stale_timeout:
             self.reset()  # a gap (or time going back: a replay restarted): the car's motion is unknown
         if self.last is not None:
-            self._carry(stamp)
+            self._carry(stamp, self.last)
         self.last = (stamp, speed, curvature)
         then = self.history[0] if self.history else None
         self.history.append((stamp, points))
@@ -179,7 +162,7 @@ class MovingReturns:
 
     def reach(self, points: np.ndarray, velocity: np.ndarray, our_stop_time: float = 0.0) -> np.ndarray:
         """The static points, and for each moving one the places it can be until it has stopped, or
-        for `our_stop_time` (s, ours to come to rest) at its speed (see the module's docstring), on a
+        for `our_stop_time` (s, ours to come to rest) at its speed (docs/services/safety.md), on a
         grid of `moving_sample_step`: the points the swept footprint must not touch."""
         p, car = self.params, self.car
         speed = np.hypot(velocity[:, 0], velocity[:, 1])

@@ -21,12 +21,16 @@ DESCRIPTION = "Safety controller: publishes a stop on drive/safety while the car
 
 @dataclass(frozen=True)
 class SafetyConfig:
+    """The safety controller's configuration: its parameters (safety.yaml), the car's (car.yaml) and the scan
+    period, s (lidar.yaml's rate)."""
+
     params: SafetyParams
     car: CarParams
     scan_period: float
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The safety controller's own flags: the policy and the seed's threshold over the file's, and the files."""
     parser.add_argument("--controller", choices=POLICIES.names(),
                         help="the safety policy (default: safety.yaml's): predictive (ours), seed (threshold) or "
                              "another registered in services/safety/policies.py")
@@ -38,12 +42,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def configure(args: argparse.Namespace) -> SafetyConfig:
+    """safety.yaml with the flags on top, car.yaml, and lidar.yaml's scan period, validated before the bus is
+    touched."""
     seed = {"seed": {"threshold": args.threshold}} if args.threshold is not None else {}
     params = load(SafetyParams, args.params, {"controller": args.controller, **seed})
     return SafetyConfig(params, load(CarParams, args.car_params), 1.0 / load(LidarParams, args.lidar_params).rate_hz)
 
 
 class SafetyService:
+    """The safety node: scans, odometry and navigation's requests to the core; on each scan a stop on
+    drive/safety while it is engaged, then the status on safety/status; the fail-safe's stop on the clock; its
+    parameters change at run time (safety/params/set)."""
+
     def __init__(self, node: Node, config: SafetyConfig) -> None:
         self.config = config
         self.core = SafetyCore(config.params, config.car, config.scan_period)
@@ -58,18 +68,22 @@ class SafetyService:
         ParamServer(node, lambda: self.core.params, self.retune)
 
     def retune(self, params: SafetyParams) -> None:
+        """New parameters at run time: a fresh policy, judged from the next scan on."""
         self.config = replace(self.config, params=params)
         self.core.retune(params)
 
     def stop(self, stamp: float) -> None:
+        """A stop on drive/safety, stamped `stamp`, holding the steering the verdict assumed."""
         self.stop_pub.put(DriveCommand(stamp=stamp, speed=0.0, steering_angle=self.core.stop_steering, source="safety"))
 
     def publish(self, status: SafetyStatus) -> None:
+        """The status on safety/status, after a stop if it is engaged."""
         if status.engaged:
             self.stop(status.stamp)
         self.status_pub.put(status)
 
     def on_scan(self, scan: ScanFrame) -> None:
+        """Judge the scan: the stop first if engaged, then the status; each engagement and release logged."""
         was_engaged = self.engaged
         verdict = self.core.assess(scan)
         if verdict.engaged:  # the stop first: the status is built and sent after it, not on its way
@@ -81,6 +95,8 @@ class SafetyService:
                                verdict.reason)
 
     def on_clock(self, clock: Clock) -> None:
+        """Sim time going back (a new sim) starts the core over; no scan for `stale_timeout`: the fail-safe's
+        stop."""
         if self.core.jumped_back(clock.stamp):
             self.node.log.warning("sim time jumped back to %.3f s: a new sim, starting over", clock.stamp)
         stale = self.core.on_clock(clock.stamp)
@@ -89,6 +105,7 @@ class SafetyService:
 
 
 def run(node: Node, config: SafetyConfig) -> None:
+    """Serve as the safety controller until shutdown."""
     SafetyService(node, config)
     node.announce()
     node.spin()

@@ -43,11 +43,12 @@ class ThresholdSafety:
     """The seed's rule as a safety policy: memoryless, blind to the car's motion."""
 
     def __init__(self, params: SafetyParams, _car: CarParams | None = None, _scan_period: float = 0.0) -> None:
-        self.params = tuning = params.seed  # safety.yaml's section `seed`
+        self.params = tuning = params.section("seed", ThresholdParams)  # safety.yaml's section `seed`
         self._cone = PerBeams(lambda angles: FrontCone(angles, tuning.front_half_angle))
 
     def assess(self, _stamp: float, angles: np.ndarray, ranges: np.ndarray, _moving: Motion,
                _time_increment: float = 0.0) -> Assessment:
+        """The seed's rule on this scan: the nearest valid return in the front cone against the threshold."""
         return _verdict(self._cone.of(angles).nearest(ranges), self.params)
 
     def stale(self, stamp: float) -> None:

@@ -1,31 +1,7 @@
 """The predictive safety controller (the seed's future work: a velocity-
-dependent threshold and collision prediction).
-
-Each scan, it predicts how far the car needs to stop from its current speed:
-
-    d_stop = v * (command_delay + latency) + braking(v) + margin
-
-where braking(v) is the speed loop's distance to rest (CarParams.braking_distance: v^2 / (2 a_brake)
-at the limit, the loop's decay below its knee), with the delay and the car's figures from the car's
-parameter file, the same
-one the sim uses, so a changed car stays safe. A sweeping LiDAR's beams are first put in the
-car's frame of the scan's stamp (runtime.scan_geometry.deskew). It then sweeps the car's
-footprint along its path (the current steering, turning toward the steering
-already commanded at the servo's rate) and finds the arc length at which the
-footprint would first touch a LiDAR return. It stops the car when that
-contact is closer than d_stop plus what the car covers before the next scan
-(so the stop is never one scan late). A wall beside a curved path is not in
-the swept footprint and does not stop the car; a cone in the path does, even
-when it is outside the seed's +-30 degree cone.
-
-The stop is held until the path is clear for the stopping distance at the
-speed the navigation asks for, plus a release margin, and for at least
-`min_hold` seconds: released, the car would not need to brake again at once,
-so it does not oscillate between stop and go at the edge.
-
-F1TENTH's instantaneous time to collision, iTTC = r / max(-r_dot, 0) with
-r_dot = -v cos(beam angle), is reported beside it for comparison.
-"""
+dependent threshold and collision prediction): it stops the car when its
+footprint, swept along its path, would touch a LiDAR return nearer than the
+car needs to stop (the model, the hold: docs/services/safety.md)."""
 from __future__ import annotations
 
 import math
@@ -47,6 +23,8 @@ PRUNE_SLACK_M = 1e-6
 
 
 def stopping_distance(speed: float, car: CarParams, params: PredictiveParams) -> float:
+    """d_stop, m: from a stop decided at `speed` to rest, over the command delay and latency, the speed
+    loop's braking, and the margin."""
     return car.braking_distance(speed, car.command_delay + params.latency) + params.margin
 
 
@@ -80,8 +58,8 @@ def swept_contact(points: np.ndarray, curvature: float, car: CarParams, max_dist
         kappa = np.full_like(s, curvature)
     else:
         delta0, delta1 = math.atan(curvature * car.wheelbase), math.atan(target_curvature * car.wheelbase)
-        reach = car.max_steering_rate * (s / speed)  # how far the servo can have turned by then
-        delta = delta0 + np.clip(delta1 - delta0, -reach, reach)
+        turned = car.max_steering_rate * (s / speed)  # how far the servo can have turned by then
+        delta = delta0 + np.clip(delta1 - delta0, -turned, turned)
         kappa = np.tan(delta) / car.wheelbase
     yaw = np.concatenate([[0.0], np.cumsum(kappa[:-1] * step)])
     px = np.concatenate([[0.0], np.cumsum(np.cos(yaw[:-1] + kappa[:-1] * step / 2) * step)])
@@ -104,8 +82,15 @@ def swept_contact(points: np.ndarray, curvature: float, car: CarParams, max_dist
 
 
 class PredictiveSafety:
+    """The predictive stop: it sweeps the car's footprint along its steering arc (turning toward the
+    steering commanded) and stops the car when the first contact is nearer than d_stop at the speed a
+    stop would take effect at, plus a scan's travel. The stop holds for `min_hold` and until the path
+    is clear for d_stop at the requested speed (the car's, if faster) plus `release_margin`. With
+    `track_moving`, another car counts wherever it can be until it has stopped. A reverse asked for
+    while the car is not moving forward is let through."""
+
     def __init__(self, params: SafetyParams, car: CarParams, scan_period: float) -> None:
-        self.params = tuning = params.predictive  # safety.yaml's section `predictive`
+        self.params = tuning = params.section("predictive", PredictiveParams)  # safety.yaml's section `predictive`
         self.car = car
         self.scan_period = scan_period
         self.engaged_since: float | None = None
@@ -114,6 +99,7 @@ class PredictiveSafety:
 
     @property
     def engaged(self) -> bool:
+        """Whether it is stopping the car."""
         return self.engaged_since is not None
 
     def assess(self, stamp: float, angles: np.ndarray, ranges: np.ndarray, moving: Motion,
@@ -150,7 +136,7 @@ class PredictiveSafety:
             # good (the follower's multi-point turn backs only through space its local map saw free).
             self.engaged_since = None
             return Assessment(False, "reversing: the path ahead is not in the way", **measured)
-        if self.engaged:
+        if self.engaged_since is not None:
             clear = (distance is None or distance > release_needed) and stamp - self.engaged_since >= p.min_hold
             if clear:
                 self.engaged_since = None
