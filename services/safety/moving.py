@@ -98,7 +98,7 @@ class MovingReturns:
         self.last: tuple[float, float, float] | None = None  # (stamp, speed, curvature) of the latest scan
 
     def reset(self) -> None:
-        """Forget every scan seen: the car's motion since them is unknown."""
+        """Forget the scans seen so far: the car's motion since is unknown (a gap, time going back)."""
         self.history.clear()
         self.last = None
 
