@@ -8,6 +8,8 @@ import numpy as np
 from schemas import VehicleState
 
 CORRIDOR_MAX_WIDTH_M = 3.0  # a sample is in a corridor when the true left + right distances are within this
+STUCK_WINDOW_S = 5.0  # no progress for more than 5 s is stuck (the buildings suite's bound)
+PROGRESS_M = 0.1  # odometry over the window that counts as progress
 
 
 @dataclass(frozen=True)
@@ -109,3 +111,16 @@ def corridor_errors(states: list[VehicleState], side: int, desired: float) -> np
         target = min(desired, (left + right) / 2)
         errors.append(abs((left if side > 0 else right) - target))
     return np.array(errors)
+
+
+def stuck_time(states: list[VehicleState]) -> float:
+    """Sim seconds during which the car had covered less than PROGRESS_M in the last STUCK_WINDOW_S."""
+    if len(states) < 2:
+        return 0.0
+    t = np.array([s.stamp for s in states])
+    odometer = np.array([s.distance_driven for s in states])
+    watched = t >= t[0] + STUCK_WINDOW_S
+    before = np.interp(t[watched] - STUCK_WINDOW_S, t, odometer)
+    stuck = odometer[watched] - before < PROGRESS_M
+    dt = np.diff(t, prepend=t[0])[watched]
+    return round(float(dt[stuck].sum()), 3)

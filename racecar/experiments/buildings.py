@@ -28,13 +28,19 @@ from pathlib import Path
 import numpy as np
 
 from racecar.evaluation import floors
-from racecar.evaluation.metrics import CORRIDOR_MAX_WIDTH_M, corridor_errors, reached
+from racecar.evaluation.metrics import (
+    CORRIDOR_MAX_WIDTH_M,
+    PROGRESS_M,
+    STUCK_WINDOW_S,
+    corridor_errors,
+    reached,
+    stuck_time,
+)
 from racecar.evaluation.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.evaluation.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.screen import RunProgress
 from racecar.tables import cell, clock_note, markdown_table, write_csv
 from runtime.params import SafetyParams, WallFollowerParams, load
-from schemas import VehicleState
 from services.sim.courses import get_course
 from services.sim.maps import builtin, builtin_name, load_map
 from services.wall_follower.followers import FOLLOWERS
@@ -45,8 +51,6 @@ VELOCITIES = (1.0, 2.0, 3.0, 4.0)
 CONTROLLERS = FOLLOWERS.names()  # every registered wall follower: the seed's PD and pursuit
 LIDAR = DEFAULT_LIDAR
 DESIRED_M = 1.0
-STUCK_WINDOW_S = 5.0  # the issue's bound: no progress for more than 5 s is stuck
-PROGRESS_M = 0.1  # odometry over the window that counts as progress
 # The MIT test's score is 1 / (alpha * loss + 1); its alpha is not published (the TAs chose it so their
 # solution scores in the 90s), so this one is ours: 1 per metre, a loss of 0.1 m scores 0.91.
 MIT_ALPHA_PER_M = 1.0
@@ -125,17 +129,6 @@ def scenario(route: Route, controller: str, velocity: float, follower_params: Pa
     return LoadedScenario(Path("buildings.yaml"), s, follower, load(SafetyParams))
 
 
-def stuck_time(states: list[VehicleState]) -> float:
-    """Sim seconds during which the car had covered less than PROGRESS_M in the last STUCK_WINDOW_S."""
-    if len(states) < 2:
-        return 0.0
-    t = np.array([s.stamp for s in states])
-    odometer = np.array([s.distance_driven for s in states])
-    watched = t >= t[0] + STUCK_WINDOW_S
-    before = np.interp(t[watched] - STUCK_WINDOW_S, t, odometer)
-    stuck = odometer[watched] - before < PROGRESS_M
-    dt = np.diff(t, prepend=t[0])[watched]
-    return round(float(dt[stuck].sum()), 3)
 
 
 def row(route: Route, controller: str, velocity: float, record: RunRecord) -> Row:

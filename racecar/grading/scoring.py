@@ -24,14 +24,10 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import numpy as np
-
-from racecar.evaluation.metrics import reached
+from racecar.evaluation.metrics import reached, stuck_time
 from schemas import VehicleState
 
 ALPHA_PER_M = 10.0  # ours: a loss of 0.1 m halves the score (the MIT test's alpha is not published)
-STUCK_WINDOW_S = 5.0  # no progress for this long is stuck (racecar/experiments/buildings.py, the issue's bound)
-PROGRESS_M = 0.1  # odometry over the window that counts as progress (buildings.py)
 STOP_BAND_M = (0.2, 0.4)  # the seed's target gap, 0.3 +- 0.1 m (safety.yaml `margin`)
 STOP_FALLOFF_M = 1.0  # m beyond the band at which a stop scores 0
 FULL = 100.0
@@ -62,17 +58,6 @@ class CaseResult:
         return asdict(self)
 
 
-def stuck_time(states: list[VehicleState]) -> float:
-    """Sim seconds during which the car had covered less than PROGRESS_M in the last STUCK_WINDOW_S."""
-    if len(states) < 2:
-        return 0.0
-    t = np.array([s.stamp for s in states])
-    odometer = np.array([s.distance_driven for s in states])
-    watched = t >= t[0] + STUCK_WINDOW_S
-    before = np.interp(t[watched] - STUCK_WINDOW_S, t, odometer)
-    stuck = odometer[watched] - before < PROGRESS_M
-    dt = np.diff(t, prepend=t[0])[watched]
-    return round(float(dt[stuck].sum()), 3)
 
 
 def stopped_gap(states: list[VehicleState]) -> float | None:

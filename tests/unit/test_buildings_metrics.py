@@ -3,8 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from racecar.evaluation.metrics import corridor_errors
-from racecar.experiments.buildings import STUCK_WINDOW_S, stuck_time
+from racecar.evaluation.metrics import STUCK_WINDOW_S, corridor_errors, stuck_time
 from schemas import VehicleState
 
 
