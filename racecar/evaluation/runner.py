@@ -192,15 +192,17 @@ def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_d
 SERIES = (("safety", keys.SAFETY_STATUS), ("wall_follower", keys.FOLLOWER_STATUS), ("mux", keys.MUX_STATUS))
 
 
-def heard_everything(monitor: Observer, end_stamp: float, ended_at: float, strict: bool) -> None:
+def heard_everything(monitor: Observer, end_stamp: float, ended_at: float, strict: bool,
+                     series: tuple[tuple[str, str], ...] = SERIES) -> None:
     """Wait until the monitor holds the run's last state and every status the loop's services sent
     (their counts in a health report made after the run's end): the series a run's metrics are
     computed from arrive on keys of their own, in no order with the sim's status. `strict` (lockstep):
-    RunFailed if the monitor dropped any, for then the metrics would not be the run's."""
+    RunFailed if the monitor dropped any, for then the metrics would not be the run's. `series`: the
+    (service, key) pairs the metrics read."""
     def complete() -> bool:
         if not monitor.states or monitor.states[-1].stamp < end_stamp - 1e-9:
             return False
-        for service, key in SERIES:
+        for service, key in series:
             report = monitor.health.get(service)
             if report is None or report.wall_time < ended_at:
                 return False
@@ -209,7 +211,7 @@ def heard_everything(monitor: Observer, end_stamp: float, ended_at: float, stric
         return True
 
     monitor.wait_for(complete, STATUS_TIMEOUT_S, "every state and status of the run")
-    dropped = {key: monitor.node.counters[f"{key}.dropped"] for key in (keys.SIM_STATE, *(k for _, k in SERIES))}
+    dropped = {key: monitor.node.counters[f"{key}.dropped"] for key in (keys.SIM_STATE, *(k for _, k in series))}
     if strict and any(dropped.values()):
         raise RunFailed(f"the runner's monitor could not keep up and dropped {dropped}: its metrics would not "
                         "be the run's")

@@ -29,7 +29,15 @@ import zenoh
 
 from racecar.evaluation.metrics import scenario_metrics
 from racecar.evaluation.observer import Observer
-from racecar.evaluation.runner import STATUS_TIMEOUT_S, Clocking, interrupted, safety_stops, stack_spec
+from racecar.evaluation.runner import (
+    STATUS_TIMEOUT_S,
+    Clocking,
+    RunFailed,
+    heard_everything,
+    interrupted,
+    safety_stops,
+    stack_spec,
+)
 from racecar.evaluation.scenario import ScenarioError
 from racecar.grading.scoring import CaseResult, case_result
 from racecar.grading.suite import Case, LoadedSuite
@@ -305,23 +313,12 @@ class Grader:
 
 
 def _heard_everything(monitor: Observer, end_stamp: float, ended_at: float) -> None:
-    """Every state of the run and every safety status (the scores' inputs), counted against safety's
-    health report made after the end (runner.heard_everything, less the follower's status: a follower
-    of your own need not publish one)."""
-    sent = f"{keys.SAFETY_STATUS}.sent"
-
-    def complete() -> bool:
-        if not monitor.states or monitor.states[-1].stamp < end_stamp - 1e-9:
-            return False
-        report = monitor.health.get("safety")
-        return (report is not None and report.wall_time >= ended_at
-                and monitor.heard(keys.SAFETY_STATUS) >= report.counters.get(sent, 0))
-
-    monitor.wait_for(complete, STATUS_TIMEOUT_S, "every state and safety status of the run")
-    dropped = {k: monitor.node.counters[f"{k}.dropped"] for k in (keys.SIM_STATE, keys.SAFETY_STATUS)}
-    if any(dropped.values()):
-        raise GradeFailed(f"the grader's monitor could not keep up and dropped {dropped}: its scores would not be "
-                          "the run's")
+    """Every state of the run and every safety status (the scores' inputs): runner.heard_everything, less
+    the follower's status (a follower of your own need not publish one)."""
+    try:
+        heard_everything(monitor, end_stamp, ended_at, strict=True, series=(("safety", keys.SAFETY_STATUS),))
+    except RunFailed as exc:
+        raise GradeFailed(str(exc).replace("runner's", "grader's")) from None
 
 
 def _not_interrupted() -> None:
