@@ -1,6 +1,7 @@
 """docs/experiments/grading.md's three score tables, graded again (the whole suite three times: 2-6
-minutes on 2 cores; `.venv/bin/python -m pytest tests/grading`, .ci/run): in lockstep each row is the
-same every time its command runs, so the page's rows are what the commands print today."""
+minutes on 2 cores; `.venv/bin/python -m pytest tests/grading` after a change to a follower, the safety
+controller or the suite; not in .ci/run, for its time): in lockstep each row is the same every time its
+command runs, so the page's rows are what the commands print today."""
 from __future__ import annotations
 
 import re

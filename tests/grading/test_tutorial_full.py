@@ -1,6 +1,6 @@
 """docs/tutorial.md's commands, the slow ones too (the whole suite graded, a minute or two on 2 cores):
-run on their own (`.venv/bin/python -m pytest tests/grading`, .ci/run), beside the default run's
-tests/integration/test_tutorial.py."""
+run on their own (`.venv/bin/python -m pytest tests/grading`; not in .ci/run, for its time), beside the
+default run's tests/integration/test_tutorial.py, which runs the rest."""
 from __future__ import annotations
 
 import shutil
