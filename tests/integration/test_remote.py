@@ -144,6 +144,11 @@ def test_a_partition_mid_drive_brings_the_car_to_rest_and_the_backlog_is_not_exe
         proxy.heal()
         mon.wait_for(lambda: mon.health["mux"].counters.get("drive/teleop.stale", 0) > stale_before, TIMEOUT_S,
                      "the held-up commands to arrive and be refused")
+        # The mux's health report can come over the healed link before the car's states since: judge the
+        # car on a mux timeout's worth of them.
+        refused_at = mon.states[-1].stamp
+        mon.wait_for(lambda: mon.states[-1].stamp > max(refused_at, healed) + timeout, TIMEOUT_S,
+                     "the car's states after the healing")
         after = [s for s in mon.states if s.stamp > healed]
         stale = mon.health["mux"].counters["drive/teleop.stale"] - stale_before
         print(f"after healing: {stale} held-up teleop commands refused as stale, max speed "
