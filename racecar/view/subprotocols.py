@@ -30,6 +30,8 @@ from collections import Counter
 from dataclasses import dataclass
 from http import HTTPStatus
 
+from racecar.view.event_loop import run_until_stopped
+
 SDK_SUBPROTOCOL = "foxglove.sdk.v1"  # the only name foxglove-sdk's server accepts
 LEGACY_SUBPROTOCOL = "foxglove.websocket.v1"  # the protocol's first name: FoxgloveClient.SUPPORTED_SUBPROTOCOL
 PROTOCOL_FIELD = b"sec-websocket-protocol"
@@ -254,16 +256,7 @@ class HandshakeFront:
     # -- the loop's thread -------------------------------------------------------------------------
 
     def _run(self) -> None:
-        asyncio.set_event_loop(self._loop)
-        try:
-            self._loop.run_forever()
-        finally:
-            tasks = asyncio.all_tasks(self._loop)
-            for task in tasks:
-                task.cancel()
-            if tasks:
-                self._loop.run_until_complete(asyncio.gather(*tasks, return_exceptions=True))
-            self._loop.close()
+        run_until_stopped(self._loop)
 
     async def _start(self, listening: socket.socket) -> asyncio.Server:
         return await asyncio.start_server(self._accept, sock=listening)

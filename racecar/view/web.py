@@ -33,6 +33,7 @@ from websockets.exceptions import ConnectionClosed, ConnectionClosedError
 from websockets.frames import CloseCode
 from websockets.http11 import Request, Response
 
+from racecar.view.event_loop import run_until_stopped
 from runtime import keys
 from runtime.params import CarParams, ViewParams, load
 from schemas import LaserScan, OccupancyMap, SimStatus, VehicleState
@@ -243,16 +244,7 @@ class WebView:
     # -- the loop's thread -------------------------------------------------------------------------
 
     def _run(self) -> None:
-        asyncio.set_event_loop(self._loop)
-        try:
-            self._loop.run_forever()
-        finally:
-            tasks = asyncio.all_tasks(self._loop)
-            for task in tasks:
-                task.cancel()
-            if tasks:
-                self._loop.run_until_complete(asyncio.gather(*tasks, return_exceptions=True))
-            self._loop.close()
+        run_until_stopped(self._loop)
 
     async def _start(self, host: str, port: int) -> tuple[Server, asyncio.Task]:
         server = await serve(self._serve, host, port, process_request=self._http,
