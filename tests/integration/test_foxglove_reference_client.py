@@ -13,7 +13,6 @@ import fcntl
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -23,6 +22,7 @@ import pytest
 from racecar.stack.launch import free_port, wait_for_port
 from racecar.view.foxglove_live import MAP_TOPIC, SCAN_TOPIC, TF_TOPIC
 from racecar.view.subprotocols import LEGACY_SUBPROTOCOL, SDK_SUBPROTOCOL
+from tests.integration.view_process import interrupt
 
 pytest.importorskip("foxglove")
 
@@ -35,7 +35,6 @@ CLIENT_SCRIPT = Path(__file__).with_name("foxglove_ws_client.cjs")
 START_TIMEOUT_S = 30.0  # the view's process: Python, zenoh and the sdk imported, the session opened (a loaded machine)
 CLIENT_TIMEOUT_S = 20.0  # the client's own deadline: connect, subscribe, one message of each topic (40 Hz, the map)
 CLIENT_EXIT_SLACK_S = 10.0  # node's start-up and its clean close, beyond its own deadline
-EXIT_TIMEOUT_S = 10.0  # SIGINT to exit: the loop looks every 0.2 s, closing the servers takes a moment
 MIN_MESSAGES = 1  # of each topic: the map is sent once per subscription
 EXPECTED_SCHEMAS = {SCAN_TOPIC: "foxglove.LaserScan", TF_TOPIC: "foxglove.FrameTransforms", MAP_TOPIC: "foxglove.Grid"}
 
@@ -108,14 +107,7 @@ def test_foxglove_reference_client_connects_with_either_subprotocol_name(stack_f
                 if client.poll() is None:
                     client.kill()
                     client.wait()
-            if view.poll() is None:
-                view.send_signal(signal.SIGINT)
-            try:
-                code = view.wait(timeout=EXIT_TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                view.kill()
-                code = "killed: no exit within the timeout"
-            _, view_err = view.communicate()
+            code, _, view_err = interrupt(view)
         assert code == 0, f"racecar view exited {code} on SIGINT:\n{view_err}"
     for offered, (client_code, report, client_err) in results.items():
         print(f"{offered}: exit {client_code}: {json.dumps(report)}")  # shown with -s, or beside a failure

@@ -7,7 +7,6 @@ from __future__ import annotations
 import base64
 import json
 import math
-import signal
 import struct
 import subprocess
 import sys
@@ -22,6 +21,7 @@ from runtime import keys
 from runtime.occupancy import decode_grid
 from runtime.params import CarParams, LidarParams, load
 from schemas import LaserScan, OccupancyMap
+from tests.integration.view_process import interrupt
 
 websockets_sync = pytest.importorskip("websockets.sync.client")
 pytest.importorskip("foxglove")
@@ -33,7 +33,6 @@ SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 MESSAGE_DATA, TIME = 0x01, 0x02  # binary opcodes, server to client
 START_TIMEOUT_S = 30.0  # the view's process: Python, zenoh and the sdk imported, the session opened (a loaded machine)
 RECEIVE_TIMEOUT_S = 20.0  # a message the stack sends at 40 Hz, through a loaded machine
-EXIT_TIMEOUT_S = 10.0  # SIGINT to exit: the loop looks every 0.2 s, closing the server and session takes a moment
 DRIVE_CHECK_S = 1.0  # sim seconds between the two transforms compared
 MIN_MOVE_M = 0.5  # at 1 m/s for DRIVE_CHECK_S, with a slow start
 RANGE_TOLERANCE = 1e-9  # ranges go through JSON and protobuf doubles: equal but for float formatting
@@ -202,13 +201,6 @@ def test_foxglove_client_sees_the_scan_the_map_and_the_car_moving(stack_factory)
         finally:
             if client is not None:
                 client.close()
-            if view.poll() is None:
-                view.send_signal(signal.SIGINT)
-            try:
-                code = view.wait(timeout=EXIT_TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                view.kill()
-                code = "killed: no exit within the timeout"
-            out, err = view.communicate()
+            code, out, err = interrupt(view)
         assert code == 0, f"racecar view exited {code} on SIGINT:\n{err}"
         assert f"ws://127.0.0.1:{port}" in out
