@@ -20,7 +20,7 @@ from runtime import keys
 from runtime.bus import Shutdown
 from runtime.host_tuning import LOCKSTEP_PROFILE
 from runtime.params import CarParams, LockstepParams, load
-from schemas import FollowerStatus, MuxStatus, SafetyStatus, VehicleState
+from schemas import FollowerStatus, MuxStatus, SafetyStatus, SimStatus, VehicleState
 from services.wall_follower.limits import check_speeds
 
 STATUS_TIMEOUT_S = 5.0  # wall seconds to wait for the sim's closing status
@@ -161,11 +161,7 @@ def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_d
                          progress=lambda: monitor.states[-1].stamp if monitor.states else None,
                          stall_s=clocking.stall_s)
         ended_at = time.time()
-        monitor.sim_control(keys.SIM_PAUSE)
-        final_scans = monitor.states[-1].stamp
-        status = monitor.wait_for(lambda: monitor.sim_status if monitor.sim_status and
-                                  monitor.sim_status.stamp >= final_scans else None,
-                                  STATUS_TIMEOUT_S, "the sim's closing status")
+        status = pause_for_closing_status(monitor)
         heard_everything(monitor, status.stamp, ended_at, strict=clocking.lockstep)
         limit = s.time_limit + 1e-9
         states = [st for st in monitor.states if st.stamp <= limit]
@@ -190,6 +186,15 @@ def run_scenario(loaded: LoadedScenario, clocking: Clocking | None = None, log_d
 
 
 SERIES = (("safety", keys.SAFETY_STATUS), ("wall_follower", keys.FOLLOWER_STATUS), ("mux", keys.MUX_STATUS))
+
+
+def pause_for_closing_status(monitor: Observer) -> SimStatus:
+    """Pause the sim at a run's end and wait for its status of that instant (or later)."""
+    monitor.sim_control(keys.SIM_PAUSE)
+    final = monitor.states[-1].stamp
+    return monitor.wait_for(lambda: monitor.sim_status if monitor.sim_status and
+                            monitor.sim_status.stamp >= final else None,
+                            STATUS_TIMEOUT_S, "the sim's closing status")
 
 
 def heard_everything(monitor: Observer, end_stamp: float, ended_at: float, strict: bool,

@@ -30,11 +30,11 @@ import zenoh
 from racecar.evaluation.metrics import scenario_metrics
 from racecar.evaluation.observer import Observer
 from racecar.evaluation.runner import (
-    STATUS_TIMEOUT_S,
     Clocking,
     RunFailed,
     heard_everything,
     interrupted,
+    pause_for_closing_status,
     safety_stops,
     stack_spec,
 )
@@ -296,11 +296,7 @@ class Grader:
                          progress=lambda: monitor.states[-1].stamp if monitor.states else None,
                          stall_s=clocking.stall_s)  # a run fails on standing still, not on a slow machine
         ended_at = time.time()
-        monitor.sim_control(keys.SIM_PAUSE)
-        final = monitor.states[-1].stamp
-        status = monitor.wait_for(lambda: monitor.sim_status if monitor.sim_status and
-                                  monitor.sim_status.stamp >= final else None,
-                                  STATUS_TIMEOUT_S, "the sim's closing status")
+        status = pause_for_closing_status(monitor)
         _heard_everything(monitor, status.stamp, ended_at)
         limit = case.time_limit + 1e-9
         states = [s for s in monitor.states if s.stamp <= limit]
