@@ -124,3 +124,34 @@ def stuck_time(states: list[VehicleState]) -> float:
     stuck = odometer[watched] - before < PROGRESS_M
     dt = np.diff(t, prepend=t[0])[watched]
     return round(float(dt[stuck].sum()), 3)
+
+
+LAP_RADIUS_M = 1.0  # back within this of the start is a lap done: the width of a lane either side of the car
+LAP_MIN_DISTANCE_M = 10.0  # m driven before a return counts as a lap: longer than any start's own surroundings
+
+
+def mean_speed(states: list[VehicleState]) -> float | None:
+    """Distance driven over sim time, m/s, from the first state to the last (the stops included)."""
+    if len(states) < 2 or states[-1].stamp <= states[0].stamp:
+        return None
+    return _round((states[-1].distance_driven - states[0].distance_driven) / (states[-1].stamp - states[0].stamp))
+
+
+def lap_time(states: list[VehicleState]) -> float | None:
+    """Sim seconds from the first state to the car's first return within LAP_RADIUS_M of where it started,
+    after at least LAP_MIN_DISTANCE_M driven; None if it never came round."""
+    if not states:
+        return None
+    first = states[0]
+    start = (first.x, first.y, LAP_RADIUS_M)
+    for s in states:
+        if s.distance_driven - first.distance_driven >= LAP_MIN_DISTANCE_M and reached(s, start):
+            return _round(s.stamp - first.stamp)
+    return None
+
+
+def time_to_end(states: list[VehicleState], end: tuple[float, float, float] | None) -> float | None:
+    """Sim seconds from the first state to the first in the end zone; None with no zone or never reached."""
+    if end is None or not states:
+        return None
+    return next((_round(s.stamp - states[0].stamp) for s in states if reached(s, end)), None)

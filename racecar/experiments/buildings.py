@@ -30,11 +30,15 @@ import numpy as np
 from racecar.evaluation import floors
 from racecar.evaluation.metrics import (
     CORRIDOR_MAX_WIDTH_M,
+    LAP_RADIUS_M,
     PROGRESS_M,
     STUCK_WINDOW_S,
     corridor_errors,
+    lap_time,
+    mean_speed,
     reached,
     stuck_time,
+    time_to_end,
 )
 from racecar.evaluation.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.evaluation.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
@@ -116,6 +120,8 @@ class Row:
     reached_end: bool | None
     safety_stops: int
     clock: str = ""  # which clock made the run (lockstep, realtime)
+    lap_time_s: float | None = None  # to the first lap's end or, on a route with one, to the end zone
+    mean_speed_mps: float | None = None  # distance over the run's sim time, the stops included
 
 
 def scenario(route: Route, controller: str, velocity: float, follower_params: Path | None = None) -> LoadedScenario:
@@ -141,7 +147,9 @@ def row(route: Route, controller: str, velocity: float, record: RunRecord) -> Ro
                record.metrics["collided"], stuck_time(states),
                r4(errors.mean()) if errors.size else None, r4(errors.max()) if errors.size else None,
                r4(loss), r4(1.0 / (MIT_ALPHA_PER_M * loss + 1.0)) if loss is not None else None,
-               any(reached(s, route.end) for s in states) if route.end else None, record.metrics["safety_stops"])
+               any(reached(s, route.end) for s in states) if route.end else None, record.metrics["safety_stops"],
+               lap_time_s=time_to_end(states, route.end) if route.end else lap_time(states),
+               mean_speed_mps=mean_speed(states))
 
 
 Trace = list[tuple[float, float, bool]]  # a run's path for the plots: x, y, collided
@@ -200,17 +208,21 @@ def run(out: Path | None, clocking: Clocking, maps, velocities, controllers, pro
 # ------------------------------------------------------------------ output
 def markdown(rows: list[Row]) -> str:
     head = ("route", "controller", "v (m/s)", "distance (m)", "collided", "stuck (s)", "mean \\|error\\| (m)",
-            "max \\|error\\| (m)", "MIT loss (m)", "MIT score", "end reached", "safety stops")
+            "max \\|error\\| (m)", "MIT loss (m)", "MIT score", "end reached", "safety stops", "lap / to end (s)",
+            "mean speed (m/s)")
     table = markdown_table(head, ([x.route, x.controller, f"{x.velocity:g}", f"{x.distance_m:.1f}", cell(x.collided),
                                    f"{x.stuck_s:g}", cell(x.mean_abs_error_m), cell(x.max_abs_error_m),
-                                   cell(x.mit_loss_m), cell(x.mit_score), cell(x.reached_end), str(x.safety_stops)]
+                                   cell(x.mit_loss_m), cell(x.mit_score), cell(x.reached_end), str(x.safety_stops),
+                                   cell(x.lap_time_s), cell(x.mean_speed_mps)]
                                   for x in rows))
     return table + (
         f"\n\nRealistic LiDAR (lidar_realistic.yaml). Errors on corridor samples (true left + right distance "
         f"at most {CORRIDOR_MAX_WIDTH_M:g} m), against the desired {DESIRED_M:g} m or half the corridor where it is "
         f"narrower; stuck: sim seconds with less than {PROGRESS_M:g} m of progress in the last "
         f"{STUCK_WINDOW_S:g} s; MIT loss: mean |mean |y| of the side beams within 1.5 m ahead - desired|, "
-        f"score 1 / ({MIT_ALPHA_PER_M:g}/m * loss + 1).\n") + clock_note(rows)
+        f"score 1 / ({MIT_ALPHA_PER_M:g}/m * loss + 1); lap: sim seconds to the first return within "
+        f"{LAP_RADIUS_M:g} m of the start (to the end zone on routes with one); mean speed: distance over "
+        f"sim time, stops included.\n") + clock_note(rows)
 
 
 def write_outputs(rows: list[Row], traces: dict, out: Path) -> None:

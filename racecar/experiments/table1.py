@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from racecar.evaluation.metrics import settle_time, wall_error_series
+from racecar.evaluation.metrics import mean_speed, settle_time, time_to_end, wall_error_series
 from racecar.evaluation.runner import Clocking, RunRecord, chosen_clock, run_scenario
 from racecar.evaluation.scenario import DEFAULT_LIDAR, LoadedScenario, Scenario
 from racecar.screen import RunProgress
@@ -55,13 +55,13 @@ class Row:
     estimated_min_error_m: float | None = None
     estimated_avg_error_m: float | None = None
     car_model: str = ""  # the car's model (car.yaml `model`): kinematic, single_track
+    time_to_end_s: float | None = None  # sim seconds from the start to the end zone
+    mean_speed_mps: float | None = None  # distance over the run's sim time, the stops included
 
 
 def scenario(controller: str, velocity: float, lidar: str = DEFAULT_LIDAR) -> LoadedScenario:
     """One run of the protocol: a pass of the U-course on the right (outer) wall at `velocity`."""
-    course = u_course()
-    start = course.starts["right"]
-    end_x, end_y, end_radius = course.ends["right"]
+    course, start, (end_x, end_y, end_radius) = course_ends()
     s = Scenario(map=builtin(course.name), start={"x": start.x, "y": start.y, "yaw": start.yaw},
                  follower={"side": -1, "velocity": velocity, "desired_distance": 1.0},
                  end={"x": end_x, "y": end_y, "radius": end_radius},
@@ -83,7 +83,16 @@ def estimated_errors(record: RunRecord, desired: float) -> dict[str, float | Non
 
 
 def row(controller: str, velocity: float, record: RunRecord, desired: float = 1.0) -> Row:
-    return replace(ground_truth_row(controller, velocity, record, desired), **estimated_errors(record, desired))
+    states = [s for s in record.states if not s.paused]
+    _, _, end = course_ends()
+    return replace(ground_truth_row(controller, velocity, record, desired), **estimated_errors(record, desired),
+                   time_to_end_s=time_to_end(states, end), mean_speed_mps=mean_speed(states))
+
+
+def course_ends() -> tuple:
+    """The U-course's right-wall start and end zone: (course, start, (x, y, radius))."""
+    course = u_course()
+    return course, course.starts["right"], course.ends["right"]
 
 
 def ground_truth_row(controller: str, velocity: float, record: RunRecord, desired: float = 1.0) -> Row:
@@ -119,7 +128,9 @@ def run(out: Path | None, clocking: Clocking, velocities=VELOCITIES, controllers
 # ------------------------------------------------------------------ output
 def markdown(rows: list[Row]) -> str:
     head = ("controller", "velocity (m/s)", "max error (m)", "min error (m)", "average error (m)", "mean abs error (m)",
-            "RMS error (m)", "settle within 0.1 m (s)", "collided", "safety stops", "late commands",
+            "RMS error (m)", "settle within 0.1 m (s)", "collided", "safety stops", "to the end (s)",
+            "mean speed (m/s)",
+            "late commands",
             "as the seed measured: max / min / average (m)", "seed report: max / min / average (m)")
     cells = []
     for x in rows:
@@ -127,7 +138,7 @@ def markdown(rows: list[Row]) -> str:
         seed_text = f"{seed[0]:.2f} / {seed[1]:.0f} / {seed[2]:.3f}" if seed else ""
         cells.append([x.controller, f"{x.velocity:g}", cell(x.max_error_m), cell(x.min_error_m), cell(x.avg_error_m),
                       cell(x.mean_abs_error_m), cell(x.rms_error_m), cell(x.settle_time_s), cell(x.collided),
-                      str(x.safety_stops), cell(x.late_commands),
+                      str(x.safety_stops), cell(x.time_to_end_s), cell(x.mean_speed_mps), cell(x.late_commands),
                       f"{cell(x.estimated_max_error_m)} / {cell(x.estimated_min_error_m)} / "
                       f"{cell(x.estimated_avg_error_m)}", seed_text])
     models = sorted({x.car_model for x in rows if x.car_model})
