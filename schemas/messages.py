@@ -300,6 +300,15 @@ class ArcClearance(Message):
                                         "horizon)")
 
 
+class PathClearance(Message):
+    """How far the car may drive, as the predictive safety controller judges it, if it is steered to one
+    steering angle now: its footprint swept from the steering at the scan, turning toward `steering` at
+    the servo's rate (runtime/swept.py), to the first LiDAR return."""
+
+    steering: Finite = Field(description="the steering angle commanded, rad, + to the left")
+    distance: Finite = Field(description="rear-axle travel to the first contact, m (at most perception's horizon)")
+
+
 class WallEstimate(Message):
     """Perception's view of the walls, per scan: the seed's least-squares fits
     (`left`, `right`), the robust fits (`left_robust`, `right_robust`, and the
@@ -318,6 +327,9 @@ class WallEstimate(Message):
     odometry: Optional[Odometry] = Field(None, description="the car's measured motion when the scan came")
     clearance: Optional[list[ArcClearance]] = Field(
         None, description="free travel along steering arcs, forward and in reverse (at low speed only)")
+    path_clearance: Optional[list[PathClearance]] = Field(
+        None, description="free travel per steering command, as the safety controller sweeps it, from "
+                          "full right to full left lock")
 
     def wall(self, side: int) -> Optional[WallLine]:
         """The seed's fit of the wall on `side` (+1 left, -1 right)."""
@@ -346,6 +358,18 @@ class FollowerMode(StrEnum):
     TRAPPED = "trapped"  # stuck, and no leg can move the car: waiting
 
 
+class SpeedLimit(StrEnum):
+    """Which limit set the follower's speed (FollowerStatus.speed_limit; services/wall_follower/speed_plan.py);
+    on the wire, the value."""
+
+    CRUISE = "cruise"  # the top speed asked for: wall_follower.yaml `velocity`
+    CURVATURE = "curvature"  # the lateral acceleration on the arc steered
+    CORNER = "corner"  # braking in time for a corner's arc ahead
+    BRAKING = "braking"  # stopping within the free travel ahead, before the safety controller would
+    BLIND = "blind"  # no wall seen: blind_speed
+    MINIMUM = "minimum"  # the slowest the curve limits may make the car: min_speed
+
+
 class FollowerStatus(Message):
     """What the wall follower estimated and decided, per scan."""
 
@@ -357,6 +381,8 @@ class FollowerStatus(Message):
     speed: Finite
     steering_angle: Finite
     mode: FollowerMode
+    speed_limit: Optional[SpeedLimit] = Field(None, description="pursuit: which limit set `speed`; None: the "
+                                                                "follower does not say (seed, a manoeuvre)")
     path: Optional[list[tuple[Finite, Finite]]] = Field(
         None, max_length=MAX_PATH_POINTS,
         description="pursuit: the planned path, a point every few decimetres from the car's foot point on, in the "

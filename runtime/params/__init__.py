@@ -331,6 +331,16 @@ class PerceptionParams(Params):
     opening_check_length: Positive
     opening_tolerance: Positive
     local_map: LocalMapParams
+    path_clearance: PathClearanceParams
+
+
+class PathClearanceParams(Params):
+    """perception.yaml's `path_clearance` (services/perception/path_clearance.py): the steering
+    commands the free travel is worked out for, and how far."""
+
+    steerings: Annotated[int, Field(ge=3)]
+    horizon: Positive
+    step: Positive
 
 
 class LocalMapParams(Params):
@@ -362,6 +372,9 @@ class PursuitParams(Params):
     max_lateral_acceleration: Positive
     planning_deceleration: Positive
     stop_margin: NonNegative
+    clearance_margin: NonNegative
+    steering_band: NonNegative
+    max_steering_aside: NonNegative
     min_speed: NonNegative
     blind_speed: NonNegative
     fillet_radius: Positive

@@ -39,3 +39,12 @@ local_map:
   max_speed: 0.75              # m/s, the arcs are computed only below this speed: stops and the manoeuvres' legs
                                #   (wall_follower.yaml recovery speed 0.5), not the 1 m/s cruise, which never reads them
                                #   (they were 7.5 ms a scan there: benchmarks.pipeline); scans are kept always
+# The free travel per steering command (services/perception/path_clearance.py), ours: the wall
+# follower plans its speed on it, swept as the predictive safety controller sweeps (runtime/swept.py).
+path_clearance:
+  steerings: 17                # steering commands, evenly from full right to full left lock: 0.0425 rad apart at
+                               #   car.yaml's 0.34, a curvature step of 0.13 1/m, under which the swept footprint
+                               #   of a 1 m lane's corner moves by less than the 0.1 m margin of wall_follower.yaml
+  horizon: 5.0                 # m of travel checked: safety's envelope at the 4 m/s top speed is 3.1 m with the
+                               #   speed loop's lag (runtime/stopping.py), and a lap's corners are planned from 4 m
+  step: 0.02                   # m between swept poses: safety.yaml's sweep_step, so both see the same contact

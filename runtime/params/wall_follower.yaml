@@ -17,8 +17,18 @@ pursuit:
   processing_latency: 0.01         # s, scan to command on the bus, added to the car's command_delay for the prediction
   corner_range: 6.0                # m, a wall ahead closer than this is planned around
   max_lateral_acceleration: 4.7    # m/s^2, speed cap on curves: v <= sqrt(a / curvature)
-  planning_deceleration: 2.9       # m/s^2, speed cap from the free distance ahead: v <= sqrt(2 a d), below the 3.5 braking limit
-  stop_margin: 0.3                 # m, free distance kept ahead of the front bumper
+  planning_deceleration: 2.9       # m/s^2, the braking curve the speed plan follows into a corner or toward what is ahead:
+                                   #   below car.yaml's 3.5 limit, so the speed loop keeps up with it
+  clearance_margin: 0.1            # m of free travel kept beyond what the safety controller needs at the next scan
+                                   #   (services/wall_follower/speed_plan.py): the sweep between two of perception's
+                                   #   steering commands, and the steering still turning at the next scan
+  steering_band: 0.03              # rad either side of the steering commanded whose sweeps bound the speed too: the
+                                   #   pursuit's command wavers by about this much from scan to scan on a straight
+  max_steering_aside: 0.1          # rad, the most the braking limit turns the steering from the pursuit's, where the car
+                                   #   cannot brake for the sweep of the steering the pursuit asks: the command jumps by
+                                   #   0.09 rad when the lane does (a narrow corridor's centre to the wall's lane)
+  stop_margin: 0.3                 # m, free distance kept ahead of the front bumper when perception sweeps no path
+                                   #   (an estimate without path_clearance: the car-wide lane straight ahead instead)
   min_speed: 0.5                   # m/s, slowest the caps may make the car (unless a wall is right ahead)
   blind_speed: 1.0                 # m/s, speed when no wall is seen at all
   fillet_radius: 1.0               # m, radius of the planned arc round a concave corner (>= the 0.92 m minimum turning radius, 0.325/tan(0.34))
@@ -28,7 +38,7 @@ pursuit:
   path_length: 6.0                 # m, how far the path is planned past the car (and past a corner)
   parallel_tolerance: 0.26         # rad, 15 deg: two walls this parallel form a corridor (for centring)
   span_margin: 0.3                 # m, a wall ahead counts as a corner only if it reaches this close to the path line
-  obstacle_braking: true           # slow down for what is in the lane ahead (off: hold the speed, leave it to the safety controller)
+  obstacle_braking: true           # the braking limit: slow down for what is ahead (off: hold the speed, leave it to the safety controller)
   min_wall_length: 0.6             # m, a wall ahead shorter than this (a cone, a post) is not planned around
   # Where the followed wall ends (the corner of a block, a side corridor), the path wraps round its end:
   min_opening_width: 1.3           # m, narrower openings are passed by: doorways are 0.7-1.2 m (the buildings suite's), and a 90-degree

@@ -11,10 +11,11 @@ import numpy as np
 
 from runtime.params import CarParams, PerceptionParams
 from runtime.scan_geometry import BeamFan, ScanAngles
-from schemas import ArcClearance, Odometry, ScanHeader, WallEstimate
+from schemas import ArcClearance, Odometry, PathClearance, ScanHeader, WallEstimate
 from services.perception.beams import Beams, masked_points
 from services.perception.features import Features, line_feature, settings
 from services.perception.local_map import LocalMap
+from services.perception.path_clearance import PathClearances
 
 
 def estimate(stamp: float, angles: np.ndarray, ranges: np.ndarray, params: PerceptionParams,
@@ -24,7 +25,8 @@ def estimate(stamp: float, angles: np.ndarray, ranges: np.ndarray, params: Perce
 
 
 def estimate_beams(stamp: float, beams: Beams, kernel_settings: np.ndarray, odometry: Odometry | None = None,
-                   clearance: list[ArcClearance] | None = None) -> WallEstimate:
+                   clearance: list[ArcClearance] | None = None,
+                   path_clearance: list[PathClearance] | None = None) -> WallEstimate:
     """The scan's features from one compiled call (`features`), `kernel_settings` being
     `features.settings` of the perception parameters."""
     found = Features(beams, kernel_settings)
@@ -40,6 +42,7 @@ def estimate_beams(stamp: float, beams: Beams, kernel_settings: np.ndarray, odom
         free_ahead=lane,
         odometry=odometry,
         clearance=clearance,
+        path_clearance=path_clearance,
     )
 
 
@@ -52,17 +55,22 @@ class Perception:
         self.kernel_settings = settings(params)
         self.fan = BeamFan(angles)
         self.local_map = LocalMap(params.local_map, car, angles)
+        self.path_clearances = PathClearances(params.path_clearance, car)
 
-    def update(self, stamp: float, ranges: np.ndarray, odometry: Odometry | None) -> WallEstimate:
-        """`ranges` (NaN: no return) of a scan whose beams are at this perception's angles."""
-        return self.update_beams(stamp, Beams.on(self.fan, ranges), odometry)
+    def update(self, stamp: float, ranges: np.ndarray, odometry: Odometry | None,
+               time_increment: float = 0.0) -> WallEstimate:
+        """`ranges` (NaN: no return) of a scan whose beams are at this perception's angles, beam i
+        taken `i * time_increment` after `stamp`."""
+        return self.update_beams(stamp, Beams.on(self.fan, ranges), odometry, time_increment)
 
-    def update_beams(self, stamp: float, beams: Beams, odometry: Odometry | None) -> WallEstimate:
+    def update_beams(self, stamp: float, beams: Beams, odometry: Odometry | None,
+                     time_increment: float = 0.0) -> WallEstimate:
         """`update` of a scan's beams (on this perception's fan)."""
         self.local_map.update(stamp, beams.ranges, odometry)
         slow = odometry is not None and abs(odometry.speed) <= self.params.local_map.max_speed
         clearance = self.local_map.clearances() if slow else None
-        return estimate_beams(stamp, beams, self.kernel_settings, odometry, clearance)
+        path_clearance = self.path_clearances.of(beams.x, beams.y, odometry, time_increment)
+        return estimate_beams(stamp, beams, self.kernel_settings, odometry, clearance, path_clearance)
 
 
 class ScanPerception:
@@ -81,7 +89,8 @@ class ScanPerception:
         angles = self.scan_angles.of(scan)
         if self.perception is None or angles is not self.angles:
             self.perception, self.angles = Perception(self.params, self.car, angles), angles
-        return self.perception.update_beams(scan.stamp, Beams.of_scan(self.perception.fan, scan), odometry)
+        return self.perception.update_beams(scan.stamp, Beams.of_scan(self.perception.fan, scan), odometry,
+                                            scan.time_increment)
 
 
 # A made-up scan for `warm_up`: a corridor 1 m either side, closed 3 m ahead, seen over 270 degrees.

@@ -15,6 +15,7 @@ from runtime.params import CarParams, PredictiveParams
 TRIM_PASSES = 2  # alignment fits: on every match, then on the matches the first fit explains
 MIN_OBJECT_POINTS = 3  # fewer returns than this are a speck (a mixed pixel), not an object
 TIME_SLACK_S = 1e-6  # stamps are sim seconds to the nanosecond: a scan a baseline ago is one, not two
+STATIC_FRACTION = 0.5  # an object most of whose returns lie on earlier returns of something else has not moved
 MIN_ALIGNMENT_PAIRS = 20  # fewer matched points than this: no alignment (too few to fit the rotation on)
 
 
@@ -147,10 +148,13 @@ class MovingReturns:
         then_c = np.array([carried[i].mean(axis=0) for i, _ in earlier])
         then_e = np.array([extent for _, extent in earlier])
         ranges = np.hypot(points[:, 0] - self.car.lidar_x, points[:, 1])
+        tree = cKDTree(carried)
         for idx, extent in objects(points, p.moving_cluster_gap, p.moving_max_extent):
             centroid = points[idx].mean(axis=0)
             k = int(np.argmin(np.hypot(*(then_c - centroid).T)))
             shift = centroid - then_c[k]
+            if self._was_here(tree, points[idx], earlier[k][0], p.moving_min_speed * age):
+                continue  # returns of a baseline ago lie where it is, and not the object matched: it is still
             if math.hypot(*shift) <= gate and abs(extent - then_e[k]) <= p.moving_extent_change:
                 across = observable(points[idx], shift, p.moving_line_thickness)
                 if free_ends(idx, ranges, p.moving_cluster_gap):
@@ -159,6 +163,19 @@ class MovingReturns:
                     shift = across
                 velocity[idx] = shift / age
         return velocity
+
+    @staticmethod
+    def _was_here(tree: cKDTree, cluster: np.ndarray, matched: np.ndarray, tolerance: float) -> bool:
+        """Whether most of an object's returns have a return of a baseline ago within `tolerance` (the
+        least motion that counts) that is not of the earlier object it was matched to: then it is a wall's
+        piece the segmentation cut otherwise then (a dropout, a jamb), matched to another piece, not an
+        object that moved. An object sliding along its own face lies on its own earlier returns, the
+        matched object's, and is still judged by its ends."""
+        distance, nearest = tree.query(cluster, distance_upper_bound=tolerance)
+        close = np.isfinite(distance)
+        if close.mean() < STATIC_FRACTION:
+            return False
+        return bool(np.isin(nearest[close], matched).mean() < STATIC_FRACTION)
 
     def reach(self, points: np.ndarray, velocity: np.ndarray, our_stop_time: float = 0.0) -> np.ndarray:
         """The static points, and for each moving one the places it can be until it has stopped, or

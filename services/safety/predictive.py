@@ -8,24 +8,13 @@ import math
 
 import numpy as np
 
-from runtime.frames import to_frame
 from runtime.params import CarParams, PredictiveParams, SafetyParams
 from runtime.scan_geometry import BeamFan, deskew
+from runtime.stopping import StoppingModel
+from runtime.swept import swept_contact
 from services.safety.assessment import Assessment, Motion
 from services.safety.beams import PerBeams
 from services.safety.moving import MovingReturns
-
-FOOTPRINT_PAD_M = 0.0  # the footprint is the car's own: the margin is in d_stop
-# Slack on the footprint's reach when points are pruned by the path's bounding box: far above the
-# rounding of the frame change (about 1e-15 m), far below anything physical, so no point the
-# footprint test would find inside is ever pruned.
-PRUNE_SLACK_M = 1e-6
-
-
-def stopping_distance(speed: float, car: CarParams, params: PredictiveParams) -> float:
-    """d_stop, m: from a stop decided at `speed` to rest, over the command delay and latency, the speed
-    loop's braking, and the margin."""
-    return car.braking_distance(speed, car.command_delay + params.latency) + params.margin
 
 
 def ittc(angles: np.ndarray, ranges: np.ndarray, speed: float, cos: np.ndarray | None = None) -> float | None:
@@ -36,49 +25,6 @@ def ittc(angles: np.ndarray, ranges: np.ndarray, speed: float, cos: np.ndarray |
     if not valid.any():
         return None
     return float((ranges[valid] / closing[valid]).min())
-
-
-def swept_contact(points: np.ndarray, curvature: float, car: CarParams, max_distance: float,
-                  step: float, target_curvature: float | None = None, speed: float = 0.0) -> float | None:
-    """Arc length (rear axle) at which the footprint, driven forward, first
-    touches one of `points` (rear-axle frame, x forward); None if not within
-    `max_distance`. The path starts with `curvature` and, if
-    `target_curvature` is given, the steering turns toward it at the servo's
-    rate, as it will: the command is already on its way."""
-    if len(points) == 0:
-        return None
-    back, front, half = -car.rear_axle_to_back, car.rear_axle_to_front, car.width / 2 + FOOTPRINT_PAD_M
-    # Only points the sweep can reach: within max_distance plus the car's reach.
-    reach = max_distance + math.hypot(front, half)
-    near = points[np.hypot(points[:, 0], points[:, 1]) <= reach]
-    if len(near) == 0:
-        return None
-    s = np.arange(0.0, max_distance + step, step)
-    if target_curvature is None or speed <= 0.0:
-        kappa = np.full_like(s, curvature)
-    else:
-        delta0, delta1 = math.atan(curvature * car.wheelbase), math.atan(target_curvature * car.wheelbase)
-        turned = car.max_steering_rate * (s / speed)  # how far the servo can have turned by then
-        delta = delta0 + np.clip(delta1 - delta0, -turned, turned)
-        kappa = np.tan(delta) / car.wheelbase
-    yaw = np.concatenate([[0.0], np.cumsum(kappa[:-1] * step)])
-    px = np.concatenate([[0.0], np.cumsum(np.cos(yaw[:-1] + kappa[:-1] * step / 2) * step)])
-    py = np.concatenate([[0.0], np.cumsum(np.sin(yaw[:-1] + kappa[:-1] * step / 2) * step)])
-    # A point inside the footprint at a pose is no farther from that pose's rear axle than the
-    # footprint's farthest corner, so no farther than that from the path's bounding box: only such
-    # points are tested against every pose below (the walls beside a straight path are not), which
-    # changes no result.
-    corner = math.hypot(max(front, -back), half) + PRUNE_SLACK_M
-    nx, ny = near[:, 0], near[:, 1]
-    near = near[(nx >= px.min() - corner) & (nx <= px.max() + corner)
-                & (ny >= py.min() - corner) & (ny <= py.max() + corner)]
-    if len(near) == 0:
-        return None
-    # The points in the frame of every swept pose: (poses, points).
-    bx, by = to_frame(near[:, 0][None, :], near[:, 1][None, :], px[:, None], py[:, None], yaw[:, None])
-    inside = (bx >= back) & (bx <= front) & (np.abs(by) <= half)
-    hit = np.flatnonzero(inside.any(axis=1))
-    return float(s[hit[0]]) if len(hit) else None
 
 
 class PredictiveSafety:
@@ -93,6 +39,7 @@ class PredictiveSafety:
         self.params = tuning = params.section("predictive", PredictiveParams)  # safety.yaml's section `predictive`
         self.car = car
         self.scan_period = scan_period
+        self.stopping = StoppingModel.of(tuning, car, scan_period)
         self.engaged_since: float | None = None
         self._trig = PerBeams(BeamFan)
         self.moving = MovingReturns(tuning, car, scan_period, params.stale_timeout) if tuning.track_moving else None
@@ -118,13 +65,13 @@ class PredictiveSafety:
         points = np.column_stack([x, y])
         v = max(speed, 0.0)  # forward motion; reversing is teleop's business
         # Speed when a stop issued now takes effect: it may still be rising toward the request.
-        v_effect = v + max(0.0, min(requested_speed - v, car.max_acceleration * (car.command_delay + p.latency)))
+        v_effect = self.stopping.speed_at_effect(v, requested_speed)
         if self.moving is not None:  # another car: where it can be until it has stopped, not where it is
             our_stop_time = car.command_delay + p.latency + self.scan_period + car.braking_time(v_effect)
             velocity = self.moving.velocities(stamp, points, speed, curvature)
             points = self.moving.reach(points, velocity, our_stop_time)
-        needed = stopping_distance(v_effect, car, p) + v_effect * self.scan_period
-        release_needed = stopping_distance(max(requested_speed, v_effect), car, p) + p.release_margin
+        needed = self.stopping.envelope(v, requested_speed)
+        release_needed = self.stopping.distance(max(requested_speed, v_effect)) + p.release_margin
         horizon = max(needed, release_needed) + p.sweep_step
         target = math.tan(requested_steering) / car.wheelbase if requested_steering is not None else None
         distance = swept_contact(points, curvature, car, min(horizon, p.max_check_distance), p.sweep_step,

@@ -12,7 +12,7 @@ import numpy as np
 
 from runtime.frames import from_frame
 from runtime.params import WallFollowerParams
-from schemas import FollowerMode, FollowerStatus, WallEstimate
+from schemas import FollowerMode, FollowerStatus, SpeedLimit, WallEstimate
 
 # The path as reported on wall_follower/status (for views, not for control): a point every 25 cm
 # draws the 1 m fillet round a corner in 6 segments, and 6 m of path is 25 points, about 1 KB of JSON.
@@ -51,6 +51,7 @@ class Plan:
     target: tuple[float, float] | None = None  # pursuit: look-ahead point in the predicted rear-axle frame
     curvature: float = 0.0  # of the arc steered, 1/m
     planned: PlannedPath | None = None  # pursuit's
+    speed_limit: SpeedLimit | None = None  # pursuit's: which limit set `speed`
 
     @cached_property
     def path(self) -> tuple[tuple[float, float], ...] | None:
@@ -62,6 +63,7 @@ class Plan:
         return FollowerStatus(stamp=stamp, controller=params.controller, side=params.side,
                               desired_distance=params.desired_distance, estimated_distance=self.estimated_distance,
                               speed=self.speed, steering_angle=self.steering_angle, mode=self.mode,
+                              speed_limit=self.speed_limit,
                               path=list(self.path) if self.path is not None else None)
 
 

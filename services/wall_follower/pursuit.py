@@ -11,10 +11,20 @@ import numpy as np
 
 from runtime.frames import arc_pose, rotate
 from runtime.lines import forward_direction, forward_end, line_angle
-from runtime.params import CarParams, PursuitParams, WallFollowerParams
-from schemas import FollowerMode, LineFeature, WallEstimate
+from runtime.params import (
+    CarParams,
+    LidarParams,
+    PredictiveParams,
+    PursuitParams,
+    SafetyParams,
+    WallFollowerParams,
+    load,
+)
+from runtime.stopping import StoppingModel
+from schemas import FollowerMode, LineFeature, SpeedLimit, WallEstimate
 from services.wall_follower import path_kernels
 from services.wall_follower.plan import Plan, PlannedPath
+from services.wall_follower.speed_plan import BrakingLimit, SpeedPlan, clearance_for
 
 Vec = np.ndarray
 
@@ -108,6 +118,10 @@ class Pursuit:
         self.bridge: Bridge | None = None
         self.wrap_offset: float | None = None  # the lane's offset while wrapping round a wall's end
         self.last_stamp: float | None = None
+        # The safety controller's stopping model, from its own files: safety.yaml's `predictive` section
+        # and the LiDAR's scan period (lidar.yaml; the realistic profile's rate is the same).
+        safety = load(SafetyParams).section("predictive", PredictiveParams)
+        self.braking = BrakingLimit(car, StoppingModel.of(safety, car, 1.0 / load(LidarParams).rate_hz))
 
     @property
     def tuning(self) -> PursuitParams:
@@ -131,9 +145,9 @@ class Pursuit:
         elif ours is None and other is not None and self.lane_to_other is not None:
             wall, offset, mode = other, self.lane_to_other, FollowerMode.OTHER_WALL
         if wall is None:
-            speed = self._speed(0.0, estimate, blind=True)
-            self.last = (speed, 0.0)
-            return Plan(speed, 0.0, None, None, FollowerMode.BLIND)
+            speed = self._speed(0.0, 0.0, estimate, blind=True)
+            self.last = (speed.speed, 0.0)
+            return Plan(speed.speed, 0.0, None, None, FollowerMode.BLIND, speed_limit=speed.limit)
 
         point, direction = offset_line(wall, offset, car.lidar_x)
         corner = None
@@ -166,12 +180,14 @@ class Pursuit:
         curvature = 2.0 * target[1] / float(target @ target)
         steering = float(np.clip(math.atan(curvature * car.wheelbase), -car.max_steering_angle,
                                  car.max_steering_angle))
-        speed = self._speed(curvature, estimate, corner, origin)
+        if k.obstacle_braking and estimate.path_clearance and estimate.odometry is not None:
+            steering = self.braking.steerable(estimate.path_clearance, steering, estimate.odometry.speed, k)
+        speed = self._speed(curvature, steering, estimate, corner, origin)
         error = p.desired_distance - ours.distance if ours is not None else None
-        self.last = (speed, steering)
-        return Plan(speed, steering, error, ours.distance if ours is not None else None, mode,
+        self.last = (speed.speed, steering)
+        return Plan(speed.speed, steering, error, ours.distance if ours is not None else None, mode,
                     (float(target[0]), float(target[1])), curvature,
-                    PlannedPath(path, (float(origin[0]), float(origin[1])), yaw, k.path_step))
+                    PlannedPath(path, (float(origin[0]), float(origin[1])), yaw, k.path_step), speed.limit)
 
     def _closed(self, front: LineFeature, beyond: LineFeature | None, turn: int) -> bool:
         """Whether the wall on the side the corner turns to runs on up to the
@@ -289,22 +305,38 @@ class Pursuit:
             float(after[0]), float(after[1]), float(radius), float(origin[0]), float(origin[1]), yaw, k.path_step,
             k.path_length, k.apex_blend)
 
-    def _speed(self, curvature: float, estimate: WallEstimate, corner: Turn | None = None, origin: Vec | None = None,
-               blind: bool = False) -> float:
-        p, k, car = self.params, self.tuning, self.car
-        speed = p.velocity if not blind else min(p.velocity, k.blind_speed)
-        curvatures = [abs(curvature)]
+    def _speed(self, curvature: float, steering: float, estimate: WallEstimate, corner: Turn | None = None,
+               origin: Vec | None = None, blind: bool = False) -> SpeedPlan:
+        """The speed plan (speed_plan.py): the cruise speed as the ceiling (blind_speed with no wall
+        seen), the curvature limits raised to min_speed at most, and the braking limit, which nothing
+        raises."""
+        p, k = self.params, self.tuning
+        plan = SpeedPlan(p.velocity, SpeedLimit.CRUISE)
+        if blind:
+            plan = plan.capped(k.blind_speed, SpeedLimit.BLIND)
+        if abs(curvature) > 1e-6:
+            plan = plan.capped(math.sqrt(k.max_lateral_acceleration / abs(curvature)), SpeedLimit.CURVATURE)
         if corner is not None and origin is not None:
             # Brake in time for the corner's arc: v^2 <= v_arc^2 + 2 a d.
             v_arc = math.sqrt(k.max_lateral_acceleration * corner.radius)
             distance = max(0.0, float(np.hypot(*(corner.start - origin))))
-            speed = min(speed, math.sqrt(v_arc * v_arc + 2.0 * k.planning_deceleration * distance))
-        for kappa in curvatures:
-            if kappa > 1e-6:
-                speed = min(speed, math.sqrt(k.max_lateral_acceleration / kappa))
-        if k.obstacle_braking and estimate.free_ahead is not None:
-            room = estimate.free_ahead - (car.rear_axle_to_front - car.lidar_x) - k.stop_margin
-            if room <= 0:
-                return 0.0  # a wall right ahead: stop rather than creep into the safety controller
-            speed = min(speed, math.sqrt(2.0 * k.planning_deceleration * room))
-        return max(speed, min(k.min_speed, p.velocity)) if p.velocity > 0 else speed
+            plan = plan.capped(math.sqrt(v_arc * v_arc + 2.0 * k.planning_deceleration * distance), SpeedLimit.CORNER)
+        floor = min(k.min_speed, p.velocity)
+        if plan.speed < floor:
+            plan = SpeedPlan(floor, SpeedLimit.MINIMUM)
+        if k.obstacle_braking:
+            plan = plan.capped(self._braking(steering, estimate, plan.speed), SpeedLimit.BRAKING)
+        return plan
+
+    def _braking(self, steering: float, estimate: WallEstimate, ceiling: float) -> float:
+        """The fastest speed up to `ceiling` that stops in the free travel ahead: perception's sweep for
+        `steering` (speed_plan.py) or, in an estimate without it, the car-wide lane straight ahead."""
+        k, car = self.tuning, self.car
+        measured = estimate.odometry.speed if estimate.odometry is not None else self.last[0]
+        if estimate.path_clearance:
+            free = clearance_for(estimate.path_clearance, steering, k.steering_band)
+            return self.braking.fastest(free, measured, ceiling, k)
+        if estimate.free_ahead is None:
+            return ceiling
+        room = estimate.free_ahead - (car.rear_axle_to_front - car.lidar_x) - k.stop_margin
+        return math.sqrt(2.0 * k.planning_deceleration * room) if room > 0 else 0.0

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from runtime.params import CarParams, LidarParams, SafetyParams, load
+from runtime.stopping import StoppingModel
 from services.safety.assessment import Motion
 from services.safety.moving import MovingReturns, along_line, free_ends, observable
-from services.safety.predictive import PredictiveSafety, stopping_distance
+from services.safety.predictive import PredictiveSafety
 from services.sim.courses import COURSES
 from services.sim.fleet import CarSpec, Fleet
 from services.sim.geometry import Pose
@@ -163,7 +164,7 @@ def judge(safety: PredictiveSafety, fleet: Fleet, speeds: dict[str, float], seco
 def test_the_stop_for_an_oncoming_car_leaves_room_for_both_to_stop():
     fleet, speeds = two_cars(Pose(14.0, 1.0, math.pi), 2.0)
     gap = judge(PredictiveSafety(PARAMS, CAR, SCAN), fleet, speeds, 4.0)
-    static = stopping_distance(2.0, CAR, SAFETY) + 2.0 * SCAN
+    static = StoppingModel.of(SAFETY, CAR, SCAN).distance(2.0) + 2.0 * SCAN
     both = static + CAR.braking_distance(2.0, CAR.command_delay + SAFETY.latency + SCAN)
     print(f"\nstopped at a gap of {gap:.2f} m (static world: {static:.2f}, both stopping: {both:.2f})")
     assert gap is not None and gap >= both - 0.15  # the other's stop too, to within its measured speed

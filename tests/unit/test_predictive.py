@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 
 from runtime.params import CarParams, LidarParams, SafetyParams, load
+from runtime.stopping import StoppingModel
+from runtime.swept import swept_contact
 from schemas import LaserScan
 from services.safety.assessment import Motion
 from services.safety.policy import threshold_stop
-from services.safety.predictive import PredictiveSafety, ittc, stopping_distance, swept_contact
+from services.safety.predictive import PredictiveSafety, ittc
 from services.sim.geometry import cast_circles, cast_segments
 
 CAR = load(CarParams)
@@ -41,13 +43,14 @@ def cone_ahead_of_bumper(gap: float, lateral: float = 0.0, radius: float = 0.15)
 @pytest.mark.parametrize("v", [0.0, 1.0, 2.0, 4.0])
 def test_stopping_distance_is_delay_plus_braking_plus_margin(v):
     expected = v * (CAR.command_delay + PARAMS.latency) + CAR.braking_distance(v, 0.0) + PARAMS.margin
-    assert stopping_distance(v, CAR, PARAMS) == pytest.approx(expected)
-    assert stopping_distance(-v, CAR, PARAMS) == pytest.approx(expected)
+    assert StoppingModel.of(PARAMS, CAR, PERIOD).distance(v) == pytest.approx(expected)
+    assert StoppingModel.of(PARAMS, CAR, PERIOD).distance(-v) == pytest.approx(expected)
 
 
 def test_a_changed_car_changes_the_stopping_distance():
     soft_brakes = CAR.model_copy(update={"max_deceleration": 1.75, "command_delay": 0.1})
-    assert stopping_distance(2.0, soft_brakes, PARAMS) > stopping_distance(2.0, CAR, PARAMS) + 0.5
+    soft, ours = StoppingModel.of(PARAMS, soft_brakes, PERIOD), StoppingModel.of(PARAMS, CAR, PERIOD)
+    assert soft.distance(2.0) > ours.distance(2.0) + 0.5
 
 
 def test_swept_contact_straight_ahead_is_the_gap_to_the_bumper():
@@ -88,7 +91,7 @@ def make() -> PredictiveSafety:
 
 @pytest.mark.parametrize("v", [1.0, 2.0, 4.0])
 def test_stops_in_time_for_a_cone_ahead_and_not_earlier_than_needed(v):
-    need = stopping_distance(v, CAR, PARAMS) + v * PERIOD
+    need = StoppingModel.of(PARAMS, CAR, PERIOD).distance(v) + v * PERIOD
     just_inside = make().assess(0.0, ANGLES, scan(cones=cone_ahead_of_bumper(need - 0.05)), Motion(v, 0.0, v))
     assert just_inside.engaged and just_inside.path_distance <= need
     just_outside = make().assess(0.0, ANGLES, scan(cones=cone_ahead_of_bumper(need + 0.1)), Motion(v, 0.0, v))
@@ -127,7 +130,7 @@ def test_release_needs_room_for_the_requested_speed_plus_hysteresis():
     safety = make()
     assert safety.assess(0.0, ANGLES, scan(cones=cone_ahead_of_bumper(0.2)), Motion(1.0, 0.0, 1.0)).engaged
     # At rest, a cone further than the margin but closer than what 2 m/s would need: still held.
-    edge = stopping_distance(2.0, CAR, PARAMS) + PARAMS.release_margin - 0.1
+    edge = StoppingModel.of(PARAMS, CAR, PERIOD).distance(2.0) + PARAMS.release_margin - 0.1
     held = safety.assess(1.0, ANGLES, scan(cones=cone_ahead_of_bumper(edge)), Motion(0.0, 0.0, 2.0))
     assert held.engaged
     released = safety.assess(1.1, ANGLES, scan(cones=cone_ahead_of_bumper(edge + 0.3)), Motion(0.0, 0.0, 2.0))

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from runtime.params import CarParams, WallFollowerParams, load
-from schemas import FollowerMode, LineFeature, WallEstimate
+from schemas import FollowerMode, LineFeature, SpeedLimit, WallEstimate
 from services.wall_follower.pursuit import Pursuit, intersect, offset_line, predict, spans_path
 
 WF = load(WallFollowerParams)
@@ -407,10 +407,14 @@ def test_moderate_free_distance_caps_the_speed(free_ahead):
     assert p.speed == pytest.approx(max(expected, K.min_speed), rel=1e-9)
 
 
-def test_small_room_is_floored_at_min_speed():
+def test_the_braking_limit_is_not_raised_to_min_speed():
+    """min_speed floors the curve limits only: a speed that would not stop in the room ahead is the
+    safety controller's to refuse, so the follower never asks for it."""
     free_ahead = room(0.0) * -1 + 0.01  # 1 cm of room
     p = plan(followed(-1, free_ahead=free_ahead), params(velocity=2.0))
-    assert p.speed == pytest.approx(K.min_speed)
+    assert p.speed == pytest.approx(math.sqrt(2 * K.planning_deceleration * 0.01))
+    assert p.speed < K.min_speed
+    assert p.speed_limit == SpeedLimit.BRAKING
 
 
 def test_ample_free_distance_does_not_cap():

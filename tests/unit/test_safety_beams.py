@@ -8,9 +8,9 @@ import pytest
 from runtime.frames import to_frame
 from runtime.params import CarParams, LidarParams, load
 from runtime.scan_geometry import BeamFan, ScanAngles
+from runtime.swept import swept_contact
 from schemas import LaserScan
 from services.safety.beams import PerBeams
-from services.safety.predictive import swept_contact
 
 CAR = load(CarParams)
 LIDAR = load(LidarParams)
