@@ -391,6 +391,7 @@ class PursuitParams(Params):
     opening_view_fraction: Positive
     wrap_radius_factor: Positive
     wrap_range: Positive
+    wrap_hold: NonNegative
     bridge_tolerance: Positive
     dead_end_margin: Positive
 
@@ -455,6 +456,7 @@ class PredictiveParams(Params):
     moving_max_extent: Positive
     moving_line_thickness: Positive
     moving_extent_change: NonNegative
+    moving_static_tolerance: Positive
     moving_sample_step: Positive
     moving_may_hold_speed: bool
 

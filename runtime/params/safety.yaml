@@ -33,6 +33,10 @@ predictive:
                            #   one and a half times lidar_realistic.yaml's 2 cm range noise
   moving_extent_change: 0.1 # m, an object whose size changed more than this over the baseline is being revealed
                            #   or hidden (by a corner, a doorway), not moving: its motion is unknown
+  moving_static_tolerance: 0.06 # m, a static surface's returns fall again within this a baseline later: twice the
+                           #   2.8 cm noise of the gap between two returns of lidar_realistic.yaml's 2 cm noise, and
+                           #   more than the 2.2 cm between two beams at 5 m; an object most of whose returns lie that
+                           #   near earlier returns of something else has not moved (services/safety/moving.py)
   moving_sample_step: 0.05 # m, spacing of the places a moving return can be: a sixth of the car's 0.30 m width
   moving_may_hold_speed: true # the other car may not have seen ours yet (pulling out of a side corridor): for as
                            #   long as our stop takes it may hold its speed; false: it brakes as ours would (RSS)

@@ -24,9 +24,9 @@ pursuit:
                                    #   steering commands, and the steering still turning at the next scan
   steering_band: 0.03              # rad either side of the steering commanded whose sweeps bound the speed too: the
                                    #   pursuit's command wavers by about this much from scan to scan on a straight
-  max_steering_aside: 0.1          # rad, the most the braking limit turns the steering from the pursuit's, where the car
+  max_steering_aside: 0.2          # rad, the most the braking limit turns the steering from the pursuit's, where the car
                                    #   cannot brake for the sweep of the steering the pursuit asks: the command jumps by
-                                   #   0.09 rad when the lane does (a narrow corridor's centre to the wall's lane)
+                                   #   up to 0.16 rad when the lane does (a narrow corridor's centre to the wall's lane, Levine)
   stop_margin: 0.3                 # m, free distance kept ahead of the front bumper when perception sweeps no path
                                    #   (an estimate without path_clearance: the car-wide lane straight ahead instead)
   min_speed: 0.5                   # m/s, slowest the caps may make the car (unless a wall is right ahead)
@@ -54,6 +54,8 @@ pursuit:
                                    #   a 0.9 m recess falls under 0.6 by 0.9 m before it)
   wrap_radius_factor: 1.05         # the wrap's radius is at least the car's 0.92 m turning radius times this
   wrap_range: 3.0                  # m, an opening whose wall ends further ahead than this is not planned for yet
+  wrap_hold: 0.1                   # s a wrap lost mid-turn goes on along its arc (under the braking limit): a generated
+                                   #   floor's junction flickers to a dead end for up to 3 scans (75 ms) mid-turn
 # Never stuck (services/wall_follower/recovery.py), for both controllers, ours:
 recovery:
   stuck_time: 2.0                  # s without progress that is being stuck (the issue's bound is 5 s of no progress)

@@ -149,11 +149,15 @@ class MovingReturns:
         then_e = np.array([extent for _, extent in earlier])
         ranges = np.hypot(points[:, 0] - self.car.lidar_x, points[:, 1])
         tree = cKDTree(carried)
-        for idx, extent in objects(points, p.moving_cluster_gap, p.moving_max_extent):
-            centroid = points[idx].mean(axis=0)
+        found = objects(points, p.moving_cluster_gap, p.moving_max_extent)
+        now_c = np.array([points[i].mean(axis=0) for i, _ in found]) if found else np.zeros((0, 2))
+        for n, (idx, extent) in enumerate(found):
+            centroid = now_c[n]
             k = int(np.argmin(np.hypot(*(then_c - centroid).T)))
             shift = centroid - then_c[k]
-            if self._was_here(tree, points[idx], earlier[k][0], p.moving_min_speed * age):
+            if int(np.argmin(np.hypot(*(now_c - then_c[k]).T))) != n:
+                continue  # not each other's nearest: the earlier object is another one's, this one is new
+            if self._was_here(tree, points[idx], earlier[k][0], p.moving_static_tolerance):
                 continue  # returns of a baseline ago lie where it is, and not the object matched: it is still
             if math.hypot(*shift) <= gate and abs(extent - then_e[k]) <= p.moving_extent_change:
                 across = observable(points[idx], shift, p.moving_line_thickness)
@@ -166,8 +170,8 @@ class MovingReturns:
 
     @staticmethod
     def _was_here(tree: cKDTree, cluster: np.ndarray, matched: np.ndarray, tolerance: float) -> bool:
-        """Whether most of an object's returns have a return of a baseline ago within `tolerance` (the
-        least motion that counts) that is not of the earlier object it was matched to: then it is a wall's
+        """Whether most of an object's returns have a return of a baseline ago within `tolerance` (where
+        a static surface's returns fall again) that is not of the earlier object it was matched to: then it is a wall's
         piece the segmentation cut otherwise then (a dropout, a jamb), matched to another piece, not an
         object that moved. An object sliding along its own face lies on its own earlier returns, the
         matched object's, and is still judged by its ends."""

@@ -117,6 +117,7 @@ class Pursuit:
         self.lane_to_other: float | None = None  # distance kept to the other wall, when ours was last seen
         self.bridge: Bridge | None = None
         self.wrap_offset: float | None = None  # the lane's offset while wrapping round a wall's end
+        self.wrap_lost_at: float | None = None  # stamp of the first scan that lost the wrap being driven
         self.last_stamp: float | None = None
         # The safety controller's stopping model, from its own files: safety.yaml's `predictive` section
         # and the LiDAR's scan period (lidar.yaml; the realistic profile's rate is the same).
@@ -157,6 +158,17 @@ class Pursuit:
                 # one across the junction, no longer a side of the corridor to centre in.
                 offset = min(offset, self.wrap_offset)
             corner = self._wrap(wall, offset)
+        if corner is not None:
+            self.wrap_lost_at = None
+        elif self.wrap_offset is not None:
+            # A wrap lost for a few scans (its opening judged shallow, the wall ahead a dead end, from
+            # those scans' fits) goes on along the arc it was on for wrap_hold: the flicker would swing
+            # the steering across, into the safety controller's sweep.
+            if self.wrap_lost_at is None or estimate.stamp < self.wrap_lost_at:
+                self.wrap_lost_at = estimate.stamp
+            if estimate.stamp - self.wrap_lost_at < k.wrap_hold:
+                return self._held_wrap(estimate, ours)
+            self.wrap_lost_at = None
         self.wrap_offset = offset if corner is not None else None
         if corner is not None:
             self.bridge = None  # the wall ends here after all: past its end, its line is no wall to hold
@@ -188,6 +200,16 @@ class Pursuit:
         return Plan(speed.speed, steering, error, ours.distance if ours is not None else None, mode,
                     (float(target[0]), float(target[1])), curvature,
                     PlannedPath(path, (float(origin[0]), float(origin[1])), yaw, k.path_step), speed.limit)
+
+    def _held_wrap(self, estimate: WallEstimate, ours: LineFeature | None) -> Plan:
+        """The last steering again, at the speed the plan allows on its arc."""
+        steering = self.last[1]
+        curvature = math.tan(steering) / self.car.wheelbase
+        speed = self._speed(curvature, steering, estimate)
+        self.last = (speed.speed, steering)
+        error = self.params.desired_distance - ours.distance if ours is not None else None
+        return Plan(speed.speed, steering, error, ours.distance if ours is not None else None, FollowerMode.WRAP,
+                    curvature=curvature, speed_limit=speed.limit)
 
     def _closed(self, front: LineFeature, beyond: LineFeature | None, turn: int) -> bool:
         """Whether the wall on the side the corner turns to runs on up to the
