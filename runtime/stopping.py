@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from runtime.params import CarParams, PredictiveParams
+from runtime.params import FILES, PARAM_DIR, CarParams, PredictiveParams, SafetyParams, read_mapping
 
 SPEED_SEARCH_STEPS = 40  # bisections of [0, ceiling]: 4 m/s / 2^40, far below the VESC's 1/4614 m/s
 
@@ -26,6 +26,13 @@ class StoppingModel:
     def of(cls, params: PredictiveParams, car: CarParams, scan_period: float) -> StoppingModel:
         """The model safety.yaml's `predictive` section sets."""
         return cls(car, params.latency, params.margin, scan_period)
+
+    @classmethod
+    def packaged(cls, car: CarParams, scan_period: float) -> StoppingModel:
+        """The model of the packaged safety.yaml's `predictive` section, read by a process that is not
+        the safety controller (its policies' registry, which checks `controller`, is not loaded there)."""
+        section = read_mapping(PARAM_DIR / FILES[SafetyParams])["predictive"]
+        return cls.of(PredictiveParams.model_validate(section), car, scan_period)
 
     def distance(self, speed: float) -> float:
         """d_stop, m: from a stop decided at `speed` to rest, and the margin."""

@@ -5,7 +5,7 @@ network, read-only (the monitor role suffices):
     racecar monitor --json            # one JSON line per refresh, for scripts
 
 Shows sim time and real-time factor, speed and steering, wall distance and
-error, the follower's mode, the mux's active input with every input's age and
+error, the follower's mode and which speed limit is active, the mux's active input with every input's age and
 any lock, the safety state with its reason and iTTC, each node's liveness and
 health counters, late commands, and how old each node's last health report is
 on arrival (the link's delay, with the clocks of both hosts in step)."""
@@ -85,6 +85,7 @@ class CarView:
             "wall_error": wall - f.desired_distance if wall is not None and f is not None else None,
             "estimated_distance": f.estimated_distance if f else None,
             "follower_mode": f.mode if f else None,
+            "speed_limit": f.speed_limit if f else None,
             "mux_active": m.active if m else None,
             "mux_input_age": m.input_age if m else {},
             "mux_locked": m.locked if m else [],
@@ -113,7 +114,8 @@ def render(snap: dict[str, Any]):
     car.add_row("sim time", _fmt(snap["sim_time"], " s"), "real-time factor", _fmt(snap["realtime_factor"]))
     car.add_row("speed", _fmt(snap["speed"], " m/s"), "steering", _fmt(snap["steering_angle"], " rad"))
     car.add_row("wall", _fmt(snap["wall_distance"], " m"), "error", _fmt(snap["wall_error"], " m"))
-    car.add_row("follower", _fmt(snap["follower_mode"]), "late commands", _fmt(snap["late_commands"]))
+    car.add_row("follower", _fmt(snap["follower_mode"]), "speed limit", _fmt(snap["speed_limit"]))
+    car.add_row("late commands", _fmt(snap["late_commands"]), "", "")
     car.add_row("COLLIDED" if snap["collided"] else "", "", "", "")
     mux = Table(title=f"mux: {snap['mux_active'] or 'STOP (no valid input)'}", expand=True)
     mux.add_column("input")

@@ -5,7 +5,7 @@
 `docker build` runs it, so a container's first start loads the kernels
 (about 0.2 s) instead of compiling them (about 10 s on 2 cores). Each service
 also runs its own kernels once before it listens (perception's fits and local
-map, the pursuit's path, the sim's ray caster on its first scan), so this only
+map and path sweeps, the pursuit's path, the sim's ray caster on its first scan), so this only
 moves that wait to where nobody is waiting for the car.
 """
 from __future__ import annotations
@@ -18,6 +18,7 @@ from types import ModuleType
 
 import numpy as np
 
+from runtime import swept
 from runtime.params import CarParams, PerceptionParams, load
 from services.perception import beams, kernels, local_map_kernels
 from services.perception.estimate import warm_up as warm_up_perception
@@ -27,7 +28,8 @@ from services.sim.grid import rasterize
 from services.wall_follower import path_kernels
 from services.wall_follower.path_kernels import warm_up as warm_up_pursuit
 
-KERNEL_MODULES: tuple[ModuleType, ...] = (beams, kernels, local_map_kernels, geometry, grid_raycast, path_kernels)
+KERNEL_MODULES: tuple[ModuleType, ...] = (beams, kernels, local_map_kernels, geometry, grid_raycast, path_kernels,
+                                          swept)
 FIRST_RUN_NOTE = ("first run: compiling the numba kernels into numba's cache, once (10-40 s; "
                   "`python -m racecar.stack.compile_kernels` does it ahead)")
 

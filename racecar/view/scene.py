@@ -211,12 +211,14 @@ def transforms(state: VehicleState, car: CarParams) -> FrameTransforms:
 def car_scene(state: VehicleState, car: CarParams, mux: MuxStatus | None,
               follower: FollowerStatus | None) -> SceneUpdate:
     """The footprint as a box and an outline, locked to base_link, with the mux's active input and
-    the follower's mode above it; red once collided."""
+    the follower's mode and active speed limit above it; red once collided."""
     corners = footprint(car)
     (x0, y0), (x1, y1) = corners.min(axis=0), corners.max(axis=0)
     colour = _color(COLLIDED_RGBA if state.collided else CAR_RGBA)
     active = (mux.active or "STOP (no valid input)") if mux is not None else "--"
     label = f"mux: {active}" + (f" | {follower.mode}" if follower is not None else "")
+    if follower is not None and follower.speed_limit is not None:
+        label += f" ({follower.speed_limit} limit)"
     if state.collided:
         label += " | COLLIDED"
     entity = SceneEntity(

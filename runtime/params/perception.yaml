@@ -43,8 +43,7 @@ local_map:
 # follower plans its speed on it, swept as the predictive safety controller sweeps (runtime/swept.py).
 path_clearance:
   steerings: 17                # steering commands, evenly from full right to full left lock: 0.0425 rad apart at
-                               #   car.yaml's 0.34, a curvature step of 0.13 1/m, under which the swept footprint
-                               #   of a 1 m lane's corner moves by less than the 0.1 m margin of wall_follower.yaml
-  horizon: 5.0                 # m of travel checked: safety's envelope at the 4 m/s top speed is 3.1 m with the
-                               #   speed loop's lag (runtime/stopping.py), and a lap's corners are planned from 4 m
+                               #   car.yaml's 0.34, half the 0.08 rad the servo turns in a scan (3.2 rad/s, 40 Hz)
+  horizon: 5.0                 # m of travel checked: more than the 3.3 m the follower's braking limit needs at the
+                               #   4 m/s top speed (services/wall_follower/speed_plan.py)
   step: 0.02                   # m between swept poses: safety.yaml's sweep_step, so both see the same contact

@@ -11,15 +11,7 @@ import numpy as np
 
 from runtime.frames import arc_pose, rotate
 from runtime.lines import forward_direction, forward_end, line_angle
-from runtime.params import (
-    CarParams,
-    LidarParams,
-    PredictiveParams,
-    PursuitParams,
-    SafetyParams,
-    WallFollowerParams,
-    load,
-)
+from runtime.params import CarParams, LidarParams, PursuitParams, WallFollowerParams, load
 from runtime.stopping import StoppingModel
 from schemas import FollowerMode, LineFeature, SpeedLimit, WallEstimate
 from services.wall_follower import path_kernels
@@ -119,10 +111,9 @@ class Pursuit:
         self.wrap_offset: float | None = None  # the lane's offset while wrapping round a wall's end
         self.wrap_lost_at: float | None = None  # stamp of the first scan that lost the wrap being driven
         self.last_stamp: float | None = None
-        # The safety controller's stopping model, from its own files: safety.yaml's `predictive` section
+        # The safety controller's stopping model, from its own file (safety.yaml's `predictive` section)
         # and the LiDAR's scan period (lidar.yaml; the realistic profile's rate is the same).
-        safety = load(SafetyParams).section("predictive", PredictiveParams)
-        self.braking = BrakingLimit(car, StoppingModel.of(safety, car, 1.0 / load(LidarParams).rate_hz))
+        self.braking = BrakingLimit(car, StoppingModel.packaged(car, 1.0 / load(LidarParams).rate_hz))
 
     @property
     def tuning(self) -> PursuitParams:

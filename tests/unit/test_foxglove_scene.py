@@ -101,6 +101,15 @@ def test_the_footprint_is_the_sims_rectangle_round_the_rear_axle():
     assert box.cubes[0].pose.position.x == pytest.approx(CAR.length / 2 - CAR.rear_axle_to_back)
 
 
+def test_the_cars_label_names_the_followers_mode_and_its_active_speed_limit():
+    follower = FollowerStatus(stamp=1.0, controller="pursuit", side=-1, desired_distance=1.0, speed=2.0,
+                              steering_angle=0.0, mode="corner", speed_limit="braking")
+    label = decoded(scene.car_scene(state(), CAR, None, follower)).entities[0].texts[0].text
+    assert "corner" in label and "braking limit" in label
+    unsaid = decoded(scene.car_scene(state(), CAR, None, follower.model_copy(update={"speed_limit": None})))
+    assert "limit" not in unsaid.entities[0].texts[0].text
+
+
 def _outline(left: np.ndarray, right: np.ndarray) -> np.ndarray:
     return np.vstack([left, right[::-1]])
 

@@ -174,6 +174,7 @@ function showStatus(s) {
   show("wall-distance", s.wall_distance, " m");
   show("wall-error", s.wall_error, " m");
   show("follower-mode", s.follower_mode);
+  show("speed-limit", s.speed_limit);
   show("late-commands", s.late_commands, "", 0);
   show("collided", s.collided === null ? null : s.collided ? "COLLIDED" : "no", "", 0, s.collided ? "bad" : "");
   show("mux-input", s.mux_active === null ? "STOP (no valid input)" : s.mux_active, "", 0,
