@@ -127,3 +127,18 @@ def test_the_follower_builds_in_a_process_that_has_not_loaded_the_safety_control
             "assert 'services.safety' not in sys.modules; print('built')")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and "built" in done.stdout, done.stderr
+
+
+def test_the_steering_is_turned_only_when_the_car_cannot_brake_for_its_sweep_and_not_far():
+    measured = 3.0
+    slowest = max(0.0, measured - CAR.max_deceleration * PERIOD)
+    needed = BRAKING.needed(slowest, measured, TUNING)
+    steerings = np.linspace(-CAR.max_steering_angle, CAR.max_steering_angle, 17)
+    open_right = fan([needed + 1.0 if s <= -0.1 else needed - 0.5 for s in steerings])
+    # The pursuit asks for -0.05: its band's sweeps are blocked; the nearest one the car can brake for
+    # is at -0.1275 (the fan's step is 0.0425), within max_steering_aside.
+    turned = BRAKING.steerable(open_right, -0.05, measured, TUNING)
+    assert turned == pytest.approx(-0.1275) and abs(turned + 0.05) <= TUNING.max_steering_aside
+    assert BRAKING.steerable(open_right, -0.2, measured, TUNING) == -0.2  # its own sweep is free: kept
+    far = TUNING.model_copy(update={"max_steering_aside": 0.05})
+    assert BRAKING.steerable(open_right, -0.05, measured, far) == -0.05  # too far to turn: safety's business
