@@ -1,11 +1,13 @@
 """The stack's pure cores in one process, in lockstep: sim -> perception ->
 wall follower -> sim, no bus; with `safety`, the safety controller's core judges
 each scan too and, when it engages, its stop replaces the follower's command
-(the mux's order). Deterministic and as fast as the CPU,
+(the mux's order). A scan's command reaches the car the LiDAR's latency after the
+scan's stamp, as in the stack. Deterministic and as fast as the CPU,
 for tuning and for closed-loop unit tests of the controllers. It is not the
 system: the experiments and integration tests run the real processes."""
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +30,8 @@ from services.sim.geometry import Pose
 from services.sim.simulator import Simulator
 from services.sim.world import World
 from services.wall_follower.followers import make_follower
+
+TIME_SLACK_S = 1e-9  # sim seconds: a command due at this step's time is due, whatever the rounding
 
 
 @dataclass(frozen=True)
@@ -62,9 +66,13 @@ def run_loop(world: World, start: Pose, follower: WallFollowerParams, duration: 
     policy = make_policy(safety, car, 1.0 / lidar.rate_hz) if safety is not None else None
     states, modes, stops, step = [], [], [], 0
     requested, engaged = (0.0, None), False
+    # A scan's commands reach the car the LiDAR's latency after its stamp (the stack's scan arrives then).
+    pending: deque[tuple[float, tuple[float, float]]] = deque()
     while sim.time < duration and not sim.truth.collided:
         sim.step(dt)
         step += 1
+        while pending and pending[0][0] <= sim.time + TIME_SLACK_S:
+            sim.set_command(*pending.popleft()[1])
         if step % per_scan and not sim.truth.collided:  # a crash is recorded at once
             continue
         ranges = sim.scan()
@@ -83,7 +91,10 @@ def run_loop(world: World, start: Pose, follower: WallFollowerParams, duration: 
                 held = requested[1] if requested[1] is not None else odometry.steering_angle
                 command = (0.0, held)
         requested = (plan.speed, plan.steering_angle)
-        sim.set_command(*command)
+        if lidar.latency > 0.0:
+            pending.append((sim.time + lidar.latency, command))
+        else:
+            sim.set_command(*command)
         t = sim.truth
         left, right = sim.wall_distances(sim_params.truth_fan_beams)
         state = VehicleState(stamp=sim.time, x=t.pose.x, y=t.pose.y, yaw=t.pose.yaw, speed=t.speed,

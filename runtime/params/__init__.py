@@ -374,6 +374,7 @@ class PursuitParams(Params):
     stop_margin: NonNegative
     clearance_margin: NonNegative
     steering_band: NonNegative
+    scan_latency: NonNegative
     max_steering_aside: NonNegative
     min_speed: NonNegative
     blind_speed: NonNegative

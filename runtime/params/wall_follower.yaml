@@ -22,6 +22,8 @@ pursuit:
   clearance_margin: 0.1            # m of free travel kept beyond what the safety controller needs at the next scan
                                    #   (services/wall_follower/speed_plan.py): the sweep between two of perception's
                                    #   steering commands, and the steering still turning at the next scan
+  scan_latency: 0.025              # s from a scan's stamp to its arrival, driven before the plan can act: the UST-10LX's
+                                   #   (urg_node stamps a scan at its first beam, the last comes a sweep later; lidar_realistic.yaml)
   steering_band: 0.03              # rad either side of the steering commanded whose sweeps bound the speed too: the
                                    #   pursuit's command wavers by about this much from scan to scan on a straight
   max_steering_aside: 0.2          # rad, the most the braking limit turns the steering from the pursuit's, where the car

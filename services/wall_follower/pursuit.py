@@ -184,6 +184,7 @@ class Pursuit:
         steering = float(np.clip(math.atan(curvature * car.wheelbase), -car.max_steering_angle,
                                  car.max_steering_angle))
         if k.obstacle_braking and estimate.path_clearance and estimate.odometry is not None:
+            steering = self._reachable(steering, estimate.odometry.steering_angle)
             steering = self.braking.steerable(estimate.path_clearance, steering, estimate.odometry.speed, k)
         speed = self._speed(curvature, steering, estimate, corner, origin)
         error = p.desired_distance - ours.distance if ours is not None else None
@@ -191,6 +192,16 @@ class Pursuit:
         return Plan(speed.speed, steering, error, ours.distance if ours is not None else None, mode,
                     (float(target[0]), float(target[1])), curvature,
                     PlannedPath(path, (float(origin[0]), float(origin[1])), yaw, k.path_step), speed.limit)
+
+    def _reachable(self, steering: float, measured: float) -> float:
+        """`steering`, held to what the servo can reach from the `measured` steering before the next
+        command (its rate over a scan, the scan's latency and the command delay): the car steers no
+        differently within that time, and the sweep the safety controller judges, which turns toward
+        the command for as long as it takes, is of the arc the car can be on, not of one scan's jump
+        (a plan flickering between two lanes, a mode for a scan)."""
+        car, k = self.car, self.tuning
+        reach = car.max_steering_rate * (self.braking.stopping.scan_period + k.scan_latency + car.command_delay)
+        return float(np.clip(steering, measured - reach, measured + reach))
 
     def _held_wrap(self, estimate: WallEstimate, ours: LineFeature | None) -> Plan:
         """The last steering again, at the speed the plan allows on its arc."""

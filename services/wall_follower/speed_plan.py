@@ -49,14 +49,16 @@ class BrakingLimit:
         """m of free travel a command of `speed` needs now, the car at `measured`: the safety controller's
         envelope at the next scan (at the speed the car can have slowed to by then, or the command if
         higher) and the scan's travel; or the stop along the follower's gentler braking curve
-        (planning_deceleration, after the same delays); whichever is longer, plus clearance_margin."""
+        (planning_deceleration, after the same delays); whichever is longer, plus what the car drives
+        from the scan's stamp until the scan reaches the follower (scan_latency), plus clearance_margin."""
         car, model = self.car, self.stopping
         period = model.scan_period
         next_speed = max(speed, measured - car.max_deceleration * max(0.0, period - car.command_delay))
         envelope = model.envelope(next_speed, speed) + next_speed * period
         delays = car.command_delay + model.latency + period
         gentle = speed * delays + speed * speed / (2.0 * tuning.planning_deceleration) + model.margin
-        return max(envelope, gentle) + tuning.clearance_margin
+        travelled = measured * tuning.scan_latency  # since the scan's stamp, before the command is out
+        return max(envelope, gentle) + travelled + tuning.clearance_margin
 
     def steerable(self, path_clearance: list[PathClearance], steering: float, measured: float,
                   tuning: PursuitParams) -> float:
