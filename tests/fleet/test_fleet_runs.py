@@ -39,8 +39,9 @@ def test_two_cars_share_a_wall_and_the_faster_one_never_touches_the_slower(tmp_p
     assert m["end_reason"] == "time limit" and m["clock"] == "lockstep"
     # car1 caught up: closer than where they started (4 m between rear axles, 3.45 m between bumpers) ...
     assert 0.0 < m["closest_approach_m"]["car1/car2"] < 2.0
-    # ... and was held off by its own safety controller, not by driving slower than it was told.
-    assert car1["safety_stops"] >= 1 and car2["safety_stops"] == 0
+    # ... and was held off by its own follower's speed plan (the slower car is in the free travel it brakes
+    # on), not by the emergency stop: neither safety controller had to act.
+    assert car1["safety_stops"] == 0 and car2["safety_stops"] == 0
     assert car1["distance_m"] > 25.0 and car2["distance_m"] > 25.0  # both went round, neither stuck
     assert car1["mean_abs_error_m"] < 0.05 and car2["mean_abs_error_m"] < 0.05
     assert car1["trajectory_hash"] != car2["trajectory_hash"]
