@@ -23,8 +23,13 @@ def test_table1_reproduces_the_protocol_and_the_new_controller_meets_its_targets
     for r in rows:
         assert set(r) == {"controller", "velocity", "max_error_m", "min_error_m", "avg_error_m", "mean_abs_error_m",
                           "rms_error_m", "settle_time_s", "collided", "clock", "estimated_max_error_m",
-                          "estimated_min_error_m", "estimated_avg_error_m", "car_model"}
+                          "estimated_min_error_m", "estimated_avg_error_m", "car_model", "time_to_end_s",
+                          "mean_speed_mps"}
         assert r["clock"] == "lockstep" and r["car_model"] == "single_track"  # the packaged car
+        # The pass's time and speed: the end zone reached within the time limit (26 m at 1.5 m/s, and
+        # 15 s), at a mean speed up to the cruise speed.
+        assert 0.0 < r["time_to_end_s"] < 26.0 / 1.5 + 15.0
+        assert 0.5 * 1.5 < r["mean_speed_mps"] <= 1.5 + 1e-6
         # As the seed measured: the desired distance minus the follower's own estimate, beside the truth.
         assert 0.0 <= r["estimated_min_error_m"] <= r["estimated_max_error_m"] < 1.0
         assert r["estimated_max_error_m"] != r["max_error_m"]  # a measure of its own, not the truth again
