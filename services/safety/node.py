@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass, replace
 
-from runtime import keys, swept
+from runtime import keys
 from runtime.bus import Node
 from runtime.param_server import ParamServer
 from runtime.params import CarParams, LidarParams, SafetyParams, load
@@ -56,7 +56,6 @@ class SafetyService:
 
     def __init__(self, node: Node, config: SafetyConfig) -> None:
         self.config = config
-        swept.warm_up()
         self.core = SafetyCore(config.params, config.car, config.scan_period)
         self.node = node
         self.engaged = False

@@ -39,7 +39,8 @@ BARRAGE_TIMEOUT_S = 120.0
 # before, and repeating it 3 more times on the same stack adds at most 8 MB: a high-water mark of the
 # allocator (multi-megabyte payloads are copied out of Zenoh before they are refused), not growth. A
 # queue holding the payloads (7 KB on average) would add 70 MB per key of every round, unbounded.
-RSS_GROWTH_BOUND_MB = 100.0
+RSS_GROWTH_BOUND_MB = 150.0  # the safety controller compiles its sweep kernel (runtime/swept.py, about 50 MB,
+                             # once) at the first sweep that reaches a return, which may come during the barrage
 # Of the distance the commanded speed covers in the barrage window (measured 0.85 to 0.97 with 90,000
 # payloads; 0.78 to 0.9 since perception takes odom and the follower mux/status too: 100,000 payloads,
 # each odom one decoded twice). The window is as long as the queries take (about 13 s); the payloads go out in its
