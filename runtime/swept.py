@@ -79,10 +79,3 @@ def swept_contact(points: np.ndarray, curvature: float, car: CarParams, max_dist
                         back, front, half)
     return float(s[hit]) if hit >= 0 else None
 
-
-def warm_up() -> None:
-    """Run the compiled sweep once on a made-up pose and point: numba loads it from its cache or, on a
-    fresh install, compiles it now, before a node listens, not on its first scan (the safety
-    controller's; perception's warm-up runs it through its path clearances)."""
-    one = np.zeros(1)
-    first_contact(one, one, one, one, one, -1.0, 1.0, 1.0)
